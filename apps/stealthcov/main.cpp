@@ -1,0 +1,87 @@
+// stealthcov: the command-line program (run a scenario, evaluate one step).
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "stealthcov/io/config.hpp"
+#include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/io/step_io.hpp"
+
+namespace {
+
+using namespace stealthcov;
+
+int run_command(const std::string& config_path, const std::string& out_dir,
+                const std::vector<std::string>& settings) {
+  std::vector<io::Override> overrides;
+  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
+  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+
+  io::ProgressCallback progress;
+  if (isatty(STDERR_FILENO)) {
+    progress = [&config](std::size_t variant, double fraction) {
+      constexpr int kWidth = 40;
+      const int filled = static_cast<int>(fraction * kWidth);
+      std::fprintf(stderr, "\r%-6s [%s%s] %5.1f%%", io::to_string(config.variants[variant]),
+                   std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                   std::string(static_cast<std::size_t>(kWidth - filled), ' ').c_str(), 100.0 * fraction);
+      if (fraction >= 1.0) std::fputc('\n', stderr);
+    };
+  }
+  const std::vector<io::RunFigures> runs = io::run_scenario(config, out_dir, progress);
+  std::printf("%s: %zu variant(s), results in %s\n", config.name.c_str(), runs.size(), out_dir.c_str());
+  std::printf("%-7s %7s %9s %13s %14s %15s %8s %9s %10s\n", "variant", "steps", "wall_s",
+              "max_pos_dev_m", "max_axis_dev", "max_axis_drift", "relaxed", "fallback", "final_J");
+  for (const io::RunFigures& f : runs) {
+    std::printf("%-7s %7ld %9.2f %13.3e %14.3e %15.3e %8ld %9ld %10.6f\n", f.name.c_str(), f.steps,
+                f.wall_s, f.max_pos_dev_m, f.max_axis_dev_rad, f.max_axis_drift_rad, f.relaxed_steps,
+                f.fallback_steps, f.final_J);
+  }
+  return 0;
+}
+
+int step_command(const std::string& state_path) {
+  std::ifstream in(state_path);
+  if (!in) throw io::ConfigError(state_path + ": cannot open the file");
+  nlohmann::json request;
+  try {
+    request = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& error) {
+    throw io::ConfigError(state_path + ": not valid JSON: " + error.what());
+  }
+  const std::filesystem::path base = std::filesystem::path(state_path).parent_path();
+  std::cout << io::evaluate_step(request, state_path, base).dump(2) << '\n';
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"stealthcov: stealthy coverage control for human-enabled real-time 3D reconstruction"};
+  app.require_subcommand(1);
+
+  std::string config_path, out_dir = "out", state_path;
+  std::vector<std::string> settings;
+  CLI::App* run = app.add_subcommand("run", "run a scenario and write its time series, summary and plots");
+  run->add_option("config", config_path, "scenario YAML file")->required()->check(CLI::ExistingFile);
+  run->add_option("--out", out_dir, "output directory")->capture_default_str();
+  run->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+
+  CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
+  step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*run) return run_command(config_path, out_dir, settings);
+    if (*step) return step_command(state_path);
+  } catch (const std::exception& error) {
+    std::cerr << "stealthcov: error: " << error.what() << '\n';
+    return 2;
+  }
+  return 1;
+}

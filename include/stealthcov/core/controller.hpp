@@ -1,0 +1,90 @@
+#pragma once
+// Step 3 of SPEC section 8: the quadratic programs of section 6 that turn the coverage rows into
+// the autonomous input U_a, under safety (hard), stealth (hard while feasible) and performance
+// (soft), with the fallbacks of sections 6–7.
+#include <array>
+#include <vector>
+
+#include "stealthcov/core/coverage.hpp"
+#include "stealthcov/core/safety.hpp"
+#include "stealthcov/core/stealth.hpp"
+#include "stealthcov/core/swarm.hpp"
+#include "stealthcov/qp/goldfarb_idnani.hpp"
+
+namespace stealthcov::core {
+
+struct ControllerParams {
+  SafetyParams safety;
+  StealthParams stealth;
+  double slack_weight = 1e4;  // w_s
+};
+
+enum class ControlOutcome {
+  Optimal,         // the hard problem solved to optimality
+  StealthRelaxed,  // stealth as a penalty: the average moved as close to the command as it could
+  Fallback,        // no QP reached optimality: the least autonomous input that is safe
+};
+
+const char* to_string(ControlOutcome outcome);
+
+struct ControlDecision {
+  Vector human_input;       // U_h applied (5n): the mode's mapping, clipped so safety is feasible
+  Vector autonomous_input;  // U_a (5n)
+  Vector slacks;            // s (n): how much each performance row was relaxed
+  ControlOutcome outcome = ControlOutcome::Optimal;
+  bool human_clipped = false;    // the human part was limited so a drone could stay in P
+  bool degenerate_axis = false;  // ‖s‖ < 1e−6: no orientation stealth was possible
+  int orientation_rank = 0;      // rank of the basis Q
+  qp::QpStatus qp_status = qp::QpStatus::Optimal;  // of the first (hard) solve
+  int qp_iterations = 0;         // over all solves of the step
+  double kkt_residual = 0.0;     // of the solution applied (0 for the fallback)
+
+  Vector total_input() const { return human_input + autonomous_input; }
+};
+
+class StealthController {
+ public:
+  explicit StealthController(const ControllerParams& params);
+
+  const ControllerParams& params() const { return params_; }
+
+  // The virtual drone supplies θ̄ for the exact mapping; `human_command` is u_h after the deadman,
+  // saturation and the virtual drone's own safety clip.
+  ControlDecision compute(const Swarm& swarm, const AveragePose& average,
+                          const VirtualDrone& virtual_drone, const Vector5& human_command,
+                          const CoverageEvaluation& coverage, StealthMode mode);
+
+ private:
+  struct Box {
+    Vector lower, upper;  // bounds on U_a (5n)
+  };
+
+  Vector nominal_human_input(const Swarm& swarm, const AveragePose& average, const Matrix* jacobian,
+                             const VirtualDrone& virtual_drone, const Vector5& command,
+                             StealthMode mode) const;
+  Box safety_box(const Swarm& swarm, const Vector& human_input) const;
+  Vector clip_human_input(const Swarm& swarm, const Vector& nominal) const;
+  bool solve_off(const Box& box, const CoverageEvaluation& coverage, ControlDecision& decision);
+  bool solve_joint(const Box& box, const CoverageEvaluation& coverage, const Matrix& eq_matrix,
+                   const Vector& eq_vector, bool relaxed, ControlDecision& decision);
+
+  ControllerParams params_;
+  qp::GoldfarbIdnaniSolver solver_;
+  std::array<std::vector<Index>, 2> warm_start_;  // hard and relaxed joint problems
+  std::vector<std::vector<Index>> warm_start_off_;
+};
+
+// The two ways of writing the stealthy performance QP without safety and slack (section 6):
+// the paper's min ‖U_c‖² s.t. B A U_c ≥ C, applied as U_a = A U_c*, and the equality form
+// min ‖U_a‖² s.t. Vᵀ U_a^p = 0, Qᵀ U_a^θ = 0, B U_a ≥ C. They give the same U_a.
+struct PerformanceOnlyInputs {
+  qp::QpStatus paper_status = qp::QpStatus::InvalidInput;
+  qp::QpStatus equality_status = qp::QpStatus::InvalidInput;
+  Vector paper_form;
+  Vector equality_form;
+};
+PerformanceOnlyInputs solve_performance_only(const Swarm& swarm, const AveragePose& average,
+                                             const CoverageEvaluation& coverage,
+                                             double rank_tolerance);
+
+}  // namespace stealthcov::core

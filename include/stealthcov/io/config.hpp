@@ -1,0 +1,72 @@
+#pragma once
+// Scenario configuration: YAML validated once, here at the boundary, into the typed structs the
+// core and the simulator take. Every error names the source, the key and the value.
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "stealthcov/sim/operator_input.hpp"
+#include "stealthcov/sim/simulation.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace stealthcov::io {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class InputKind { Zero, Constant, Circle, Waypoints, Replay };
+
+struct OperatorInputSpec {
+  InputKind kind = InputKind::Zero;
+  Vector5 value = Vector5::Zero();           // constant
+  double angular_frequency = 0.05;           // circle: ω
+  Vector2 angular_rate = Vector2::Zero();    // circle: added (ωh, ωv)
+  std::vector<sim::Waypoint> waypoints;      // waypoints
+  std::filesystem::path file;                // replay: CSV t, vx, vy, vz, wh, wv
+};
+
+struct ScenarioConfig {
+  std::string name;
+  double duration = 300.0;
+  std::vector<core::StealthMode> variants;  // the stealth modes run, in order
+  sim::SimulationConfig simulation;          // simulation.mode is set per variant
+  OperatorInputSpec input;
+  int record_every = 1;  // write every k-th step to the time series
+  bool plots = true;
+};
+
+// A `--set key.path=value` override; the value is parsed as YAML (numbers, lists, strings).
+struct Override {
+  std::string key;
+  std::string value;
+};
+Override parse_override(const std::string& text);  // throws ConfigError on "key=value" misuse
+
+// Loads and validates a scenario file with overrides applied before validation.
+ScenarioConfig load_scenario(const std::filesystem::path& path,
+                             const std::vector<Override>& overrides = {});
+
+// Validates a YAML tree (e.g. converted from JSON) on top of the defaults; `source` names it in
+// errors. Relative files are resolved against base_dir.
+ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
+                              const std::filesystem::path& base_dir,
+                              const std::vector<Override>& overrides = {});
+
+// The operator input a spec describes (reads the replay file).
+std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec);
+
+// Replay commands from CSV with the header t,vx,vy,vz,wh,wv.
+std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& path);
+
+const char* to_string(core::StealthMode mode);
+const char* to_string(core::ObserverRule rule);
+const char* to_string(core::OrientationBasis basis);
+const char* to_string(InputKind kind);
+
+}  // namespace stealthcov::io

@@ -1,0 +1,80 @@
+#pragma once
+// The simulator loop of SPEC section 8: it owns time, the drones, the virtual drone and φ.
+#include <memory>
+#include <vector>
+
+#include "stealthcov/core/controller.hpp"
+#include "stealthcov/core/coverage.hpp"
+#include "stealthcov/core/grid.hpp"
+#include "stealthcov/sim/operator_input.hpp"
+
+namespace stealthcov::sim {
+
+struct SimulationConfig {
+  core::GridSpec grid;
+  core::CoverageParams coverage;
+  core::ControllerParams controller;
+  CommandLimits command_limits;
+  core::StealthMode mode = core::StealthMode::Exact;
+  double dt = 0.05;
+  std::vector<Vector5> initial_poses;  // (x, y, z, yaw, pitch) per drone
+};
+
+// What happened over one step [t, t + dt): the state at t and the inputs applied after it.
+struct StepRecord {
+  double time = 0.0;
+  double cost = 0.0;       // J(t)
+  double cost_rate = 0.0;  // J̇(t) with the drones at rest
+  Vector state;            // G(t), 5n
+  core::AveragePose average;
+  core::VirtualDrone virtual_drone;
+  Vector5 human_command = Vector5::Zero();  // u_h after deadman, saturation and the virtual clip
+  bool deadman = false;
+  bool command_saturated = false;
+  core::ControlDecision decision;
+  double position_deviation = 0.0;  // ‖p̄ − p̄_v‖
+  double axis_deviation = 0.0;      // ∠(ō, ō_v)
+  double axis_drift = 0.0;          // ∠(ō, ō(0))
+  double restoration_residual = 0.0;  // ∠(ō, ō_v) after the restoration (exact mode), else 0
+};
+
+// Deviations of a swarm's average from the virtual drone and from the initial axis.
+struct Deviations {
+  double position = 0.0, axis = 0.0, drift = 0.0;
+};
+Deviations deviations(const core::AveragePose& average, const core::VirtualDrone& virtual_drone,
+                      const Vector3& initial_axis);
+
+class Simulation {
+ public:
+  Simulation(const SimulationConfig& config, std::unique_ptr<OperatorInput> input);
+
+  // Advances one step and returns its record.
+  const StepRecord& step();
+
+  double time() const { return static_cast<double>(steps_) * config_.dt; }
+  long steps() const { return steps_; }
+  const SimulationConfig& config() const { return config_; }
+  const core::CellGrid& grid() const { return grid_; }
+  const core::Swarm& swarm() const { return swarm_; }
+  const core::VirtualDrone& virtual_drone() const { return virtual_drone_; }
+  const core::ImportanceField& importance() const { return importance_; }
+  const Vector3& initial_axis() const { return initial_axis_; }
+  Deviations current_deviations() const;
+
+ private:
+  SimulationConfig config_;
+  std::unique_ptr<OperatorInput> input_;
+  core::CellGrid grid_;
+  core::CoverageEvaluator evaluator_;
+  core::StealthController controller_;
+  core::Swarm swarm_;
+  core::VirtualDrone virtual_drone_;
+  core::ImportanceField importance_;
+  core::CoverageEvaluation coverage_;
+  Vector3 initial_axis_;
+  StepRecord record_;
+  long steps_ = 0;
+};
+
+}  // namespace stealthcov::sim

@@ -1,0 +1,517 @@
+#include "stealthcov/io/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+namespace stealthcov::io {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string describe(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "null";
+  YAML::Emitter emitter;
+  emitter << YAML::Flow << node;
+  return emitter.c_str();
+}
+
+struct Range {
+  double lo = -kInf, hi = kInf;
+  bool lo_open = false, hi_open = false;
+
+  bool contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string text() const {
+    std::ostringstream out;
+    out << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
+    return out.str();
+  }
+};
+constexpr Range kPositive{0.0, kInf, true, true};
+constexpr Range kNonNegative{0.0, kInf, false, true};
+constexpr Range kAny{-kInf, kInf, true, true};
+
+// Reads one mapping of the tree, remembering which keys were read so that any other key is
+// reported as unknown.
+class Section {
+ public:
+  Section(YAML::Node node, std::string path, const std::string& source)
+      : node_(std::move(node)), path_(std::move(path)), source_(source) {
+    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
+      fail_at(path_, "must be a mapping", node_);
+    }
+  }
+
+  bool has(const std::string& key) const { return present() && node_[key].IsDefined(); }
+
+  Section section(const std::string& key) {
+    known_.insert(key);
+    return Section(present() ? node_[key] : YAML::Node(), key_path(key), source_);
+  }
+
+  double number(const std::string& key, double fallback, Range range = kAny) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    const double number = scalar_number(value, key_path(key));
+    if (!range.contains(number)) {
+      fail_at(key_path(key), "is out of range " + range.text(), value);
+    }
+    return number;
+  }
+
+  int integer(const std::string& key, int fallback, int lo, int hi) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    const double number = scalar_number(value, key_path(key));
+    if (number != std::floor(number)) fail_at(key_path(key), "must be an integer", value);
+    if (number < lo || number > hi) {
+      fail_at(key_path(key),
+              "is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", value);
+    }
+    return static_cast<int>(number);
+  }
+
+  bool boolean(const std::string& key, bool fallback) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    bool result = false;
+    if (!value.IsScalar() || !YAML::convert<bool>::decode(value, result)) {
+      fail_at(key_path(key), "must be true or false", value);
+    }
+    return result;
+  }
+
+  std::string text(const std::string& key, const std::string& fallback) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    if (!value.IsScalar()) fail_at(key_path(key), "must be a string", value);
+    return value.Scalar();
+  }
+
+  template <typename Enum>
+  Enum choice(const std::string& key, Enum fallback, const std::map<std::string, Enum>& allowed) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    if (value.IsScalar()) {
+      const auto found = allowed.find(value.Scalar());
+      if (found != allowed.end()) return found->second;
+    }
+    fail_at(key_path(key), "must be one of " + join_keys(allowed), value);
+  }
+
+  template <typename Enum>
+  std::vector<Enum> choices(const std::string& key, const std::map<std::string, Enum>& allowed) {
+    const YAML::Node value = get(key);
+    std::vector<Enum> result;
+    if (!value.IsDefined() || value.IsNull()) return result;
+    if (!value.IsSequence() || value.size() == 0) {
+      fail_at(key_path(key), "must be a non-empty list of " + join_keys(allowed), value);
+    }
+    for (std::size_t k = 0; k < value.size(); ++k) {
+      const auto found = value[k].IsScalar() ? allowed.find(value[k].Scalar()) : allowed.end();
+      if (found == allowed.end()) {
+        fail_at(key_path(key) + "[" + std::to_string(k) + "]", "must be one of " + join_keys(allowed),
+                value[k]);
+      }
+      result.push_back(found->second);
+    }
+    return result;
+  }
+
+  // A fixed-length list of numbers, each in range.
+  Vector numbers(const std::string& key, const Vector& fallback, Range range = kAny) {
+    const YAML::Node value = get(key);
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    return number_list(value, key_path(key), fallback.size(), range);
+  }
+
+  // A list of fixed-length rows of numbers.
+  std::vector<Vector> rows(const std::string& key, Index row_length, std::size_t min_rows) {
+    const YAML::Node value = get(key);
+    std::vector<Vector> result;
+    if (!value.IsDefined() || value.IsNull()) return result;
+    if (!value.IsSequence() || value.size() < min_rows) {
+      fail_at(key_path(key),
+              "must be a list of at least " + std::to_string(min_rows) + " rows of " +
+                  std::to_string(row_length) + " numbers",
+              value);
+    }
+    for (std::size_t k = 0; k < value.size(); ++k) {
+      result.push_back(
+          number_list(value[k], key_path(key) + "[" + std::to_string(k) + "]", row_length, kAny));
+    }
+    return result;
+  }
+
+  // Reports keys present in the file that no one read.
+  void finish() const {
+    if (!present()) return;
+    for (const auto& entry : node_) {
+      const std::string key = entry.first.as<std::string>();
+      if (!known_.count(key)) {
+        std::string known;
+        for (const std::string& k : known_) known += (known.empty() ? "" : ", ") + k;
+        fail_at(key_path(key), "is not a known key (known here: " + known + ")", entry.second);
+      }
+    }
+  }
+
+  [[noreturn]] void fail_at(const std::string& key, const std::string& problem,
+                            const YAML::Node& value) const {
+    throw ConfigError(source_ + ": key '" + key + "' " + problem + " (value: " + describe(value) +
+                      ")");
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& problem) {
+    fail_at(key_path(key), problem, get(key));
+  }
+
+ private:
+  bool present() const { return node_.IsDefined() && node_.IsMap(); }
+  YAML::Node get(const std::string& key) {
+    known_.insert(key);
+    return present() ? node_[key] : YAML::Node();
+  }
+  std::string key_path(const std::string& key) const {
+    return path_.empty() ? key : path_ + "." + key;
+  }
+  double scalar_number(const YAML::Node& value, const std::string& path) const {
+    double number = 0.0;
+    if (!value.IsScalar() || !YAML::convert<double>::decode(value, number) || !std::isfinite(number)) {
+      fail_at(path, "must be a finite number", value);
+    }
+    return number;
+  }
+  Vector number_list(const YAML::Node& value, const std::string& path, Index length,
+                     Range range) const {
+    if (!value.IsSequence() || static_cast<Index>(value.size()) != length) {
+      fail_at(path, "must be a list of " + std::to_string(length) + " numbers", value);
+    }
+    Vector result(length);
+    for (Index k = 0; k < length; ++k) {
+      result[k] = scalar_number(value[static_cast<std::size_t>(k)], path);
+      if (!range.contains(result[k])) fail_at(path, "has an entry out of range " + range.text(), value);
+    }
+    return result;
+  }
+  template <typename Enum>
+  static std::string join_keys(const std::map<std::string, Enum>& allowed) {
+    std::string joined;
+    for (const auto& entry : allowed) joined += (joined.empty() ? "" : ", ") + entry.first;
+    return joined;
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  const std::string& source_;
+  std::set<std::string> known_;
+};
+
+const std::map<std::string, core::StealthMode> kModes{
+    {"off", core::StealthMode::Off}, {"paper", core::StealthMode::Paper},
+    {"exact", core::StealthMode::Exact}};
+const std::map<std::string, core::ObserverRule> kObservers{
+    {"best", core::ObserverRule::Best}, {"paper_literal", core::ObserverRule::PaperLiteral}};
+const std::map<std::string, core::OrientationBasis> kBases{
+    {"svd", core::OrientationBasis::Svd}, {"delete_column", core::OrientationBasis::DeleteColumn}};
+const std::map<std::string, InputKind> kInputs{{"zero", InputKind::Zero},
+                                               {"constant", InputKind::Constant},
+                                               {"circle", InputKind::Circle},
+                                               {"waypoints", InputKind::Waypoints},
+                                               {"replay", InputKind::Replay}};
+
+Vector3 as3(const Vector& v) { return v.head<3>(); }
+
+void apply_override(YAML::Node& root, const Override& change) {
+  YAML::Node value;
+  try {
+    value = YAML::Load(change.value);
+  } catch (const YAML::Exception& error) {
+    throw ConfigError("--set " + change.key + ": value '" + change.value +
+                      "' is not valid YAML: " + error.what());
+  }
+  std::vector<std::string> parts;
+  std::stringstream stream(change.key);
+  for (std::string part; std::getline(stream, part, '.');) {
+    if (part.empty()) throw ConfigError("--set: key '" + change.key + "' has an empty component");
+    parts.push_back(part);
+  }
+  // yaml-cpp nodes are handles: walk by reassigning a handle to each child in turn.
+  std::vector<YAML::Node> chain{root};
+  for (std::size_t k = 0; k + 1 < parts.size(); ++k) {
+    YAML::Node child = chain.back()[parts[k]];
+    if (child.IsDefined() && !child.IsNull() && !child.IsMap()) {
+      throw ConfigError("--set " + change.key + ": '" + parts[k] + "' is not a section");
+    }
+    if (!child.IsDefined() || child.IsNull()) {
+      chain.back()[parts[k]] = YAML::Node(YAML::NodeType::Map);
+      child = chain.back()[parts[k]];
+    }
+    chain.push_back(child);
+  }
+  chain.back()[parts.back()] = value;
+}
+
+}  // namespace
+
+const char* to_string(core::StealthMode mode) {
+  for (const auto& [name, value] : kModes) if (value == mode) return name.c_str();
+  return "unknown";
+}
+const char* to_string(core::ObserverRule rule) {
+  for (const auto& [name, value] : kObservers) if (value == rule) return name.c_str();
+  return "unknown";
+}
+const char* to_string(core::OrientationBasis basis) {
+  for (const auto& [name, value] : kBases) if (value == basis) return name.c_str();
+  return "unknown";
+}
+const char* to_string(InputKind kind) {
+  for (const auto& [name, value] : kInputs) if (value == kind) return name.c_str();
+  return "unknown";
+}
+
+Override parse_override(const std::string& text) {
+  const auto equals = text.find('=');
+  if (equals == std::string::npos || equals == 0) {
+    throw ConfigError("--set '" + text + "': expected key.path=value");
+  }
+  return {text.substr(0, equals), text.substr(equals + 1)};
+}
+
+ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& source,
+                              const std::filesystem::path& base_dir,
+                              const std::vector<Override>& overrides) {
+  YAML::Node root = YAML::Clone(input_root);
+  if (!root.IsDefined() || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) throw ConfigError(source + ": the top level must be a mapping");
+  for (const Override& change : overrides) apply_override(root, change);
+  const std::string where = overrides.empty() ? source : source + " (with --set overrides)";
+
+  ScenarioConfig config;
+  sim::SimulationConfig& sim = config.simulation;
+  Section top(root, "", where);
+
+  Section scenario = top.section("scenario");
+  config.name = scenario.text("name", "scenario");
+  config.duration = scenario.number("duration", config.duration, kPositive);
+  sim.dt = scenario.number("dt", sim.dt, Range{0.0, 1.0, true, false});
+
+  Section grid = top.section("grid");
+  core::GridSpec& g = sim.grid;
+  g.lo = as3(grid.numbers("lo", g.lo, kAny));
+  g.hi = as3(grid.numbers("hi", g.hi, kAny));
+  g.cell_size = grid.number("cell_size", g.cell_size, kPositive);
+  g.num_yaw_bins = grid.integer("yaw_bins", g.num_yaw_bins, 1, 360);
+  g.num_pitch_bins = grid.integer("pitch_bins", g.num_pitch_bins, 1, 90);
+  const Vector pitch_range = grid.numbers("pitch_range", Vector2(g.pitch_lo, g.pitch_hi),
+                                          Range{0.0, std::numbers::pi / 2.0});
+  g.pitch_lo = pitch_range[0];
+  g.pitch_hi = pitch_range[1];
+  if (!(g.pitch_hi > g.pitch_lo)) grid.fail("pitch_range", "must be increasing");
+  for (int k = 0; k < 3; ++k) {
+    const double cells = (g.hi[k] - g.lo[k]) / g.cell_size;
+    if (!(g.hi[k] > g.lo[k])) grid.fail("hi", "must exceed grid.lo on every axis");
+    if (std::abs(cells - std::round(cells)) > 1e-9 * std::max(1.0, cells)) {
+      grid.fail("cell_size", "must divide every side of [grid.lo, grid.hi] into whole cells");
+    }
+  }
+  const double num_cells = std::round((g.hi - g.lo).prod() / std::pow(g.cell_size, 3)) *
+                           g.num_yaw_bins * g.num_pitch_bins;
+  if (num_cells > 2e9) grid.fail("cell_size", "gives more than 2e9 cells");
+  grid.finish();
+
+  Section sensing = top.section("sensing");
+  core::SensingParams& s = sim.coverage.sensing;
+  s.distance = sensing.number("D", s.distance, kPositive);
+  s.sigma_axis = sensing.number("sigma1", s.sigma_axis, kPositive);
+  s.sigma_direction = sensing.number("sigma2", s.sigma_direction, kPositive);
+  s.sigma_distance = sensing.number("sigma3", s.sigma_distance, kPositive);
+  s.sigma_bar_axis = sensing.number("sigma_bar1", s.sigma_bar_axis, kPositive);
+  s.sigma_bar_direction = sensing.number("sigma_bar2", s.sigma_bar_direction, kPositive);
+  sensing.finish();
+
+  Section importance = top.section("importance");
+  core::ImportanceParams& imp = sim.coverage.importance;
+  imp.delta = importance.number("delta", imp.delta, kPositive);
+  imp.initial = importance.number("initial", imp.initial, Range{0.0, 1.0});
+  imp.observer = importance.choice("observer", imp.observer, kObservers);
+  importance.finish();
+
+  Section performance = top.section("performance");
+  core::PerformanceParams& perf = sim.coverage.performance;
+  perf.gamma = performance.number("gamma", perf.gamma, kNonNegative);
+  perf.alpha_gain = performance.number("a", perf.alpha_gain, kPositive);
+  sim.controller.slack_weight = performance.number("slack_weight", sim.controller.slack_weight, kPositive);
+  performance.finish();
+
+  Section safety = top.section("safety");
+  core::SafetyParams& safe = sim.controller.safety;
+  safe.flight_lo = as3(safety.numbers("flight_lo", safe.flight_lo));
+  safe.flight_hi = as3(safety.numbers("flight_hi", safe.flight_hi));
+  if (!(safe.flight_hi.array() > safe.flight_lo.array()).all()) {
+    safety.fail("flight_hi", "must exceed safety.flight_lo on every axis");
+  }
+  safe.pitch_min = safety.number("pitch_min", safe.pitch_min, Range{0.0, std::numbers::pi / 2.0, true, false});
+  safe.pitch_max = safety.number("pitch_max", safe.pitch_max, Range{0.0, std::numbers::pi / 2.0, true, false});
+  if (!(safe.pitch_max > safe.pitch_min)) safety.fail("pitch_max", "must exceed safety.pitch_min");
+  safe.barrier_gain = safety.number("barrier_gain", safe.barrier_gain, kPositive);
+  if (safe.barrier_gain * sim.dt > 1.0) {
+    safety.fail("barrier_gain", "times scenario.dt must be at most 1 (else a step can leave P)");
+  }
+  safe.input_limit = safety.number("input_limit", safe.input_limit, kPositive);
+  safety.finish();
+
+  Section stealth = top.section("stealth");
+  core::StealthParams& st = sim.controller.stealth;
+  st.mode = stealth.choice("mode", st.mode, kModes);
+  st.basis = stealth.choice("basis", st.basis, kBases);
+  st.deleted_column = stealth.integer("deleted_column", st.deleted_column, 0, 2);
+  st.rank_tolerance = stealth.number("rank_tolerance", st.rank_tolerance, Range{0.0, 1.0, true, true});
+  st.penalty_weight = stealth.number("penalty_weight", st.penalty_weight, kPositive);
+  st.restoration_iterations = stealth.integer("restoration_iterations", st.restoration_iterations, 0, 20);
+  stealth.finish();
+  sim.mode = st.mode;
+
+  config.variants = scenario.choices("variants", kModes);
+  if (config.variants.empty()) config.variants = {st.mode};
+  scenario.finish();
+
+  Section op = top.section("operator");
+  sim::CommandLimits& limits = sim.command_limits;
+  limits.linear = op.number("max_linear", limits.linear, kPositive);
+  limits.angular = op.number("max_angular", limits.angular, kPositive);
+  limits.deadman_timeout = op.number("deadman_timeout", limits.deadman_timeout, kPositive);
+  Section input = op.section("input");
+  OperatorInputSpec& spec = config.input;
+  spec.kind = input.choice("type", spec.kind, kInputs);
+  if (spec.kind == InputKind::Constant) {
+    spec.value = input.numbers("value", Vector5::Zero(), kAny);
+  }
+  if (spec.kind == InputKind::Circle) {
+    spec.angular_frequency = input.number("omega", spec.angular_frequency, kAny);
+    spec.angular_rate = input.numbers("angular_rate", spec.angular_rate, kAny);
+  }
+  if (spec.kind == InputKind::Waypoints) {
+    const std::vector<Vector> rows = input.rows("waypoints", 6, 2);
+    if (rows.empty()) input.fail("waypoints", "is required for type waypoints");
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      if (k > 0 && !(rows[k][0] > rows[k - 1][0])) {
+        input.fail("waypoints", "times (first column) must increase strictly");
+      }
+      spec.waypoints.push_back({rows[k][0], rows[k].tail<5>()});
+    }
+  }
+  if (spec.kind == InputKind::Replay) {
+    const std::string file = input.text("file", "");
+    if (file.empty()) input.fail("file", "is required for type replay");
+    spec.file = std::filesystem::path(file).is_absolute() ? std::filesystem::path(file) : base_dir / file;
+  }
+  input.finish();
+  op.finish();
+
+  Section drones = top.section("drones");
+  const std::vector<Vector> poses = drones.rows("initial", 5, 1);
+  if (poses.empty()) {
+    drones.fail("initial", "is required: a list of [x, y, z, yaw, pitch] rows");
+  }
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Vector& pose = poses[i];
+    const std::string row = "initial[" + std::to_string(i) + "]";
+    if (!(pose.head<3>().array() >= safe.flight_lo.array()).all() ||
+        !(pose.head<3>().array() <= safe.flight_hi.array()).all()) {
+      drones.fail("initial", row + " lies outside the flight field [safety.flight_lo, safety.flight_hi]");
+    }
+    if (pose[4] < safe.pitch_min || pose[4] > safe.pitch_max) {
+      drones.fail("initial", row + " has a pitch outside [safety.pitch_min, safety.pitch_max]");
+    }
+    sim.initial_poses.push_back(pose);
+  }
+  drones.finish();
+
+  Section output = top.section("output");
+  config.record_every = output.integer("record_every", config.record_every, 1, 1000000);
+  config.plots = output.boolean("plots", config.plots);
+  output.finish();
+
+  top.finish();
+  return config;
+}
+
+ScenarioConfig load_scenario(const std::filesystem::path& path,
+                             const std::vector<Override>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(path.string() + ": cannot open the file");
+  } catch (const YAML::Exception& error) {
+    throw ConfigError(path.string() + ": not valid YAML: " + error.what());
+  }
+  return parse_scenario(root, path.string(), path.parent_path(), overrides);
+}
+
+std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path.string() + ": cannot open the command file");
+  std::string line;
+  std::vector<sim::HumanCommand> commands;
+  int line_number = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty() || line[0] == '#') continue;
+    if (line_number == 1 && line.rfind("t,", 0) == 0) continue;  // header
+    std::stringstream fields(line);
+    std::vector<double> values;
+    for (std::string field; std::getline(fields, field, ',');) {
+      try {
+        std::size_t used = 0;
+        values.push_back(std::stod(field, &used));
+        if (field.find_first_not_of(" \t\r", used) != std::string::npos) throw std::invalid_argument(field);
+      } catch (const std::exception&) {
+        throw ConfigError(path.string() + ":" + std::to_string(line_number) + ": '" + field +
+                          "' is not a number");
+      }
+    }
+    if (values.size() != 6) {
+      throw ConfigError(path.string() + ":" + std::to_string(line_number) +
+                        ": expected 6 columns t,vx,vy,vz,wh,wv, found " + std::to_string(values.size()));
+    }
+    for (double v : values) {
+      if (!std::isfinite(v)) {
+        throw ConfigError(path.string() + ":" + std::to_string(line_number) + ": non-finite value");
+      }
+    }
+    if (!commands.empty() && values[0] < commands.back().time) {
+      throw ConfigError(path.string() + ":" + std::to_string(line_number) +
+                        ": time goes backwards");
+    }
+    sim::HumanCommand command;
+    command.time = values[0];
+    for (int k = 0; k < 5; ++k) command.value[k] = values[static_cast<std::size_t>(k) + 1];
+    commands.push_back(command);
+  }
+  return commands;
+}
+
+std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec) {
+  switch (spec.kind) {
+    case InputKind::Zero: return std::make_unique<sim::ZeroInput>();
+    case InputKind::Constant: return std::make_unique<sim::ConstantInput>(spec.value);
+    case InputKind::Circle:
+      return std::make_unique<sim::CircleInput>(spec.angular_frequency, spec.angular_rate);
+    case InputKind::Waypoints: return std::make_unique<sim::WaypointInput>(spec.waypoints);
+    case InputKind::Replay: return std::make_unique<sim::ReplayInput>(read_command_csv(spec.file));
+  }
+  return std::make_unique<sim::ZeroInput>();
+}
+
+}  // namespace stealthcov::io

@@ -1,0 +1,169 @@
+#include "stealthcov/io/step_io.hpp"
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "stealthcov/core/controller.hpp"
+#include "stealthcov/core/safety.hpp"
+#include "stealthcov/io/config.hpp"
+
+namespace stealthcov::io {
+namespace {
+
+YAML::Node to_yaml(const nlohmann::json& value) {
+  if (value.is_object()) {
+    YAML::Node node(YAML::NodeType::Map);
+    for (const auto& [key, item] : value.items()) node[key] = to_yaml(item);
+    return node;
+  }
+  if (value.is_array()) {
+    YAML::Node node(YAML::NodeType::Sequence);
+    for (const auto& item : value) node.push_back(to_yaml(item));
+    return node;
+  }
+  if (value.is_null()) return YAML::Node(YAML::NodeType::Null);
+  if (value.is_string()) return YAML::Node(value.get<std::string>());
+  if (value.is_boolean()) return YAML::Node(value.get<bool>());
+  if (value.is_number_integer()) return YAML::Node(value.get<long long>());
+  return YAML::Node(value.get<double>());
+}
+
+[[noreturn]] void fail(const std::string& source, const std::string& key,
+                       const std::string& problem, const nlohmann::json& value) {
+  throw ConfigError(source + ": key '" + key + "' " + problem + " (value: " + value.dump() + ")");
+}
+
+Vector5 read_five(const nlohmann::json& value, const std::string& source, const std::string& key) {
+  if (!value.is_array() || value.size() != 5) fail(source, key, "must be a list of 5 numbers", value);
+  Vector5 result;
+  for (int k = 0; k < 5; ++k) {
+    if (!value[static_cast<std::size_t>(k)].is_number()) {
+      fail(source, key, "must be a list of 5 numbers", value);
+    }
+    result[k] = value[static_cast<std::size_t>(k)].get<double>();
+  }
+  return result;
+}
+
+core::ImportanceField read_phi(const nlohmann::json& value, std::int64_t num_cells,
+                               const std::string& source, const std::filesystem::path& base_dir) {
+  if (value.is_number()) {
+    const double phi = value.get<double>();
+    if (!(phi >= 0.0 && phi <= 1.0)) fail(source, "phi", "must lie in [0, 1]", value);
+    return core::ImportanceField(num_cells, phi);
+  }
+  if (!value.is_object() || !value.contains("file") || !value["file"].is_string() || value.size() != 1) {
+    fail(source, "phi", "must be a number in [0, 1] or {\"file\": path}", value);
+  }
+  std::filesystem::path path = value["file"].get<std::string>();
+  if (path.is_relative()) path = base_dir / path;
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) fail(source, "phi.file", "cannot be opened", value["file"]);
+  const auto bytes = static_cast<std::int64_t>(in.tellg());
+  if (bytes != num_cells * 8) {
+    fail(source, "phi.file",
+         "must hold m = " + std::to_string(num_cells) + " float64 values (" +
+             std::to_string(num_cells * 8) + " bytes), found " + std::to_string(bytes) + " bytes",
+         value["file"]);
+  }
+  in.seekg(0);
+  core::ImportanceField field;
+  field.values.resize(static_cast<std::size_t>(num_cells));
+  std::vector<unsigned char> buffer(static_cast<std::size_t>(bytes));
+  in.read(reinterpret_cast<char*>(buffer.data()), bytes);
+  for (std::int64_t j = 0; j < num_cells; ++j) {
+    std::uint64_t bits = 0;
+    for (int b = 7; b >= 0; --b) bits = (bits << 8) | buffer[static_cast<std::size_t>(8 * j + b)];
+    const double phi = std::bit_cast<double>(bits);
+    if (!(phi >= 0.0 && phi <= 1.0)) {
+      fail(source, "phi.file", "value " + std::to_string(j) + " is outside [0, 1]", value["file"]);
+    }
+    field.values[static_cast<std::size_t>(j)] = static_cast<float>(phi);
+  }
+  return field;
+}
+
+nlohmann::json vec_json(const Vector& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+}  // namespace
+
+nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& source,
+                             const std::filesystem::path& base_dir) {
+  if (!request.is_object()) fail(source, "(top level)", "must be an object", request);
+  for (const auto& [key, value] : request.items()) {
+    if (key != "drones" && key != "u_h" && key != "phi" && key != "config") {
+      fail(source, key, "is not a known key (known: drones, u_h, phi, config)", value);
+    }
+  }
+  if (!request.contains("drones") || !request["drones"].is_array() || request["drones"].empty()) {
+    fail(source, "drones", "must be a non-empty list of [x, y, z, yaw, pitch]",
+         request.value("drones", nlohmann::json()));
+  }
+  if (!request.contains("u_h")) fail(source, "u_h", "is required", nullptr);
+  const Vector5 human_input = read_five(request["u_h"], source, "u_h");
+
+  nlohmann::json config_json = request.value("config", nlohmann::json::object());
+  if (!config_json.is_object()) fail(source, "config", "must be an object", config_json);
+  if (config_json.contains("drones")) fail(source, "config.drones", "comes from the top-level 'drones'", config_json["drones"]);
+  nlohmann::json drones = nlohmann::json::array();
+  for (std::size_t i = 0; i < request["drones"].size(); ++i) {
+    drones.push_back(vec_json(read_five(request["drones"][i], source, "drones[" + std::to_string(i) + "]")));
+  }
+  config_json["drones"] = {{"initial", drones}};
+  const ScenarioConfig scenario = parse_scenario(to_yaml(config_json), source + " (config)", base_dir);
+  const sim::SimulationConfig& sim = scenario.simulation;
+
+  const core::CellGrid grid(sim.grid);
+  core::ImportanceField phi =
+      read_phi(request.value("phi", nlohmann::json(sim.coverage.importance.initial)),
+               grid.num_cells(), source, base_dir);
+  const core::Swarm swarm = core::Swarm::from_poses(sim.initial_poses);
+  const core::AveragePose average = core::average_pose(swarm);
+  const core::VirtualDrone virtual_drone = core::VirtualDrone::from_average(average);
+  const sim::GatedCommand gated = sim::gate_command(sim::HumanCommand{0.0, human_input}, 0.0, sim.command_limits);
+  const Vector5 command = core::safe_virtual_command(virtual_drone, gated.value, sim.controller.safety);
+
+  core::CoverageEvaluator evaluator(grid, sim.coverage);
+  core::CoverageEvaluation coverage;
+  evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+
+  nlohmann::json out;
+  out["m"] = grid.num_cells();
+  out["J"] = coverage.cost;
+  out["Jdot"] = coverage.cost_rate;
+  out["pbar"] = vec_json(average.position);
+  out["obar"] = vec_json(average.axis);
+  out["u_h_applied"] = vec_json(command);
+  out["drones"] = nlohmann::json::array();
+  for (const core::DroneCoverage& drone : coverage.drones) {
+    out["drones"].push_back({{"cells", drone.cells}, {"J", drone.cost}, {"b", drone.b},
+                             {"beta", vec_json(drone.beta)}, {"c", drone.c}});
+  }
+  for (core::StealthMode mode : {core::StealthMode::Off, core::StealthMode::Paper, core::StealthMode::Exact}) {
+    core::StealthController controller(sim.controller);
+    const core::ControlDecision decision =
+        controller.compute(swarm, average, virtual_drone, command, coverage, mode);
+    const Vector total = decision.total_input();
+    nlohmann::json per_drone = nlohmann::json::array();
+    for (Index i = 0; i < swarm.size(); ++i) per_drone.push_back(vec_json(total.segment<5>(5 * i)));
+    const std::string name = to_string(mode);
+    out["u"][name] = per_drone;
+    out["status"][name] = {{"outcome", core::to_string(decision.outcome)},
+                           {"qp_status", qp::to_string(decision.qp_status)},
+                           {"qp_iterations", decision.qp_iterations},
+                           {"kkt_residual", decision.kkt_residual},
+                           {"stealth_relaxed", decision.outcome == core::ControlOutcome::StealthRelaxed},
+                           {"fallback", decision.outcome == core::ControlOutcome::Fallback},
+                           {"slacks", vec_json(decision.slacks)},
+                           {"human_clipped", decision.human_clipped},
+                           {"degenerate_axis", decision.degenerate_axis},
+                           {"orientation_rank", decision.orientation_rank}};
+  }
+  return out;
+}
+
+}  // namespace stealthcov::io

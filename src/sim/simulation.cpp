@@ -1,0 +1,90 @@
+#include "stealthcov/sim/simulation.hpp"
+
+#include <stdexcept>
+
+#include "stealthcov/core/geometry.hpp"
+#include "stealthcov/core/safety.hpp"
+
+namespace stealthcov::sim {
+
+Deviations deviations(const core::AveragePose& average, const core::VirtualDrone& virtual_drone,
+                      const Vector3& initial_axis) {
+  return {(average.position - virtual_drone.position).norm(),
+          core::angle_between(average.axis, virtual_drone.axis()),
+          core::angle_between(average.axis, initial_axis)};
+}
+
+Simulation::Simulation(const SimulationConfig& config, std::unique_ptr<OperatorInput> input)
+    : config_(config),
+      input_(std::move(input)),
+      grid_(config.grid),
+      evaluator_(grid_, config.coverage),
+      controller_(config.controller),
+      swarm_(core::Swarm::from_poses(config.initial_poses)),
+      importance_(grid_.num_cells(), config.coverage.importance.initial) {
+  if (config.initial_poses.empty()) throw std::invalid_argument("the swarm needs at least one drone");
+  const core::AveragePose average = core::average_pose(swarm_);
+  if (average.degenerate) {
+    throw std::invalid_argument("the initial cameras cancel out: the average axis is undefined");
+  }
+  virtual_drone_ = core::VirtualDrone::from_average(average);
+  initial_axis_ = average.axis;
+}
+
+Deviations Simulation::current_deviations() const {
+  return deviations(core::average_pose(swarm_), virtual_drone_, initial_axis_);
+}
+
+const StepRecord& Simulation::step() {
+  const double t = time();
+  const double dt = config_.dt;
+  const core::SafetyParams& safety = config_.controller.safety;
+  StepRecord& record = record_;
+
+  const GatedCommand gated = gate_command(input_->latest(t), t, config_.command_limits);
+  record.time = t;
+  record.deadman = gated.deadman;
+  record.command_saturated = gated.saturated;
+  record.human_command = core::safe_virtual_command(virtual_drone_, gated.value, safety);
+  record.state = swarm_.state();
+  record.average = core::average_pose(swarm_);
+  record.virtual_drone = virtual_drone_;
+  const Deviations now = deviations(record.average, virtual_drone_, initial_axis_);
+  record.position_deviation = now.position;
+  record.axis_deviation = now.axis;
+  record.axis_drift = now.drift;
+
+  evaluator_.evaluate(swarm_, record.average, importance_, dt, coverage_);
+  record.cost = coverage_.cost;
+  record.cost_rate = coverage_.cost_rate;
+  record.decision = controller_.compute(swarm_, record.average, virtual_drone_,
+                                        record.human_command, coverage_, config_.mode);
+
+  Vector& g = swarm_.state();
+  g += dt * record.decision.total_input();
+  for (Index i = 0; i < swarm_.size(); ++i) {
+    g[core::kDroneDofs * i + 3] = core::wrap_angle(g[core::kDroneDofs * i + 3]);
+  }
+
+  const bool stealth_held = config_.mode == core::StealthMode::Off ||
+                            record.decision.outcome == core::ControlOutcome::Optimal;
+  const core::AveragePose achieved = core::average_pose(swarm_);
+  if (stealth_held || achieved.degenerate) {
+    virtual_drone_ = core::advance_virtual_drone(virtual_drone_, record.human_command, dt);
+  } else {
+    // Stealth was given up this step: show the operator where the drones really are.
+    virtual_drone_ = core::VirtualDrone::from_average(achieved);
+  }
+  record.restoration_residual = 0.0;
+  if (config_.mode == core::StealthMode::Exact && stealth_held) {
+    const core::StealthParams& stealth = config_.controller.stealth;
+    record.restoration_residual =
+        core::restore_average_axis(swarm_, virtual_drone_.axis(), safety.pitch_min,
+                                   safety.pitch_max, stealth.restoration_iterations,
+                                   stealth.rank_tolerance);
+  }
+  ++steps_;
+  return record;
+}
+
+}  // namespace stealthcov::sim

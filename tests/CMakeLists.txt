@@ -1,0 +1,14 @@
+include(GoogleTest)
+
+# stealthcov_add_test(NAME SOURCES... LIBS libs...): one GoogleTest executable registered with CTest.
+function(stealthcov_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(qp)
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(io)

@@ -1,0 +1,4 @@
+stealthcov_add_test(test_sensing SOURCES test_sensing.cpp LIBS stealthcov_core)
+stealthcov_add_test(test_coverage SOURCES test_coverage.cpp LIBS stealthcov_core)
+stealthcov_add_test(test_stealth SOURCES test_stealth.cpp LIBS stealthcov_core)
+stealthcov_add_test(test_controller SOURCES test_controller.cpp LIBS stealthcov_core)

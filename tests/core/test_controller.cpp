@@ -1,0 +1,179 @@
+#include <gtest/gtest.h>
+
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "stealthcov/core/controller.hpp"
+#include "stealthcov/core/geometry.hpp"
+
+namespace stealthcov::core {
+namespace {
+
+GridSpec small_grid() {
+  GridSpec spec;
+  spec.lo = Vector3(-2.0, -2.0, 0.4);
+  spec.hi = Vector3(2.0, 2.0, 1.2);
+  spec.cell_size = 0.4;
+  spec.num_yaw_bins = 7;
+  spec.num_pitch_bins = 3;
+  return spec;
+}
+
+struct Case {
+  Swarm swarm;
+  AveragePose average;
+  CoverageEvaluation coverage;
+};
+
+// A random state with a partly observed field, so that the performance rows are active.
+Case random_case(std::mt19937_64& rng, const CellGrid& grid, int n) {
+  std::uniform_real_distribution<double> xy(-1.5, 1.5), z(2.05, 2.35), yaw(-3.1, 3.1), pitch(0.7, 1.4);
+  std::vector<Vector5> poses;
+  for (int i = 0; i < n; ++i) poses.push_back((Vector5() << xy(rng), xy(rng), z(rng), yaw(rng), pitch(rng)).finished());
+  Case c{Swarm::from_poses(poses), {}, {}};
+  c.average = average_pose(c.swarm);
+  ImportanceField phi(grid.num_cells(), 0.0);
+  std::uniform_real_distribution<float> unit(0.0f, 0.3f);
+  for (float& value : phi.values) value = unit(rng);
+  CoverageParams params;
+  params.performance.gamma = 2e-3;  // demanding, so that rows bind
+  CoverageEvaluator evaluator(grid, params);
+  evaluator.evaluate(c.swarm, c.average, phi, 0.0, c.coverage);
+  return c;
+}
+
+TEST(Controller, PaperFormAndEqualityFormGiveTheSameInput) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(21);
+  int compared = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Case c = random_case(rng, grid, 2 + trial % 3);
+    const PerformanceOnlyInputs forms = solve_performance_only(c.swarm, c.average, c.coverage, 1e-9);
+    ASSERT_EQ(forms.paper_status, forms.equality_status) << "trial " << trial;
+    if (forms.paper_status != qp::QpStatus::Optimal) continue;
+    EXPECT_LT((forms.paper_form - forms.equality_form).norm(),
+              1e-9 * std::max(1.0, forms.equality_form.norm())) << "trial " << trial;
+    if (forms.equality_form.norm() > 0.0) ++compared;
+  }
+  EXPECT_GE(compared, 10) << "too few cases with an active performance row";
+}
+
+// Safety of the total input always; stealth when the step was not relaxed: the average moves
+// exactly as the virtual drone is commanded (position), and ō turns as the mode promises.
+void expect_decision_valid(const ControlDecision& d, const Swarm& swarm, const AveragePose& average,
+                           const Vector5& command, const ControllerParams& params, StealthMode mode) {
+  const Index n = swarm.size();
+  ASSERT_TRUE(d.autonomous_input.allFinite());
+  ASSERT_TRUE(d.human_input.allFinite());
+  ASSERT_TRUE(d.slacks.allFinite());
+  EXPECT_GE(d.slacks.minCoeff(), 0.0);
+  EXPECT_LE(d.autonomous_input.cwiseAbs().maxCoeff(), params.safety.input_limit + 1e-15);
+  const Vector total = d.total_input();
+  const SafetyParams& safety = params.safety;
+  for (Index i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const double p = swarm.position(i)[k];
+      EXPECT_GE(total[5 * i + k], -safety.barrier_gain * (p - safety.flight_lo[k]) - 1e-15);
+      EXPECT_LE(total[5 * i + k], safety.barrier_gain * (safety.flight_hi[k] - p) + 1e-15);
+    }
+    EXPECT_GE(total[5 * i + 4], -safety.barrier_gain * (swarm.pitch(i) - safety.pitch_min) - 1e-15);
+    EXPECT_LE(total[5 * i + 4], safety.barrier_gain * (safety.pitch_max - swarm.pitch(i)) + 1e-15);
+  }
+  if (mode == StealthMode::Off || d.outcome != ControlOutcome::Optimal) return;
+  Vector3 mean_velocity = Vector3::Zero();
+  for (Index i = 0; i < n; ++i) mean_velocity += total.segment<3>(5 * i) / static_cast<double>(n);
+  EXPECT_LT((mean_velocity - command.head<3>()).norm(), 1e-12) << "p̄ moves as p̄_v";
+  const Matrix jacobian = average_axis_jacobian(swarm, average);
+  Vector angular(2 * n);
+  for (Index i = 0; i < n; ++i) angular.segment<2>(2 * i) = total.segment<2>(5 * i + 3);
+  const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+  const Vector3 wanted = mode == StealthMode::Exact
+                             ? Vector3(optical_axis_jacobian(virtual_drone.yaw, virtual_drone.pitch) * command.tail<2>())
+                             : Vector3(jacobian * command.tail<2>().replicate(n, 1));
+  EXPECT_LT((jacobian * angular - wanted).norm(), 1e-12) << "ō turns as promised";
+  EXPECT_LT(d.kkt_residual, 1e-9);
+}
+
+TEST(Controller, DecisionsAreSafeStealthyAndOptimal) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> v(-0.5, 0.5), w(-0.15, 0.15);
+  ControllerParams params;
+  int active = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    const Case c = random_case(rng, grid, 3);
+    const VirtualDrone virtual_drone = VirtualDrone::from_average(c.average);
+    const Vector5 command = (Vector5() << 0.2 * v(rng), 0.2 * v(rng), 0.0, 0.1 * w(rng), 0.1 * w(rng)).finished();
+    for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
+      StealthController controller(params);
+      const ControlDecision d = controller.compute(c.swarm, c.average, virtual_drone, command, c.coverage, mode);
+      EXPECT_EQ(d.outcome, ControlOutcome::Optimal) << "trial " << trial;
+      expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+      if (d.autonomous_input.norm() > 1e-6) ++active;
+    }
+  }
+  EXPECT_GT(active, 30) << "the performance rows should move the drones in most cases";
+}
+
+TEST(Controller, WarmStartGivesTheSameDecision) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(12);
+  const Case c = random_case(rng, grid, 3);
+  const VirtualDrone virtual_drone = VirtualDrone::from_average(c.average);
+  StealthController controller{ControllerParams{}};
+  const ControlDecision cold = controller.compute(c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
+  const ControlDecision warm = controller.compute(c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
+  EXPECT_LT((cold.autonomous_input - warm.autonomous_input).norm(), 1e-12);
+  EXPECT_LE(warm.qp_iterations, cold.qp_iterations);
+}
+
+// The operator pitches toward the gimbal floor while drone 0 already sits on it and the others are
+// close to it: safety holds every camera back, no input can turn ō as commanded, so the stealth
+// equalities give way (flagged), safety does not.
+TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
+  const CellGrid grid(small_grid());
+  ControllerParams params;
+  std::vector<Vector5> poses = {(Vector5() << 0.0, 0.0, 2.2, 0.0, params.safety.pitch_min).finished(),
+                                (Vector5() << 1.0, 0.0, 2.2, 2.0, params.safety.pitch_min + 0.02).finished(),
+                                (Vector5() << 0.0, 1.0, 2.2, -2.0, params.safety.pitch_min + 0.03).finished()};
+  const Swarm swarm = Swarm::from_poses(poses);
+  const AveragePose average = average_pose(swarm);
+  CoverageEvaluator evaluator(grid, CoverageParams{});
+  ImportanceField phi(grid.num_cells(), 1.0);
+  CoverageEvaluation coverage;
+  evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+  const Vector5 command = (Vector5() << 0, 0, 0, 0, -0.15).finished();
+  for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
+    StealthController controller(params);
+    const ControlDecision d = controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, mode);
+    EXPECT_EQ(d.outcome, ControlOutcome::StealthRelaxed);
+    EXPECT_TRUE(d.human_clipped);
+    EXPECT_NE(d.qp_status, qp::QpStatus::Optimal);
+    expect_decision_valid(d, swarm, average, command, params, mode);
+    EXPECT_GE(d.total_input()[4], -1e-15) << "drone 0 must not pitch below its floor";
+  }
+}
+
+// A QP that cannot reach optimality (here: non-finite rows) is never applied: the controller
+// falls back to the least safe autonomous input and says so.
+TEST(Controller, UnsolvableProblemFallsBackSafely) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(30);
+  Case c = random_case(rng, grid, 3);
+  c.coverage.drones[1].beta[2] = std::numeric_limits<double>::quiet_NaN();
+  ControllerParams params;
+  const Vector5 command = (Vector5() << 0.1, 0, 0, 0, 0).finished();
+  for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
+    StealthController controller(params);
+    const ControlDecision d = controller.compute(c.swarm, c.average, VirtualDrone::from_average(c.average),
+                                                 command, c.coverage, mode);
+    EXPECT_EQ(d.outcome, ControlOutcome::Fallback);
+    EXPECT_EQ(d.qp_status, qp::QpStatus::InvalidInput);
+    expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+    EXPECT_EQ(d.autonomous_input.norm(), 0.0) << "zero is safe in the interior of P";
+  }
+}
+
+}  // namespace
+}  // namespace stealthcov::core

@@ -1,0 +1,208 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "stealthcov/core/coverage.hpp"
+#include "stealthcov/core/geometry.hpp"
+#include "stealthcov/core/reference_coverage.hpp"
+
+namespace stealthcov::core {
+namespace {
+
+GridSpec small_grid() {
+  GridSpec spec;
+  spec.lo = Vector3(-2.0, -2.0, 0.4);
+  spec.hi = Vector3(2.0, 2.0, 1.2);
+  spec.cell_size = 0.4;
+  spec.num_yaw_bins = 7;
+  spec.num_pitch_bins = 3;
+  return spec;
+}
+
+Swarm random_swarm(std::mt19937_64& rng, int n) {
+  std::uniform_real_distribution<double> xy(-2.0, 2.0), z(2.0, 2.4), yaw(-3.14, 3.14), pitch(0.6, 1.5);
+  std::vector<Vector5> poses;
+  for (int i = 0; i < n; ++i) {
+    Vector5 pose;
+    pose << xy(rng), xy(rng), z(rng), yaw(rng), pitch(rng);
+    poses.push_back(pose);
+  }
+  return Swarm::from_poses(poses);
+}
+
+ImportanceField random_field(std::mt19937_64& rng, std::int64_t m) {
+  ImportanceField field(m, 0.0);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  for (float& value : field.values) value = unit(rng);
+  return field;
+}
+
+std::vector<double> as_double(const ImportanceField& field) {
+  return {field.values.begin(), field.values.end()};
+}
+
+void expect_relative(double actual, double expected, double tolerance, const char* what) {
+  EXPECT_LE(std::abs(actual - expected), tolerance * std::max(std::abs(expected), 1e-300)) << what;
+}
+
+TEST(Coverage, FactoredEvaluationEqualsPerCellReference) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(3);
+  for (ObserverRule observer : {ObserverRule::Best, ObserverRule::PaperLiteral}) {
+    CoverageParams params;
+    params.importance.observer = observer;
+    CoverageEvaluator evaluator(grid, params);
+    for (int trial = 0; trial < 10; ++trial) {
+      const Swarm swarm = random_swarm(rng, 1 + trial % 4);
+      const AveragePose average = average_pose(swarm);
+      ImportanceField phi = random_field(rng, grid.num_cells());
+      std::vector<double> phi_reference = as_double(phi);
+      CoverageEvaluation fast, reference;
+      evaluator.evaluate(swarm, average, phi, 0.05, fast);
+      evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.05, reference);
+
+      expect_relative(fast.cost, reference.cost, 1e-12, "J");
+      expect_relative(fast.cost_rate, reference.cost_rate, 1e-10, "Jdot");
+      ASSERT_EQ(fast.drones.size(), reference.drones.size());
+      for (std::size_t i = 0; i < fast.drones.size(); ++i) {
+        EXPECT_EQ(fast.drones[i].cells, reference.drones[i].cells);
+        expect_relative(fast.drones[i].b, reference.drones[i].b, 1e-10, "b");
+        expect_relative(fast.drones[i].c, reference.drones[i].c, 1e-10, "c");
+        EXPECT_LE((fast.drones[i].beta - reference.drones[i].beta).norm(),
+                  1e-10 * reference.drones[i].beta.norm() + 1e-300)
+            << "beta of drone " << i;
+      }
+      for (std::size_t j = 0; j < phi.values.size(); ++j) {
+        ASSERT_NEAR(phi.values[j], phi_reference[j], 1e-6) << "phi after the update, cell " << j;
+      }
+    }
+  }
+}
+
+TEST(Coverage, PartitionCoversEveryCellOnceAndCostsAddUp) {
+  const CellGrid grid(small_grid());
+  std::mt19937_64 rng(5);
+  CoverageEvaluator evaluator(grid, CoverageParams{});
+  const Swarm swarm = random_swarm(rng, 3);
+  ImportanceField phi = random_field(rng, grid.num_cells());
+  CoverageEvaluation out;
+  evaluator.evaluate(swarm, average_pose(swarm), phi, 0.0, out);
+  std::int64_t cells = 0;
+  double cost = 0.0;
+  for (const DroneCoverage& drone : out.drones) {
+    cells += drone.cells;
+    cost += drone.cost;
+  }
+  EXPECT_EQ(cells, grid.num_cells());
+  EXPECT_NEAR(cost, phi.mean(), 1e-12);
+  EXPECT_NEAR(out.cost, phi.mean(), 1e-12);
+}
+
+// β_i is the derivative of b_i with the partition and ḡ held: b_i(g_i) = −(1/m) Σ_{j∈V_i} φ̇_j
+// with k_j = f2_j − f1(g_i, h_j). Differentiate that numerically, cell by cell.
+TEST(Coverage, BetaMatchesFiniteDifferencesOfB) {
+  const CellGrid grid(small_grid());
+  const CoverageParams params;
+  CoverageEvaluator evaluator(grid, params);
+  std::mt19937_64 rng(11);
+  int checked = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    const Swarm swarm = random_swarm(rng, 3);
+    const AveragePose average = average_pose(swarm);
+    ImportanceField phi = random_field(rng, grid.num_cells());
+    CoverageEvaluation out;
+    evaluator.evaluate(swarm, average, phi, 0.0, out);
+
+    // Owner and f2 of every cell at the evaluated state.
+    std::vector<Index> owner;
+    std::vector<double> f2;
+    for (std::int64_t position = 0; position < grid.num_positions(); ++position) {
+      const Vector3 q = grid.position_center(position);
+      for (int b = 0; b < grid.num_directions(); ++b) {
+        const Vector3& d = grid.direction(b);
+        Index best = 0;
+        double best_f1 = -1.0;
+        for (Index i = 0; i < swarm.size(); ++i) {
+          const double f1 = sensing_f1(params.sensing, swarm.position(i), swarm.axis(i), q, d);
+          if (f1 > best_f1) best_f1 = f1, best = i;
+        }
+        owner.push_back(best);
+        f2.push_back(sensing_f2(params.sensing, average.position, average.axis, q, d));
+      }
+    }
+    const double m = static_cast<double>(grid.num_cells());
+    const auto frozen_b = [&](Index i, const Vector5& pose) {
+      double sum = 0.0;
+      std::size_t j = 0;
+      for (std::int64_t position = 0; position < grid.num_positions(); ++position) {
+        const Vector3 q = grid.position_center(position);
+        for (int b = 0; b < grid.num_directions(); ++b, ++j) {
+          if (owner[j] != i) continue;
+          const double f1 = sensing_f1(params.sensing, pose.head<3>(), optical_axis(pose[3], pose[4]),
+                                       q, grid.direction(b));
+          sum += importance_rate(params.importance.delta, f2[j] - f1, phi.values[j]);
+        }
+      }
+      return -sum / m;
+    };
+    for (Index i = 0; i < swarm.size(); ++i) {
+      const Vector5& beta = out.drones[static_cast<std::size_t>(i)].beta;
+      if (beta.norm() == 0.0) continue;
+      Vector5 numeric;
+      for (int k = 0; k < 5; ++k) {
+        const double eps = 1e-6;
+        Vector5 plus = swarm.pose(i), minus = swarm.pose(i);
+        plus[k] += eps;
+        minus[k] -= eps;
+        numeric[k] = (frozen_b(i, plus) - frozen_b(i, minus)) / (2 * eps);
+      }
+      EXPECT_LT((beta - numeric).norm(), 1e-6 * beta.norm()) << "trial " << trial << " drone " << i;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 12);
+}
+
+TEST(Coverage, DegenerateAverageHasNoVirtualView) {
+  const CellGrid grid(small_grid());
+  const CoverageParams params;
+  CoverageEvaluator evaluator(grid, params);
+  std::mt19937_64 rng(2);
+  const Swarm swarm = random_swarm(rng, 2);
+  AveragePose average = average_pose(swarm);
+  average.degenerate = true;
+  ImportanceField phi(grid.num_cells(), 1.0);
+  std::vector<double> phi_reference = as_double(phi);
+  CoverageEvaluation fast, reference;
+  evaluator.evaluate(swarm, average, phi, 0.0, fast);
+  evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.0, reference);
+  expect_relative(fast.cost_rate, reference.cost_rate, 1e-10, "Jdot");
+  EXPECT_LT(fast.cost_rate, 0.0) << "with f2 = 0, k = −max f1 ≤ 0 and φ only falls";
+}
+
+TEST(Importance, ExactStepMatchesIntegratedOdeAndStaysInUnitInterval) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> k_dist(-1.0, 1.0), phi_dist(0.0, 1.0), dt_dist(0.0, 5.0);
+  for (int trial = 0; trial < 500; ++trial) {
+    const double delta = 0.5, k = k_dist(rng), phi = phi_dist(rng), dt = dt_dist(rng);
+    double y = phi;
+    const int substeps = 2000;
+    const double h = dt / substeps;
+    for (int s = 0; s < substeps; ++s) {
+      const double k1 = importance_rate(delta, k, y);
+      const double k2 = importance_rate(delta, k, y + 0.5 * h * k1);
+      const double k3 = importance_rate(delta, k, y + 0.5 * h * k2);
+      const double k4 = importance_rate(delta, k, y + h * k3);
+      y += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    const double exact = importance_step(delta, k, phi, dt);
+    EXPECT_NEAR(exact, y, 1e-12);
+    EXPECT_GE(exact, 0.0);
+    EXPECT_LE(exact, 1.0);
+  }
+  EXPECT_EQ(importance_step(0.5, -1.0, 0.0, 1e3), 0.0);
+  EXPECT_EQ(importance_step(0.5, 1.0, 1.0, 1e3), 1.0);
+}
+
+}  // namespace
+}  // namespace stealthcov::core

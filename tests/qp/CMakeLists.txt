@@ -1,0 +1,1 @@
+stealthcov_add_test(test_qp SOURCES test_qp.cpp LIBS stealthcov_qp)

@@ -1,0 +1,1 @@
+stealthcov_add_test(test_simulation SOURCES test_simulation.cpp LIBS stealthcov_sim)

@@ -1,0 +1,219 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numbers>
+
+#include "stealthcov/core/geometry.hpp"
+#include "stealthcov/sim/simulation.hpp"
+
+namespace stealthcov::sim {
+namespace {
+
+constexpr double kHalfPi = std::numbers::pi / 2.0;
+
+// The E-circle set-up of SPEC section 10 on a coarser grid (stealth does not depend on the
+// resolution, and this keeps the suite fast).
+SimulationConfig circle_config(core::StealthMode mode) {
+  SimulationConfig config;
+  config.grid.cell_size = 0.4;
+  config.grid.num_yaw_bins = 7;
+  config.grid.num_pitch_bins = 3;
+  config.mode = mode;
+  for (int i = 0; i < 3; ++i) {
+    const double angle = 2.0 * std::numbers::pi * i / 3.0;
+    config.initial_poses.push_back(
+        (Vector5() << std::cos(angle), std::sin(angle), 2.2, core::wrap_angle(angle), kHalfPi).finished());
+  }
+  return config;
+}
+
+struct RunStats {
+  long steps = 0;
+  double max_position_deviation = 0.0;
+  double max_axis_deviation = 0.0;
+  double max_axis_drift = 0.0;
+  double max_autonomous_input = 0.0;
+  long relaxed = 0, fallback = 0, clipped = 0;
+  double first_cost = 0.0, last_cost = 0.0;
+  double min_pitch = 10.0, max_pitch = -10.0;
+};
+
+// Runs the simulation, asserting the invariants of every run at every step: every drone inside P,
+// every pitch inside its limits, nothing non-finite, φ in [0, 1].
+RunStats run(Simulation& simulation, double duration) {
+  RunStats stats;
+  const core::SafetyParams& safety = simulation.config().controller.safety;
+  const long steps = std::lround(duration / simulation.config().dt);
+  for (long k = 0; k < steps; ++k) {
+    const StepRecord& r = simulation.step();
+    if (k == 0) stats.first_cost = r.cost;
+    stats.last_cost = r.cost;
+    stats.max_position_deviation = std::max(stats.max_position_deviation, r.position_deviation);
+    stats.max_axis_deviation = std::max(stats.max_axis_deviation, r.axis_deviation);
+    stats.max_axis_drift = std::max(stats.max_axis_drift, r.axis_drift);
+    stats.max_autonomous_input =
+        std::max(stats.max_autonomous_input, r.decision.autonomous_input.cwiseAbs().maxCoeff());
+    stats.relaxed += r.decision.outcome == core::ControlOutcome::StealthRelaxed;
+    stats.fallback += r.decision.outcome == core::ControlOutcome::Fallback;
+    stats.clipped += r.decision.human_clipped;
+    EXPECT_TRUE(std::isfinite(r.cost) && std::isfinite(r.cost_rate)) << "t = " << r.time;
+    EXPECT_TRUE(r.decision.total_input().allFinite()) << "t = " << r.time;
+    const core::Swarm& swarm = simulation.swarm();
+    EXPECT_TRUE(swarm.state().allFinite()) << "t = " << r.time;
+    for (Index i = 0; i < swarm.size(); ++i) {
+      const Vector3 p = swarm.position(i);
+      EXPECT_TRUE((p.array() >= safety.flight_lo.array() - 1e-12).all() &&
+                  (p.array() <= safety.flight_hi.array() + 1e-12).all())
+          << "drone " << i << " left P at t = " << r.time;
+      EXPECT_GE(swarm.pitch(i), safety.pitch_min - 1e-12) << "t = " << r.time;
+      EXPECT_LE(swarm.pitch(i), safety.pitch_max + 1e-12) << "t = " << r.time;
+      EXPECT_GT(swarm.yaw(i), -std::numbers::pi);
+      EXPECT_LE(swarm.yaw(i), std::numbers::pi);
+      stats.min_pitch = std::min(stats.min_pitch, swarm.pitch(i));
+      stats.max_pitch = std::max(stats.max_pitch, swarm.pitch(i));
+    }
+    if (::testing::Test::HasFailure()) return stats;  // one report, not thousands
+  }
+  const Deviations last = simulation.current_deviations();
+  stats.max_position_deviation = std::max(stats.max_position_deviation, last.position);
+  stats.max_axis_deviation = std::max(stats.max_axis_deviation, last.axis);
+  for (float phi : simulation.importance().values) {
+    EXPECT_GE(phi, 0.0f);
+    EXPECT_LE(phi, 1.0f);
+  }
+  stats.last_cost = simulation.importance().mean();
+  stats.steps = steps;
+  return stats;
+}
+
+class ECircle : public ::testing::TestWithParam<core::StealthMode> {};
+
+TEST_P(ECircle, StealthHoldsOverTheWholeRun) {
+  Simulation simulation(circle_config(GetParam()), std::make_unique<CircleInput>(0.05));
+  const RunStats stats = run(simulation, 300.0);
+  EXPECT_EQ(stats.steps, 6000);
+  EXPECT_LT(stats.last_cost, stats.first_cost) << "J falls";
+  EXPECT_NEAR(stats.max_autonomous_input, 0.05, 1e-9) << "coverage control saturates at times";
+  EXPECT_EQ(stats.fallback, 0);
+  switch (GetParam()) {
+    case core::StealthMode::Off:
+      EXPECT_GT(stats.max_position_deviation, 0.01) << "without stealth the average drifts";
+      break;
+    case core::StealthMode::Paper:
+      EXPECT_LT(stats.max_position_deviation, 1e-9);
+      EXPECT_EQ(stats.relaxed, 0);
+      break;
+    case core::StealthMode::Exact:
+      EXPECT_LT(stats.max_position_deviation, 1e-9);
+      EXPECT_LT(stats.max_axis_deviation, 1e-9);
+      EXPECT_EQ(stats.relaxed, 0);
+      break;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, ECircle,
+                         ::testing::Values(core::StealthMode::Off, core::StealthMode::Paper,
+                                           core::StealthMode::Exact),
+                         [](const auto& info) {
+                           switch (info.param) {
+                             case core::StealthMode::Off: return std::string("off");
+                             case core::StealthMode::Paper: return std::string("paper");
+                             case core::StealthMode::Exact: return std::string("exact");
+                           }
+                           return std::string("unknown");
+                         });
+
+// With yaw and pitch commands too, `exact` keeps ō on the virtual camera to rounding, while
+// `paper` lets it drift: its Euler steps are stealthy to first order only (errata E3).
+TEST(ECircleWithAngularCommand, ExactKeepsTheAxisOnTheVirtualCamera) {
+  const Vector2 angular_rate(0.01, -0.002);  // over 300 s: pitch from π/2 to about 0.97 rad
+  RunStats exact_stats, paper_stats;
+  for (core::StealthMode mode : {core::StealthMode::Exact, core::StealthMode::Paper}) {
+    Simulation simulation(circle_config(mode), std::make_unique<CircleInput>(0.05, angular_rate));
+    (mode == core::StealthMode::Exact ? exact_stats : paper_stats) = run(simulation, 300.0);
+  }
+  EXPECT_EQ(exact_stats.relaxed, 0);
+  EXPECT_EQ(exact_stats.clipped, 0);
+  EXPECT_GT(exact_stats.min_pitch, 0.1 + 0.05) << "cameras stayed away from the pitch floor";
+  EXPECT_LT(exact_stats.max_position_deviation, 1e-9);
+  EXPECT_LT(exact_stats.max_axis_deviation, 1e-9);
+  EXPECT_GT(exact_stats.max_axis_drift, 0.3) << "the command really turned the cameras";
+  EXPECT_GT(paper_stats.max_axis_deviation, 1e3 * exact_stats.max_axis_deviation + 1e-9);
+}
+
+// The operator pitches the average toward the gimbal floor and holds it there: the drones reach
+// the floor, stealth must give way, and every relaxed step is flagged while safety holds.
+TEST(RelaxedStealth, PitchingIntoTheFloorIsFlaggedAndSafe) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  config.initial_poses[0][4] = 0.3;
+  config.initial_poses[1][4] = 0.6;
+  config.initial_poses[2][4] = 0.9;
+  Simulation simulation(config, std::make_unique<ConstantInput>((Vector5() << 0, 0, 0, 0, -0.15).finished()));
+  const RunStats stats = run(simulation, 20.0);
+  EXPECT_GT(stats.relaxed, 0);
+  EXPECT_EQ(stats.fallback, 0);
+  EXPECT_NEAR(stats.min_pitch, config.controller.safety.pitch_min, 1e-6) << "the floor was reached, not crossed";
+}
+
+// Errata E1: with the paper's literal worst observer, the far drone decides k = f2 − min_i f1 ≥ 0
+// almost everywhere, so φ* = (k + 1)/2 ≥ 1/2: no observation ever lowers φ below one half,
+// while the best observer drives the observed cells toward 0.
+TEST(ObserverRule, PaperLiteralStallsCoverage) {
+  double final_cost[2], min_phi[2];
+  for (int literal = 0; literal < 2; ++literal) {
+    SimulationConfig config = circle_config(core::StealthMode::Exact);
+    config.coverage.importance.observer =
+        literal ? core::ObserverRule::PaperLiteral : core::ObserverRule::Best;
+    config.initial_poses[0].head<2>() = Vector2(-3.0, -3.0);
+    config.initial_poses[1].head<2>() = Vector2(3.0, -3.0);
+    config.initial_poses[2].head<2>() = Vector2(0.0, 3.0);
+    Simulation simulation(config, std::make_unique<ZeroInput>());
+    final_cost[literal] = run(simulation, 30.0).last_cost;
+    const std::vector<float>& phi = simulation.importance().values;
+    min_phi[literal] = *std::min_element(phi.begin(), phi.end());
+  }
+  EXPECT_LT(min_phi[0], 0.2) << "the best observer lowers φ where it looks";
+  EXPECT_GT(min_phi[1], 0.5 - 1e-3) << "the worst observer never lowers φ below one half";
+  EXPECT_LT(final_cost[0], final_cost[1] - 0.01);
+}
+
+TEST(Deadman, StaleReplayedCommandsAreZeroed) {
+  CommandLimits limits;
+  ReplayInput replay({{0.0, (Vector5() << 0.2, 0, 0, 0, 0).finished()},
+                      {1.0, (Vector5() << 0.9, 0, 0, 0, 0.5).finished()}});
+  EXPECT_TRUE(gate_command(replay.latest(-0.1), -0.1, limits).deadman) << "nothing sent yet";
+  EXPECT_DOUBLE_EQ(gate_command(replay.latest(0.2), 0.2, limits).value[0], 0.2);
+  EXPECT_TRUE(gate_command(replay.latest(0.5), 0.5, limits).deadman) << "older than 0.3 s";
+  const GatedCommand saturated = gate_command(replay.latest(1.1), 1.1, limits);
+  EXPECT_FALSE(saturated.deadman);
+  EXPECT_TRUE(saturated.saturated);
+  EXPECT_DOUBLE_EQ(saturated.value[0], 0.5);
+  EXPECT_DOUBLE_EQ(saturated.value[4], 0.15);
+  const GatedCommand nan = gate_command(HumanCommand{0.0, Vector5::Constant(std::nan(""))}, 0.0, limits);
+  EXPECT_TRUE(nan.deadman);
+  EXPECT_TRUE(nan.value.isZero());
+}
+
+TEST(Waypoints, CommandIsTheSlopeOfTheCurrentSegment) {
+  WaypointInput input({{0.0, (Vector5() << 0, 0, 2.2, 3.0, 1.0).finished()},
+                       {10.0, (Vector5() << 1, -2, 2.2, -3.0, 1.5).finished()}});
+  const Vector5 command = input.latest(5.0)->value;
+  EXPECT_NEAR(command[0], 0.1, 1e-15);
+  EXPECT_NEAR(command[1], -0.2, 1e-15);
+  EXPECT_NEAR(command[3], (2 * std::numbers::pi - 6.0) / 10.0, 1e-12) << "yaw takes the short way";
+  EXPECT_NEAR(command[4], 0.05, 1e-15);
+  EXPECT_TRUE(input.latest(10.5)->value.isZero());
+}
+
+TEST(VirtualDrone, StaysInsideTheFlightFieldUnderAnyCommand) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  Simulation simulation(config, std::make_unique<ConstantInput>((Vector5() << 0.5, 0.5, 0.5, 0.1, -0.15).finished()));
+  run(simulation, 40.0);
+  const core::VirtualDrone& v = simulation.virtual_drone();
+  const core::SafetyParams& safety = config.controller.safety;
+  EXPECT_TRUE((v.position.array() <= safety.flight_hi.array()).all());
+  EXPECT_GE(v.pitch, safety.pitch_min);
+}
+
+}  // namespace
+}  // namespace stealthcov::sim
