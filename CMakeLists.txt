@@ -16,6 +16,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
 
 # Designated initialisers that leave members at their defaults are intended.
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)

@@ -10,4 +10,9 @@ add_library(stealthcov_core STATIC
   swarm.cpp
 )
 target_include_directories(stealthcov_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(stealthcov_core PUBLIC stealthcov_qp Eigen3::Eigen)
+target_link_libraries(stealthcov_core PUBLIC stealthcov_qp Eigen3::Eigen PRIVATE TBB::tbb)
+# The coverage pass is vectorised by the compiler (one clone per x86-64 level, chosen at load
+# time) and may contract multiply-adds. No flag here reorders sums or assumes finite values
+# (fast_exp's rounding trick depends on that).
+set_source_files_properties(coverage.cpp PROPERTIES COMPILE_OPTIONS
+  "-O3;-fno-math-errno;-fno-trapping-math;-ffp-contract=fast")

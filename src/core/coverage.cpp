@@ -1,139 +1,562 @@
 #include "stealthcov/core/coverage.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "stealthcov/core/fast_exp.hpp"
 #include "stealthcov/core/geometry.hpp"
 
 namespace stealthcov::core {
-CoverageEvaluator::CoverageEvaluator(const CellGrid& grid, const CoverageParams& params)
-    : grid_(grid), params_(params) {}
+namespace {
 
-void CoverageEvaluator::view_position(const Vector3& cell_center, const Vector3& viewer,
-                                      const Vector3& axis, double inv_two_s1, double inv_two_s3,
-                                      ViewerAtPosition& out) const {
-  const Vector3 r = cell_center - viewer;
-  out.dist = r.norm();
-  if (out.dist < kMinViewDistance) {
-    out.r_hat.setZero();
-    out.c1 = out.rho = out.position_factor = 0.0;
-    return;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// exp(x) is 0 in double below this: where every drone's f1 is that small, they all tie at 0.
+constexpr double kExpUnderflow = -745.1332191019412;
+constexpr int kTileEdge = 4;  // positions per tile along x and y (all of z)
+constexpr int kLanes = 8;     // direction arrays are padded to a multiple of this
+
+int padded(int nd) { return (nd + kLanes - 1) / kLanes * kLanes; }
+
+// Per-drone sums over the cells a drone owns.
+struct DroneSums {
+  double cells = 0.0;
+  double phi = 0.0;
+  double phi_rate = 0.0;
+  double k2_phi_rate = 0.0;
+  Vector5 weighted_gradient = Vector5::Zero();  // Σ_{j∈V_i} w_j ∇f1(g_i, h_j)
+};
+
+// Everything one step shares between threads, read-only during the pass.
+struct StepInputs {
+  const CellGrid* grid;
+  Index num_drones;
+  std::vector<Vector3> positions, axes;
+  std::vector<Matrix32> axis_jacobians;
+  bool has_virtual;
+  Vector3 virtual_position, virtual_axis;
+  double inv_two_s1, inv_two_s2, inv_two_s3, inv_two_sb1, inv_two_sb2, inv_s2;
+  double direction_span;  // max of the direction part of f1's exponent: (1 − c2)² ≤ 4
+  double log_epsilon;     // −inf without culling
+  double distance, delta, advance_dt;
+  bool best_observer;
+  const double* dx;
+  const double* dy;
+  const double* dz;
+};
+
+// A drone seen from one position cell.
+struct ViewerAtPosition {
+  Index drone;
+  Vector3 r_hat;
+  double dist, c1, rho, exponent;  // position part P of −log f1
+  int owned = 0;                   // bins it owns at this position
+};
+
+// Per-thread buffers, allocated once.
+struct Scratch {
+  std::vector<Index> tile_candidates;
+  std::vector<ViewerAtPosition> viewers;
+  std::vector<double> drone_lower_bound;
+  std::vector<double> best_exponent, best_gap, worst_exponent, old_phi, rate, k2_rate, weighted_f1;
+  std::vector<int> owner;
+  int zero_owned = 0;  // bins drone 0 owns by underflow at the current position, if not a viewer
+  std::vector<double> direction_factor;
+  std::vector<Vector3> direction_moment;
+
+  void resize(Index n, int nd) {
+    const auto directions = static_cast<std::size_t>(padded(nd));
+    for (auto* buffer : {&best_exponent, &best_gap, &worst_exponent, &old_phi, &rate, &k2_rate, &weighted_f1}) {
+      buffer->resize(directions);
+    }
+    owner.resize(directions);
+    direction_factor.resize(static_cast<std::size_t>(n));
+    direction_moment.resize(static_cast<std::size_t>(n));
+    drone_lower_bound.resize(static_cast<std::size_t>(n));
+    tile_candidates.reserve(static_cast<std::size_t>(n));
+    viewers.reserve(static_cast<std::size_t>(n));
   }
-  out.r_hat = r / out.dist;
-  out.c1 = axis.dot(out.r_hat);
-  out.rho = out.dist - params_.sensing.distance;
-  const double gap = 1.0 - out.c1;
-  out.position_factor = std::exp(-gap * gap * inv_two_s1 - out.rho * out.rho * inv_two_s3);
+};
+
+struct TileCounts {
+  std::int64_t positions = 0, active = 0, partition_only = 0;
+};
+
+// Lower and upper bounds of the position part P of −log f1 for every position of a tile.
+void tile_exponent_bounds(const StepInputs& in, const Vector3& box_lo, const Vector3& box_hi,
+                          Index i, double& lower, double& upper) {
+  const Vector3& p = in.positions[static_cast<std::size_t>(i)];
+  const Vector3 nearest = p.cwiseMax(box_lo).cwiseMin(box_hi);
+  const Vector3 farthest((p.x() - box_lo.x() > box_hi.x() - p.x()) ? box_lo.x() : box_hi.x(),
+                         (p.y() - box_lo.y() > box_hi.y() - p.y()) ? box_lo.y() : box_hi.y(),
+                         (p.z() - box_lo.z() > box_hi.z() - p.z()) ? box_lo.z() : box_hi.z());
+  const double rho_lo = (nearest - p).norm() - in.distance;
+  const double rho_hi = (farthest - p).norm() - in.distance;
+  const double rho_min = (rho_lo <= 0.0 && rho_hi >= 0.0) ? 0.0 : std::min(std::abs(rho_lo), std::abs(rho_hi));
+  const double rho_max = std::max(std::abs(rho_lo), std::abs(rho_hi));
+  lower = rho_min * rho_min * in.inv_two_s3;
+  upper = rho_max * rho_max * in.inv_two_s3 + 4.0 * in.inv_two_s1;  // (1 − c1)² ≤ 4
 }
+
+#define STEALTHCOV_CLONES [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
+
+// One drone's exponents −P − Q(b) folded into the running argmax (ties to the lowest index, as
+// drones come in index order) and, for the paper's literal rule, the running minimum.
+STEALTHCOV_CLONES
+void fold_drone(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
+                int nd, double rx, double ry, double rz, double position_exponent, double inv_two_s2,
+                int drone, double* __restrict best, int* __restrict owner,
+                double* __restrict gap_of_best, double* __restrict worst) {
+  for (int b = 0; b < nd; ++b) {
+    const double gap = 1.0 + dx[b] * rx + dy[b] * ry + dz[b] * rz;  // 1 − c2
+    const double e = -position_exponent - gap * gap * inv_two_s2;
+    const bool better = e > best[b];
+    best[b] = better ? e : best[b];
+    owner[b] = better ? drone : owner[b];
+    gap_of_best[b] = better ? gap : gap_of_best[b];
+    worst[b] = e < worst[b] ? e : worst[b];
+  }
+}
+
+// How many bins one drone owns.
+STEALTHCOV_CLONES
+int owned_bins(const int* __restrict owner, int padded_nd, int drone) {
+  int count = 0;
+  for (int b = 0; b < padded_nd; ++b) count += owner[b] == drone ? 1 : 0;
+  return count;
+}
+
+// The owner of every direction bin of a position: the argmax over the competing drones, and
+// drone 0 where every f1 underflows; padding owns nothing. Marks the drones that may own a bin.
+void find_owners(const StepInputs& in, Scratch& s, int nd) {
+  double* best = s.best_exponent.data();
+  double* gap_of_best = s.best_gap.data();
+  double* worst = s.worst_exponent.data();
+  int* owner = s.owner.data();
+  for (int b = 0; b < padded(nd); ++b) {
+    best[b] = -kInf;
+    worst[b] = kInf;
+    owner[b] = 0;
+    gap_of_best[b] = 0.0;
+  }
+  for (const ViewerAtPosition& v : s.viewers) {
+    fold_drone(in.dx, in.dy, in.dz, nd, v.r_hat.x(), v.r_hat.y(), v.r_hat.z(), v.exponent,
+               in.inv_two_s2, static_cast<int>(v.drone), best, owner, gap_of_best, worst);
+  }
+  for (int b = 0; b < nd; ++b) owner[b] = best[b] < kExpUnderflow ? 0 : owner[b];
+  for (int b = nd; b < padded(nd); ++b) owner[b] = -1;
+  s.zero_owned = padded(nd);  // drone 0 by underflow, unless it is a viewer (counted there)
+  for (ViewerAtPosition& v : s.viewers) {
+    v.owned = owned_bins(owner, padded(nd), static_cast<int>(v.drone));
+    if (v.drone == 0) s.zero_owned = 0;
+  }
+  if (s.zero_owned != 0) s.zero_owned = owned_bins(owner, padded(nd), 0);
+}
+
+// Bins and Σφ of the bins one drone owns (positions where only the partition matters).
+STEALTHCOV_CLONES
+void owner_cells(const int* __restrict owner, const float* __restrict phi, int nd, int drone,
+                 double& cells, double& phi_sum) {
+  double lanes_cells[kLanes] = {}, lanes_phi[kLanes] = {};
+  const int full = nd / kLanes * kLanes;
+  for (int b0 = 0; b0 < full; b0 += kLanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      const bool mine = owner[b0 + l] == drone;
+      lanes_cells[l] += mine ? 1.0 : 0.0;
+      lanes_phi[l] += mine ? static_cast<double>(phi[b0 + l]) : 0.0;
+    }
+  }
+  cells = phi_sum = 0.0;
+  for (int l = 0; l < kLanes; ++l) {
+    cells += lanes_cells[l];
+    phi_sum += lanes_phi[l];
+  }
+  for (int b = full; b < nd; ++b) {
+    if (owner[b] == drone) {
+      cells += 1.0;
+      phi_sum += phi[b];
+    }
+  }
+}
+
+// The per-direction work of an active position: f2, f1 of the owner, k, φ̇, the weights of β,
+// and the φ update. Branch-free so that it vectorises: every exp is evaluated, then selected.
+struct CellTerms {
+  double* old_phi;
+  double* rate;
+  double* k2_rate;
+  double* weighted_f1;
+};
+
+template <bool kBestObserver, bool kSmallDecay>
+STEALTHCOV_CLONES
+void cell_pass(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
+               int nd, double vx, double vy, double vz, double virtual_exponent, double inv_two_sb2,
+               const double* __restrict best, const double* __restrict worst, double log_epsilon, double delta, double dt, float* __restrict phi,
+               double* __restrict old_phi, double* __restrict rate, double* __restrict k2_rate,
+               double* __restrict weighted_f1) {
+  const bool advance = dt > 0.0;
+  for (int b = 0; b < nd; ++b) {
+    const double virtual_gap = 1.0 + dx[b] * vx + dy[b] * vy + dz[b] * vz;
+    const double e2 = -virtual_exponent - virtual_gap * virtual_gap * inv_two_sb2;
+    const double f2 = fast_exp(e2);
+    const double exp_best = fast_exp(best[b]);
+    const double f1_best = best[b] < kExpUnderflow ? 0.0 : exp_best;
+    double e_observer = best[b], f1_observer = f1_best;
+    if constexpr (!kBestObserver) {
+      const double exp_worst = fast_exp(worst[b]);
+      e_observer = worst[b];
+      f1_observer = worst[b] < kExpUnderflow ? 0.0 : exp_worst;
+    }
+    const bool culled = std::max(e_observer, e2) < log_epsilon;
+    const double k = culled ? 0.0 : f2 - f1_observer;
+    const double phi_value = phi[b];
+    old_phi[b] = phi_value;
+    const double r = importance_rate(delta, k, phi_value);
+    rate[b] = r;
+    k2_rate[b] = k * k * r;
+    weighted_f1[b] = (1.5 * k * k + k - 2.0 * k * phi_value) * f1_best;
+    const double target = 0.5 * (k + 1.0);
+    const double x = -delta * k * k * dt;
+    // exp(x) for x ∈ [−δ dt, 0]: a degree-6 Taylor polynomial where δ dt ≤ 0.05 (error below
+    // 0.05⁷/5040 ≈ 2e−13, far under float32's 6e−8), the general exp otherwise.
+    const double decay = kSmallDecay
+        ? 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x / 720.0)))))
+        : fast_exp(x);
+    const double next = target + (phi_value - target) * decay;
+    phi[b] = advance ? static_cast<float>(next) : phi[b];
+  }
+}
+
+// Sums over the direction bins one drone owns, one accumulator per lane so that they vectorise
+// without reassociation. terms: cells, φ, φ̇, k²φ̇, S0 = Σ w f1, S1 = Σ w f1 (1−c2)/σ2² d.
+enum { kCells, kPhi, kRate, kK2Rate, kS0, kS1x, kS1y, kS1z, kTerms };
+
+STEALTHCOV_CLONES
+void owner_sums(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
+                int padded_nd, int drone, const int* __restrict owner,
+                const double* __restrict gap, const double* __restrict old_phi,
+                const double* __restrict rate, const double* __restrict k2_rate,
+                const double* __restrict weighted_f1, double inv_s2, double* __restrict total) {
+  double lanes[kTerms][kLanes] = {};
+  for (int b0 = 0; b0 < padded_nd; b0 += kLanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      const int b = b0 + l;
+      const bool mine = owner[b] == drone;
+      lanes[kCells][l] += mine ? 1.0 : 0.0;
+      lanes[kPhi][l] += mine ? old_phi[b] : 0.0;
+      lanes[kRate][l] += mine ? rate[b] : 0.0;
+      lanes[kK2Rate][l] += mine ? k2_rate[b] : 0.0;
+      const double w = mine ? weighted_f1[b] : 0.0;
+      lanes[kS0][l] += w;
+      const double moment = w * gap[b] * inv_s2;
+      lanes[kS1x][l] += moment * dx[b];
+      lanes[kS1y][l] += moment * dy[b];
+      lanes[kS1z][l] += moment * dz[b];
+    }
+  }
+  for (int t = 0; t < kTerms; ++t) {
+    total[t] = 0.0;
+    for (int l = 0; l < kLanes; ++l) total[t] += lanes[t][l];
+  }
+}
+
+// One tile of positions: all of its per-direction work and its per-drone sums.
+void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_values, Scratch& s,
+                  DroneSums* tile_sums, TileCounts& counts) {
+  const CellGrid& grid = *in.grid;
+  const int nd = grid.num_directions();
+  const int padded_nd = padded(nd);
+  const int x_begin = tile_x * kTileEdge, x_end = std::min(grid.nx(), x_begin + kTileEdge);
+  const int y_begin = tile_y * kTileEdge, y_end = std::min(grid.ny(), y_begin + kTileEdge);
+  const Vector3 box_lo = grid.position_center(x_begin, y_begin, 0);
+  const Vector3 box_hi = grid.position_center(x_end - 1, y_end - 1, grid.nz() - 1);
+  const Index n = in.num_drones;
+  const bool culling = in.log_epsilon > -kInf;
+
+  // Drones that can own a cell of this tile, and whether any can see one above ε.
+  s.tile_candidates.clear();
+  bool tile_drone_active = false;
+  if (in.best_observer) {
+    double best_upper = kInf;
+    std::vector<double>& lower = s.drone_lower_bound;
+    for (Index i = 0; i < n; ++i) {
+      double lo = 0.0, hi = 0.0;
+      tile_exponent_bounds(in, box_lo, box_hi, i, lo, hi);
+      lower[static_cast<std::size_t>(i)] = lo;
+      best_upper = std::min(best_upper, hi);
+    }
+    for (Index i = 0; i < n; ++i) {
+      const double lo = lower[static_cast<std::size_t>(i)];
+      if (lo <= best_upper + in.direction_span && -lo >= kExpUnderflow) {
+        s.tile_candidates.push_back(i);
+        tile_drone_active = tile_drone_active || -lo >= in.log_epsilon;
+      }
+    }
+  } else {
+    for (Index i = 0; i < n; ++i) s.tile_candidates.push_back(i);
+    tile_drone_active = true;
+  }
+
+  for (Index i = 0; i < n; ++i) tile_sums[i] = DroneSums{};
+  for (int ix = x_begin; ix < x_end; ++ix) {
+    for (int iy = y_begin; iy < y_end; ++iy) {
+      for (int iz = 0; iz < grid.nz(); ++iz) {
+        const std::int64_t position = grid.position_index(ix, iy, iz);
+        const Vector3 q = grid.position_center(ix, iy, iz);
+        float* phi = phi_values + position * nd;
+        ++counts.positions;
+
+        // Position terms of every candidate drone; keep those that can own a cell here.
+        s.viewers.clear();
+        double best_position_exponent = kInf;
+        for (Index i : s.tile_candidates) {
+          const Vector3 r = q - in.positions[static_cast<std::size_t>(i)];
+          const double dist = r.norm();
+          if (dist < kMinViewDistance) continue;  // f1 = 0 in every direction
+          ViewerAtPosition v{i, r / dist, dist, 0.0, dist - in.distance, 0.0};
+          v.c1 = in.axes[static_cast<std::size_t>(i)].dot(v.r_hat);
+          const double axis_gap = 1.0 - v.c1;
+          v.exponent = axis_gap * axis_gap * in.inv_two_s1 + v.rho * v.rho * in.inv_two_s3;
+          if (-v.exponent < kExpUnderflow && in.best_observer) continue;
+          best_position_exponent = std::min(best_position_exponent, v.exponent);
+          s.viewers.push_back(v);
+        }
+        if (in.best_observer) {
+          std::erase_if(s.viewers, [&](const ViewerAtPosition& v) {
+            return v.exponent > best_position_exponent + in.direction_span;
+          });
+        }
+
+        bool virtual_active = false;
+        Vector3 virtual_r_hat = Vector3::Zero();
+        double virtual_exponent = kInf;
+        if (in.has_virtual) {
+          const Vector3 r = q - in.virtual_position;
+          const double dist = r.norm();
+          if (dist >= kMinViewDistance) {
+            virtual_r_hat = r / dist;
+            const double axis_gap = 1.0 - in.virtual_axis.dot(virtual_r_hat);
+            virtual_exponent = axis_gap * axis_gap * in.inv_two_sb1;
+            virtual_active = -virtual_exponent >= in.log_epsilon;
+          }
+        }
+        bool drone_active = !culling;
+        if (culling && tile_drone_active) {
+          for (const ViewerAtPosition& v : s.viewers) drone_active = drone_active || -v.exponent >= in.log_epsilon;
+        }
+        const bool active = !in.best_observer || virtual_active || drone_active;
+
+        if (!active) {
+          // |k| < ε in every direction: only |V_i| and J_i need the owners.
+          double phi_sum = 0.0;
+          const bool single_owner =
+              s.viewers.size() == 1 && -s.viewers[0].exponent - in.direction_span >= kExpUnderflow;
+          if (s.viewers.empty() || single_owner) {
+            for (int b = 0; b < nd; ++b) phi_sum += phi[b];
+            DroneSums& owner_sums = tile_sums[s.viewers.empty() ? 0 : s.viewers[0].drone];
+            owner_sums.cells += nd;
+            owner_sums.phi += phi_sum;
+            continue;
+          }
+          ++counts.partition_only;
+          find_owners(in, s, nd);
+          const auto add_owner = [&](Index drone) {
+            double cells = 0.0, phi_sum = 0.0;
+            owner_cells(s.owner.data(), phi, nd, static_cast<int>(drone), cells, phi_sum);
+            tile_sums[drone].cells += cells;
+            tile_sums[drone].phi += phi_sum;
+          };
+          for (const ViewerAtPosition& v : s.viewers) {
+            if (v.owned > 0) add_owner(v.drone);
+          }
+          if (s.zero_owned > 0) add_owner(0);
+          continue;
+        }
+
+        ++counts.active;
+        find_owners(in, s, nd);
+        double* old_phi = s.old_phi.data();
+        double* rate = s.rate.data();
+        double* k2_rate = s.k2_rate.data();
+        double* weighted_f1 = s.weighted_f1.data();
+        const bool small_decay = in.delta * in.advance_dt <= 0.05;
+        const auto pass = in.best_observer ? (small_decay ? cell_pass<true, true> : cell_pass<true, false>)
+                                           : (small_decay ? cell_pass<false, true> : cell_pass<false, false>);
+        pass(
+            in.dx, in.dy, in.dz, nd, virtual_r_hat.x(), virtual_r_hat.y(), virtual_r_hat.z(),
+            virtual_exponent, in.inv_two_sb2, s.best_exponent.data(), s.worst_exponent.data(),
+            in.log_epsilon, in.delta, in.advance_dt, phi, old_phi, rate, k2_rate, weighted_f1);
+        for (int b = nd; b < padded_nd; ++b) old_phi[b] = rate[b] = k2_rate[b] = weighted_f1[b] = 0.0;
+        // Sums per owner: the drones competing here, and drone 0 for the all-underflow cells.
+        const auto accumulate_owner = [&](Index drone, const ViewerAtPosition* view) {
+          double total[kTerms];
+          owner_sums(in.dx, in.dy, in.dz, padded_nd, static_cast<int>(drone), s.owner.data(),
+                     s.best_gap.data(), old_phi, rate, k2_rate, weighted_f1, in.inv_s2, total);
+          const double cells = total[kCells], phi_sum = total[kPhi], rate_sum = total[kRate];
+          const double k2_rate_sum = total[kK2Rate], s0 = total[kS0];
+          const double s1x = total[kS1x], s1y = total[kS1y], s1z = total[kS1z];
+          DroneSums& sums = tile_sums[drone];
+          sums.cells += cells;
+          sums.phi += phi_sum;
+          sums.phi_rate += rate_sum;
+          sums.k2_phi_rate += k2_rate_sum;
+          if (view == nullptr || (s0 == 0.0 && s1x == 0.0 && s1y == 0.0 && s1z == 0.0)) return;
+          // Σ_b w f1 ∇f1 = S0·[(1−c1)/σ1² ∂c1/∂p − ρ/σ3² ∂ρ/∂p] + Π S1/‖r‖, and S0 (1−c1)/σ1² ∂c1/∂θ.
+          const Vector3& r_hat = view->r_hat;
+          const Vector3& axis = in.axes[static_cast<std::size_t>(drone)];
+          const Vector3 moment(s1x, s1y, s1z);
+          const Vector3 projected_axis = axis - r_hat * r_hat.dot(axis);
+          const Vector3 projected_moment = moment - r_hat * r_hat.dot(moment);
+          const double axis_weight = (1.0 - view->c1) * 2.0 * in.inv_two_s1;
+          const double distance_weight = view->rho * 2.0 * in.inv_two_s3;
+          sums.weighted_gradient.head<3>() +=
+              s0 * (-axis_weight / view->dist * projected_axis + distance_weight * r_hat) +
+              projected_moment / view->dist;
+          const Eigen::RowVector2d dc1_dtheta =
+              r_hat.transpose() * in.axis_jacobians[static_cast<std::size_t>(drone)];
+          sums.weighted_gradient.tail<2>() += s0 * axis_weight * dc1_dtheta.transpose();
+        };
+        for (const ViewerAtPosition& v : s.viewers) {
+          if (v.owned > 0) accumulate_owner(v.drone, &v);
+        }
+        if (s.zero_owned > 0) accumulate_owner(0, nullptr);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+struct CoverageEvaluator::Impl {
+  const CellGrid& grid;
+  CoverageParams params;
+  std::vector<double> dx, dy, dz;
+  std::unique_ptr<tbb::task_arena> arena;
+  tbb::enumerable_thread_specific<Scratch> scratch;
+  std::vector<DroneSums> tile_sums;  // tiles × drones
+  std::vector<DroneSums> sums;       // per drone
+  std::vector<TileCounts> tile_counts;
+  StepInputs inputs{};
+  EvaluationStatistics statistics;
+  int tiles_x, tiles_y;
+
+  Impl(const CellGrid& g, const CoverageParams& p) : grid(g), params(p) {
+    const int nd = grid.num_directions();
+    for (int b = 0; b < nd; ++b) {
+      dx.push_back(grid.direction(b).x());
+      dy.push_back(grid.direction(b).y());
+      dz.push_back(grid.direction(b).z());
+    }
+    for (auto* d : {&dx, &dy, &dz}) d->resize(static_cast<std::size_t>(padded(nd)), 0.0);
+    const int threads = params.evaluation.threads > 0 ? params.evaluation.threads
+                                                       : tbb::this_task_arena::max_concurrency();
+    arena = std::make_unique<tbb::task_arena>(threads);
+    tiles_x = (grid.nx() + kTileEdge - 1) / kTileEdge;
+    tiles_y = (grid.ny() + kTileEdge - 1) / kTileEdge;
+    tile_counts.resize(static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y));
+  }
+};
+
+CoverageEvaluator::CoverageEvaluator(const CellGrid& grid, const CoverageParams& params)
+    : impl_(std::make_unique<Impl>(grid, params)) {}
+
+CoverageEvaluator::~CoverageEvaluator() = default;
+
+const CellGrid& CoverageEvaluator::grid() const { return impl_->grid; }
+const CoverageParams& CoverageEvaluator::params() const { return impl_->params; }
+const EvaluationStatistics& CoverageEvaluator::statistics() const { return impl_->statistics; }
 
 void CoverageEvaluator::evaluate(const Swarm& swarm, const AveragePose& average,
                                  ImportanceField& phi, double advance_dt, CoverageEvaluation& out) {
-  const SensingParams& sensing = params_.sensing;
-  const double delta = params_.importance.delta;
-  const bool best_observer = params_.importance.observer == ObserverRule::Best;
-  const auto n = static_cast<std::size_t>(swarm.size());
-  const int num_directions = grid_.num_directions();
-  const double m = static_cast<double>(grid_.num_cells());
+  Impl& impl = *impl_;
+  const CoverageParams& params = impl.params;
+  const SensingParams& sensing = params.sensing;
+  const Index n = swarm.size();
+  const int nd = impl.grid.num_directions();
 
-  const double inv_two_s1 = 1.0 / (2.0 * sensing.sigma_axis * sensing.sigma_axis);
-  const double inv_two_s2 = 1.0 / (2.0 * sensing.sigma_direction * sensing.sigma_direction);
-  const double inv_two_s3 = 1.0 / (2.0 * sensing.sigma_distance * sensing.sigma_distance);
-  const double inv_two_sb1 = 1.0 / (2.0 * sensing.sigma_bar_axis * sensing.sigma_bar_axis);
-  const double inv_two_sb2 =
-      1.0 / (2.0 * sensing.sigma_bar_direction * sensing.sigma_bar_direction);
-  const double inv_s2 = 2.0 * inv_two_s2;
-  const bool advance = advance_dt > 0.0;
-
-  drone_views_.resize(n);
-  f1_.resize(n);
-  direction_factor_.resize(n);
-  direction_moment_.resize(n);
-  sums_.assign(n, DroneSums{});
-  axes_.resize(n);
-  positions_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    axes_[i] = swarm.axis(static_cast<Index>(i));
-    positions_[i] = swarm.position(static_cast<Index>(i));
+  StepInputs& in = impl.inputs;
+  in.grid = &impl.grid;
+  in.num_drones = n;
+  in.positions.resize(static_cast<std::size_t>(n));
+  in.axes.resize(static_cast<std::size_t>(n));
+  in.axis_jacobians.resize(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) {
+    in.positions[static_cast<std::size_t>(i)] = swarm.position(i);
+    in.axes[static_cast<std::size_t>(i)] = swarm.axis(i);
+    in.axis_jacobians[static_cast<std::size_t>(i)] = optical_axis_jacobian(swarm.yaw(i), swarm.pitch(i));
   }
-  std::vector<DroneSums>& sums = sums_;
-  const std::vector<Vector3>& axes = axes_;
-  const std::vector<Vector3>& positions = positions_;
+  in.has_virtual = !average.degenerate;
+  in.virtual_position = average.position;
+  in.virtual_axis = average.axis;
+  in.inv_two_s1 = 1.0 / (2.0 * sensing.sigma_axis * sensing.sigma_axis);
+  in.inv_two_s2 = 1.0 / (2.0 * sensing.sigma_direction * sensing.sigma_direction);
+  in.inv_two_s3 = 1.0 / (2.0 * sensing.sigma_distance * sensing.sigma_distance);
+  in.inv_two_sb1 = 1.0 / (2.0 * sensing.sigma_bar_axis * sensing.sigma_bar_axis);
+  in.inv_two_sb2 = 1.0 / (2.0 * sensing.sigma_bar_direction * sensing.sigma_bar_direction);
+  in.inv_s2 = 2.0 * in.inv_two_s2;
+  in.direction_span = 4.0 * in.inv_two_s2;
+  in.log_epsilon = params.evaluation.culling ? std::log(params.evaluation.cull_epsilon) : -kInf;
+  in.distance = sensing.distance;
+  in.delta = params.importance.delta;
+  in.advance_dt = advance_dt;
+  in.best_observer = params.importance.observer == ObserverRule::Best;
+  in.dx = impl.dx.data();
+  in.dy = impl.dy.data();
+  in.dz = impl.dz.data();
 
-  float* phi_cell = phi.values.data();
-  for (std::int64_t position = 0; position < grid_.num_positions(); ++position) {
-    const Vector3 center = grid_.position_center(position);
-    for (std::size_t i = 0; i < n; ++i) {
-      view_position(center, positions[i], axes[i], inv_two_s1, inv_two_s3, drone_views_[i]);
-      direction_factor_[i] = 0.0;
-      direction_moment_[i].setZero();
-    }
-    ViewerAtPosition virtual_view{};
-    if (!average.degenerate) {
-      // f2 has no distance term: a zero distance weight leaves only the axis factor.
-      view_position(center, average.position, average.axis, inv_two_sb1, 0.0, virtual_view);
-    }
-
-    for (int b = 0; b < num_directions; ++b, ++phi_cell) {
-      const Vector3& d = grid_.direction(b);
-      std::size_t best = 0, worst = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const ViewerAtPosition& view = drone_views_[i];
-        const double gap = 1.0 + d.dot(view.r_hat);  // 1 − c2
-        f1_[i] = view.position_factor * std::exp(-gap * gap * inv_two_s2);
-        if (f1_[i] > f1_[best]) best = i;
-        if (f1_[i] < f1_[worst]) worst = i;
+  const std::size_t num_tiles = impl.tile_counts.size();
+  impl.tile_sums.resize(num_tiles * static_cast<std::size_t>(n));
+  float* phi_values = phi.values.data();
+  impl.arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const tbb::blocked_range<std::size_t>& range) {
+      Scratch& scratch = impl.scratch.local();
+      scratch.resize(n, nd);
+      for (std::size_t tile = range.begin(); tile != range.end(); ++tile) {
+        TileCounts& counts = impl.tile_counts[tile];
+        counts = TileCounts{};
+        process_tile(in, static_cast<int>(tile) / impl.tiles_y, static_cast<int>(tile) % impl.tiles_y,
+                     phi_values, scratch, impl.tile_sums.data() + tile * static_cast<std::size_t>(n), counts);
       }
-      double f2 = 0.0;
-      if (virtual_view.position_factor > 0.0) {
-        const double gap = 1.0 + d.dot(virtual_view.r_hat);
-        f2 = virtual_view.position_factor * std::exp(-gap * gap * inv_two_sb2);
-      }
-      const double k = f2 - f1_[best_observer ? best : worst];
-      const double phi_value = *phi_cell;
-      const double phi_rate = importance_rate(delta, k, phi_value);
+    });
+  });
 
-      DroneSums& owner = sums[best];
-      ++owner.cells;
-      owner.phi += phi_value;
-      owner.phi_rate += phi_rate;
-      owner.k2_phi_rate += k * k * phi_rate;
-      const double weighted_f1 = (1.5 * k * k + k - 2.0 * k * phi_value) * f1_[best];
-      direction_factor_[best] += weighted_f1;
-      direction_moment_[best] += (weighted_f1 * (1.0 + d.dot(drone_views_[best].r_hat)) * inv_s2) * d;
-
-      if (advance) *phi_cell = static_cast<float>(importance_step(delta, k, phi_value, advance_dt));
+  // Tiles are added in index order, so the sums do not depend on the thread count.
+  std::vector<DroneSums>& sums = impl.sums;
+  sums.assign(static_cast<std::size_t>(n), DroneSums{});
+  impl.statistics = EvaluationStatistics{};
+  for (std::size_t tile = 0; tile < num_tiles; ++tile) {
+    for (Index i = 0; i < n; ++i) {
+      const DroneSums& t = impl.tile_sums[tile * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)];
+      DroneSums& total = sums[static_cast<std::size_t>(i)];
+      total.cells += t.cells;
+      total.phi += t.phi;
+      total.phi_rate += t.phi_rate;
+      total.k2_phi_rate += t.k2_phi_rate;
+      total.weighted_gradient += t.weighted_gradient;
     }
-
-    for (std::size_t i = 0; i < n; ++i) {
-      const ViewerAtPosition& view = drone_views_[i];
-      if (direction_factor_[i] == 0.0 && direction_moment_[i].isZero()) continue;
-      // Σ_b w f1 ∇f1 = S0·[(1−c1)/σ1² ∂c1/∂p − ρ/σ3² ∂ρ/∂p] + Π S1/‖r‖, and S0·(1−c1)/σ1² ∂c1/∂θ.
-      const Vector3 projected_axis = axes[i] - view.r_hat * view.r_hat.dot(axes[i]);
-      const Vector3 projected_moment =
-          direction_moment_[i] - view.r_hat * view.r_hat.dot(direction_moment_[i]);
-      const double axis_weight = (1.0 - view.c1) * 2.0 * inv_two_s1;
-      const double distance_weight = view.rho * 2.0 * inv_two_s3;
-      Vector5& gradient = sums[i].weighted_gradient;
-      gradient.head<3>() += direction_factor_[i] * (-axis_weight / view.dist * projected_axis +
-                                                     distance_weight * view.r_hat) +
-                            projected_moment / view.dist;
-      const Eigen::RowVector2d dc1_dtheta =
-          view.r_hat.transpose() * optical_axis_jacobian(swarm.yaw(static_cast<Index>(i)),
-                                                         swarm.pitch(static_cast<Index>(i)));
-      gradient.tail<2>() += direction_factor_[i] * axis_weight * dc1_dtheta.transpose();
-    }
+    impl.statistics.positions += impl.tile_counts[tile].positions;
+    impl.statistics.positions_active += impl.tile_counts[tile].active;
+    impl.statistics.positions_partition_only += impl.tile_counts[tile].partition_only;
   }
 
-  const PerformanceParams& performance = params_.performance;
-  out.drones.resize(n);
+  const double m = static_cast<double>(impl.grid.num_cells());
+  const double delta = params.importance.delta;
+  const PerformanceParams& performance = params.performance;
+  out.drones.resize(static_cast<std::size_t>(n));
   out.cost = 0.0;
   out.cost_rate = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const DroneSums& s = sums[i];
-    DroneCoverage& drone = out.drones[i];
-    drone.cells = s.cells;
+  for (Index i = 0; i < n; ++i) {
+    const DroneSums& s = sums[static_cast<std::size_t>(i)];
+    DroneCoverage& drone = out.drones[static_cast<std::size_t>(i)];
+    drone.cells = static_cast<std::int64_t>(s.cells);
     drone.cost = s.phi / m;
     drone.importance_decay = -s.phi_rate / m;
-    drone.b = drone.importance_decay - static_cast<double>(s.cells) * performance.gamma / m;
+    drone.b = drone.importance_decay - s.cells * performance.gamma / m;
     drone.beta = (delta / m) * s.weighted_gradient;
     drone.c = -(delta / m) * s.k2_phi_rate - performance.alpha_gain * drone.b;
     out.cost += drone.cost;

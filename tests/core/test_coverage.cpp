@@ -51,6 +51,7 @@ TEST(Coverage, FactoredEvaluationEqualsPerCellReference) {
   for (ObserverRule observer : {ObserverRule::Best, ObserverRule::PaperLiteral}) {
     CoverageParams params;
     params.importance.observer = observer;
+    params.evaluation.culling = false;
     CoverageEvaluator evaluator(grid, params);
     for (int trial = 0; trial < 10; ++trial) {
       const Swarm swarm = random_swarm(rng, 1 + trial % 4);
@@ -77,6 +78,119 @@ TEST(Coverage, FactoredEvaluationEqualsPerCellReference) {
       }
     }
   }
+}
+
+GridSpec medium_grid() {
+  GridSpec spec;
+  spec.lo = Vector3(-4.0, -4.0, 0.4);
+  spec.hi = Vector3(4.0, 4.0, 1.2);
+  spec.cell_size = 0.2;
+  spec.num_yaw_bins = 9;
+  spec.num_pitch_bins = 3;
+  return spec;
+}
+
+Swarm spread_swarm(std::mt19937_64& rng, int n, double half_width) {
+  std::uniform_real_distribution<double> xy(-half_width, half_width), z(2.0, 2.4), yaw(-3.14, 3.14),
+      pitch(0.5, 1.57);
+  std::vector<Vector5> poses;
+  for (int i = 0; i < n; ++i) poses.push_back((Vector5() << xy(rng), xy(rng), z(rng), yaw(rng), pitch(rng)).finished());
+  return Swarm::from_poses(poses);
+}
+
+void expect_same_evaluation(const CoverageEvaluation& a, const CoverageEvaluation& b, double tolerance) {
+  expect_relative(a.cost, b.cost, tolerance, "J");
+  expect_relative(a.cost_rate, b.cost_rate, tolerance, "Jdot");
+  ASSERT_EQ(a.drones.size(), b.drones.size());
+  for (std::size_t i = 0; i < a.drones.size(); ++i) {
+    EXPECT_EQ(a.drones[i].cells, b.drones[i].cells) << "drone " << i;
+    expect_relative(a.drones[i].cost, b.drones[i].cost, tolerance, "J_i");
+    expect_relative(a.drones[i].b, b.drones[i].b, tolerance, "b");
+    expect_relative(a.drones[i].c, b.drones[i].c, tolerance, "c");
+    EXPECT_LE((a.drones[i].beta - b.drones[i].beta).norm(), tolerance * b.drones[i].beta.norm())
+        << "beta of drone " << i;
+  }
+}
+
+// The culling bound of EvaluationParams: skipping cells with f1, f2 < ε changes J, b, β and c
+// by less than 1e−9 relative, at small and medium scale, over ten steps of φ updates.
+TEST(Coverage, CullingStaysWithinItsBound) {
+  std::mt19937_64 rng(17);
+  for (const GridSpec& spec : {small_grid(), medium_grid()}) {
+    const CellGrid grid(spec);
+    CoverageParams culled_params, full_params;
+    full_params.evaluation.culling = false;
+    CoverageEvaluator culled(grid, culled_params), full(grid, full_params);
+    for (int trial = 0; trial < 4; ++trial) {
+      const Swarm swarm = spread_swarm(rng, 2 + 2 * trial, spec.hi.x());
+      const AveragePose average = average_pose(swarm);
+      ImportanceField phi_culled = random_field(rng, grid.num_cells());
+      ImportanceField phi_full = phi_culled;
+      CoverageEvaluation a, b;
+      for (int step = 0; step < 10; ++step) {
+        culled.evaluate(swarm, average, phi_culled, 0.05, a);
+        full.evaluate(swarm, average, phi_full, 0.05, b);
+        expect_same_evaluation(a, b, 1e-9);
+      }
+      if (spec.cell_size == medium_grid().cell_size) {
+        EXPECT_LT(culled.statistics().positions_active, full.statistics().positions_active)
+            << "culling skipped nothing: the test would not test it";
+      }
+      for (std::size_t j = 0; j < phi_full.values.size(); ++j) {
+        ASSERT_NEAR(phi_culled.values[j], phi_full.values[j], 1e-7) << "cell " << j;
+      }
+    }
+  }
+}
+
+// The fast path (culling on, threads) against the per-cell double-precision reference: J, b, β, c
+// at random states and φ after 10 steps agree to 1e−6 relative.
+TEST(Coverage, FastPathEqualsReferenceOverSteps) {
+  std::mt19937_64 rng(23);
+  for (const GridSpec& spec : {small_grid(), medium_grid()}) {
+    const CellGrid grid(spec);
+    for (int threads : {1, 2}) {
+      CoverageParams params;
+      params.evaluation.threads = threads;
+      CoverageEvaluator evaluator(grid, params);
+      const Swarm swarm = spread_swarm(rng, 3 + threads, spec.hi.x());
+      const AveragePose average = average_pose(swarm);
+      ImportanceField phi = random_field(rng, grid.num_cells());
+      std::vector<double> phi_reference = as_double(phi);
+      CoverageEvaluation fast, reference;
+      for (int step = 0; step < 10; ++step) {
+        evaluator.evaluate(swarm, average, phi, 0.05, fast);
+        evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.05, reference);
+        expect_same_evaluation(fast, reference, 1e-6);
+      }
+      double worst = 0.0;
+      for (std::size_t j = 0; j < phi.values.size(); ++j) {
+        worst = std::max(worst, std::abs(phi.values[j] - phi_reference[j]) / std::max(phi_reference[j], 1e-3));
+      }
+      EXPECT_LT(worst, 1e-6) << "φ after 10 steps, " << threads << " thread(s)";
+    }
+  }
+}
+
+// Each tile is summed by one thread and tiles are added in order: 1 and 2 threads agree exactly.
+TEST(Coverage, ResultsDoNotDependOnTheThreadCount) {
+  const CellGrid grid(medium_grid());
+  std::mt19937_64 rng(29);
+  const Swarm swarm = spread_swarm(rng, 5, 4.0);
+  const AveragePose average = average_pose(swarm);
+  CoverageParams one, two;
+  one.evaluation.threads = 1;
+  two.evaluation.threads = 2;
+  CoverageEvaluator single(grid, one), dual(grid, two);
+  ImportanceField phi_single = random_field(rng, grid.num_cells());
+  ImportanceField phi_dual = phi_single;
+  CoverageEvaluation a, b;
+  for (int step = 0; step < 5; ++step) {
+    single.evaluate(swarm, average, phi_single, 0.05, a);
+    dual.evaluate(swarm, average, phi_dual, 0.05, b);
+  }
+  expect_same_evaluation(a, b, 0.0);
+  EXPECT_EQ(phi_single.values, phi_dual.values);
 }
 
 TEST(Coverage, PartitionCoversEveryCellOnceAndCostsAddUp) {

@@ -7,7 +7,19 @@
 // (r, ‖r‖, r̂, c1, ρ and their factor of f1, for every drone and for ḡ) is computed once per
 // position, and only c2 and the direction factor per direction bin. The gradient sums of β are
 // factored the same way: Σ_b w f1 ∇f1 = (position terms)·Σ_b w f1 + Π/‖r‖ · Σ_b w f1 (1−c2)/σ2² d_b.
+//
+// Work is bounded two ways.
+// - Ownership pruning (exact): f1 = exp(−P_i − Q_i(b)) with a position part P_i and a direction part
+//   Q_i(b) ∈ [0, 2/σ2²]. A drone whose P_i exceeds the best P by more than 2/σ2² can own no cell
+//   of that position and is skipped; tiles of positions are screened with distance bounds, so the
+//   drones are never all visited per position. Cells whose f1 underflows for every drone (exp of
+//   less than −745.13 in double) go to drone 0, as ties to the lowest index do.
+// - Culling (bounded, `EvaluationParams::culling`): a cell with f1 < ε for its owner and f2 < ε has
+//   |k| < ε, so its |φ̇| ≤ δε², its share of β is O(ε²) and its φ moves by at most δε²dt; such
+//   cells only count towards |V_i| and J_i, and positions where every viewer's position factor is
+//   below ε are not visited per direction at all unless two drones compete for them.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "stealthcov/core/grid.hpp"
@@ -37,50 +49,48 @@ struct CoverageEvaluation {
   std::vector<DroneCoverage> drones;
 };
 
+struct EvaluationParams {
+  bool culling = true;
+  double cull_epsilon = 1e-10;  // ε of the culling bound
+  int threads = 0;             // worker threads; 0 = every core
+};
+
 struct CoverageParams {
   SensingParams sensing;
   ImportanceParams importance;
   PerformanceParams performance;
+  EvaluationParams evaluation;
+};
+
+// How much of the grid the last evaluation visited per direction bin.
+struct EvaluationStatistics {
+  std::int64_t positions = 0;
+  std::int64_t positions_active = 0;          // some viewer above ε: full per-direction pass
+  std::int64_t positions_partition_only = 0;  // several owners possible: argmax pass only
 };
 
 class CoverageEvaluator {
  public:
   CoverageEvaluator(const CellGrid& grid, const CoverageParams& params);
+  ~CoverageEvaluator();
+  CoverageEvaluator(const CoverageEvaluator&) = delete;
+  CoverageEvaluator& operator=(const CoverageEvaluator&) = delete;
 
-  const CellGrid& grid() const { return grid_; }
-  const CoverageParams& params() const { return params_; }
+  const CellGrid& grid() const;
+  const CoverageParams& params() const;
+  const EvaluationStatistics& statistics() const;
 
   // Evaluates the state: f2 from the average pose (zero where it is degenerate), f1 from every
   // drone. When advance_dt > 0, also replaces φ by its exact update over advance_dt with k frozen
   // at this state (step 5 of section 8); the returned figures are those of the state before it.
+  // The result does not depend on the number of threads: each tile of positions is summed by one
+  // thread and the tiles are added in a fixed order.
   void evaluate(const Swarm& swarm, const AveragePose& average, ImportanceField& phi,
                 double advance_dt, CoverageEvaluation& out);
 
  private:
-  struct DroneSums {
-    std::int64_t cells = 0;
-    double phi = 0.0;
-    double phi_rate = 0.0;
-    double k2_phi_rate = 0.0;
-    Vector5 weighted_gradient = Vector5::Zero();  // Σ_{j∈V_i} w_j ∇f1(g_i, h_j)
-  };
-  struct ViewerAtPosition {
-    Vector3 r_hat;
-    double dist, c1, rho, position_factor;
-  };
-
-  void view_position(const Vector3& cell_center, const Vector3& viewer, const Vector3& axis,
-                     double inv_two_s1, double inv_two_s3, ViewerAtPosition& out) const;
-
-  const CellGrid& grid_;
-  CoverageParams params_;
-  // Per-evaluation buffers, sized once per swarm size.
-  std::vector<ViewerAtPosition> drone_views_;
-  std::vector<double> f1_;
-  std::vector<double> direction_factor_;   // Σ_b w f1 for the current position, per drone
-  std::vector<Vector3> direction_moment_;  // Σ_b w f1 (1−c2)/σ2² d_b
-  std::vector<DroneSums> sums_;
-  std::vector<Vector3> axes_, positions_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace stealthcov::core

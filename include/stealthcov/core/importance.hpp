@@ -29,7 +29,7 @@ struct ImportanceField {
 };
 
 // φ̇ = δ k² ((k + 1)/2 − φ).
-inline double importance_rate(double delta, double k, double phi) {
+[[gnu::always_inline]] inline double importance_rate(double delta, double k, double phi) {
   return delta * k * k * (0.5 * (k + 1.0) - phi);
 }
 
