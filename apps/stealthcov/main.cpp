@@ -1,4 +1,4 @@
-// stealthcov: the command-line program (run a scenario, evaluate one step).
+// stealthcov: the command-line program (run a scenario, evaluate one step, benchmark the step).
 #include <unistd.h>
 
 #include <cstdio>
@@ -10,6 +10,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/io/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
 
 namespace {
@@ -59,6 +60,29 @@ int step_command(const std::string& state_path) {
   return 0;
 }
 
+int bench_command(const std::vector<std::string>& cases, int threads, bool json, int steps) {
+  std::vector<io::BenchmarkResult> results;
+  for (const std::string& name : cases) {
+    io::BenchmarkCase benchmark;
+    if (name == "paper") {
+      benchmark = io::paper_benchmark_case();
+    } else if (name == "large") {
+      benchmark = io::large_benchmark_case();
+    } else {
+      throw io::ConfigError("--cases: unknown case '" + name + "' (known: paper, large)");
+    }
+    if (steps > 0) benchmark.steps = steps;
+    if (!json) std::fprintf(stderr, "running %s ...\n", name.c_str());
+    results.push_back(io::run_benchmark(benchmark, threads));
+  }
+  if (json) {
+    std::cout << io::benchmark_json(results).dump(2) << '\n';
+  } else {
+    std::cout << io::benchmark_table(results);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,10 +99,20 @@ int main(int argc, char** argv) {
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
   step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
 
+  std::vector<std::string> bench_cases{"paper", "large"};
+  int bench_threads = 0, bench_steps = 0;
+  bool bench_json = false;
+  CLI::App* bench = app.add_subcommand("bench", "time the controller step against the per-cell reference");
+  bench->add_option("--cases", bench_cases, "cases to run: paper, large")->delimiter(',')->capture_default_str();
+  bench->add_option("--threads", bench_threads, "worker threads (0 = every core)")->check(CLI::Range(0, 1024));
+  bench->add_option("--steps", bench_steps, "timed steps per case (0 = the case's default)")->check(CLI::Range(0, 100000));
+  bench->add_flag("--json", bench_json, "print machine-readable JSON instead of the table");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) return run_command(config_path, out_dir, settings);
     if (*step) return step_command(state_path);
+    if (*bench) return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
   } catch (const std::exception& error) {
     std::cerr << "stealthcov: error: " << error.what() << '\n';
     return 2;

@@ -1,8 +1,9 @@
 add_library(stealthcov_io STATIC
   config.cpp
   scenario_runner.cpp
+  step_benchmark.cpp
   step_io.cpp
   svg_plot.cpp
 )
 target_include_directories(stealthcov_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(stealthcov_io PUBLIC stealthcov_sim yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(stealthcov_io PUBLIC stealthcov_sim yaml-cpp nlohmann_json::nlohmann_json PRIVATE TBB::tbb)

@@ -1,11 +1,21 @@
 #include "stealthcov/sim/simulation.hpp"
 
+#include <chrono>
 #include <stdexcept>
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/safety.hpp"
 
 namespace stealthcov::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double elapsed_ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+}  // namespace
 
 Deviations deviations(const core::AveragePose& average, const core::VirtualDrone& virtual_drone,
                       const Vector3& initial_axis) {
@@ -54,11 +64,16 @@ const StepRecord& Simulation::step() {
   record.axis_deviation = now.axis;
   record.axis_drift = now.drift;
 
+  auto phase_start = Clock::now();
   evaluator_.evaluate(swarm_, record.average, importance_, dt, coverage_);
+  record.coverage_ms = elapsed_ms(phase_start);
   record.cost = coverage_.cost;
   record.cost_rate = coverage_.cost_rate;
+  phase_start = Clock::now();
   record.decision = controller_.compute(swarm_, record.average, virtual_drone_,
                                         record.human_command, coverage_, config_.mode);
+  record.control_ms = elapsed_ms(phase_start);
+  phase_start = Clock::now();
 
   Vector& g = swarm_.state();
   g += dt * record.decision.total_input();
@@ -83,6 +98,7 @@ const StepRecord& Simulation::step() {
                                    safety.pitch_max, stealth.restoration_iterations,
                                    stealth.rank_tolerance);
   }
+  record.integrate_ms = elapsed_ms(phase_start);
   ++steps_;
   return record;
 }

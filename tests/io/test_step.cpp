@@ -36,7 +36,9 @@ TEST(Step, ReportsTheEvaluationAndAnInputPerMode) {
     // Under stealth the mean total input is the operator's command.
     double mean_vx = 0.0;
     for (const json& u : out["u"][mode]) mean_vx += u[0].get<double>() / 3.0;
-    if (std::string(mode) != "off") EXPECT_NEAR(mean_vx, 0.1, 1e-12) << mode;
+    if (std::string(mode) != "off") {
+      EXPECT_NEAR(mean_vx, 0.1, 1e-12) << mode;
+    }
   }
   EXPECT_EQ(out.dump().find("null"), std::string::npos) << "no NaN (null) anywhere";
 }
