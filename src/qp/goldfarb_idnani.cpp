@@ -3,10 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <utility>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
+#include <utility>
 
 namespace stealthcov::qp {
 namespace {
@@ -15,14 +13,6 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
 // Relative asymmetry of H accepted as rounding.
 constexpr double kSymmetryTolerance = 1e-10;
-// Active rows hold only to the accuracy of the factorisation. A violation smaller than this
-// multiple of their worst residual is rounding, and acting on it would swap a row with its own
-// duplicate forever.
-constexpr double kRoundingMargin = 10.0;
-
-double ratio(double numerator, double denominator) {
-  return numerator == 0.0 ? 0.0 : numerator / denominator;
-}
 
 }  // namespace
 
@@ -64,8 +54,7 @@ void GoldfarbIdnaniSolver::solve(const QpProblem& problem, const std::vector<Ind
 
   compute_residuals();
   for (const Index k : redundant_eq_) {
-    if (std::getenv("QPDBG")) std::fprintf(stderr, "redundant %ld res %.3e\n", k, residuals_[k]);
-    if (std::abs(residuals_[k]) > threshold_ * row_scale(k)) {
+    if (std::abs(residuals_[k]) > settings_.tolerance * row_scale(k)) {
       write_solution(QpStatus::Infeasible, problem, solution);
       return;
     }
@@ -345,15 +334,14 @@ QpStatus GoldfarbIdnaniSolver::iterate(int max_iterations) {
       }
       const double free_norm2 = d_.tail(free).squaredNorm();
       const double primal_step = dependent ? kInfinity : -residual / free_norm2;
-      // Row p is a nonnegative combination of the active rows pointing the wrong way.
-      if (std::getenv("QPDBG")) std::fprintf(stderr, "it %d p %ld q %ld res %.3e thr %.2e scale %.2e d2/d %.3e dual %.3e primal %.3e blk %ld\n", iterations_, p, q, residual, threshold_, row_scale(p), d_.tail(free).norm()/d_.norm(), dual_step, primal_step, blocking);
+      // a_p = Σ rⱼaⱼ over the active rows with no rⱼ > 0 on an inequality, so every feasible x has
+      // a_pᵀx ≤ Σ rⱼbⱼ = a_pᵀx_current < b_p: a Farkas certificate of infeasibility.
       if (blocking < 0 && dependent) return QpStatus::Infeasible;
 
       ++iterations_;
       if (primal_step <= dual_step) {
         add_constraint(p);
         compute_primal_dual();
-        clamp_inequality_multipliers();
         break;
       }
       if (!dependent) {
@@ -362,7 +350,6 @@ QpStatus GoldfarbIdnaniSolver::iterate(int max_iterations) {
         residual += dual_step * free_norm2;
       }
       u_.head(q) -= dual_step * step;
-      clamp_inequality_multipliers();
       drop_constraint(blocking);
     }
   }
@@ -478,33 +465,22 @@ void GoldfarbIdnaniSolver::compute_primal_dual() {
   triangle.solveInPlace(u_active);
 }
 
-// Within the dual iteration the inequality multipliers are ≥ 0 in exact arithmetic; a rounding
-// negative would turn into a backward dual step.
-void GoldfarbIdnaniSolver::clamp_inequality_multipliers() {
-  const Index q = static_cast<Index>(active_.size());
-  for (Index pos = 0; pos < q; ++pos) {
-    if (is_inequality_at(pos)) u_[pos] = std::max(u_[pos], 0.0);
-  }
-}
-
 void GoldfarbIdnaniSolver::compute_residuals() {
   for (Index k = 0; k < num_eq_ + num_in_; ++k) residuals_[k] = row_dot_x(k) - rhs_[k];
   x_scale_ = n_ > 0 ? x_.lpNorm<Eigen::Infinity>() : 0.0;
-  double active_error = 0;
-  for (const Index k : active_) {
-    active_error = std::max(active_error, ratio(std::abs(residuals_[k]), row_scale(k)));
-  }
-  threshold_ = std::max(settings_.tolerance, kRoundingMargin * active_error);
 }
 
 // The inactive inequality with the largest violation measured as a distance, −(a_kᵀx − b_k)/‖a_k‖;
-// -1 when every one holds to the threshold.
+// -1 when every one holds to the tolerance. Active rows hold to about 1e-14 relative, since x is
+// recomputed from the factorisation after every full step, so a row duplicating an active one
+// never counts as violated: that is what keeps degenerate vertices from cycling.
 Index GoldfarbIdnaniSolver::most_violated_inequality() {
   compute_residuals();
   Index best = -1;
   double best_distance = 0;
   for (Index k = num_eq_; k < num_eq_ + num_in_; ++k) {
-    if (is_active_[static_cast<std::size_t>(k)] || residuals_[k] >= -threshold_ * row_scale(k)) {
+    if (is_active_[static_cast<std::size_t>(k)] ||
+        residuals_[k] >= -settings_.tolerance * row_scale(k)) {
       continue;
     }
     const double distance = norm2_[k] > 0 ? residuals_[k] / norm2_[k] : -kInfinity;
@@ -529,7 +505,7 @@ void GoldfarbIdnaniSolver::write_solution(QpStatus status, const QpProblem& prob
     if (k < num_eq_) {
       solution.eq_multipliers[k] = u;
     } else {
-      solution.ineq_multipliers[k - num_eq_] = std::max(u, 0.0);
+      solution.ineq_multipliers[k - num_eq_] = std::max(u, 0.0);  // ≥ 0 up to rounding
       solution.active_inequalities.push_back(k - num_eq_);
     }
   }

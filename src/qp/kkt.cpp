@@ -15,7 +15,7 @@ double ratio(double numerator, double denominator) {
 double inf_norm(const Vector& v) { return v.size() == 0 ? 0.0 : v.lpNorm<Eigen::Infinity>(); }
 
 struct RowResiduals {
-  double primal = 0;           // max relative |a_iᵀx − b_i| (equalities) or violation (inequalities)
+  double primal = 0;  // max relative |a_iᵀx − b_i| (equalities) or violation (inequalities)
   double dual_feasibility = 0;
   double complementarity = 0;
 };

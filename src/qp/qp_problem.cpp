@@ -6,29 +6,33 @@
 namespace stealthcov::qp {
 namespace {
 
-void require(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument("QpProblem: " + what);
+// Messages are built only on failure, so that a valid problem costs no allocation.
+[[noreturn]] void fail(const std::string& what) {
+  throw std::invalid_argument("QpProblem: " + what);
 }
 
 void check_block(const Matrix& matrix, const Vector& vector, Index n, const char* matrix_name,
                  const char* vector_name) {
   if (vector.size() == 0 && matrix.rows() == 0) return;
-  require(matrix.rows() == vector.size(), std::string(matrix_name) + " has " +
-                                              std::to_string(matrix.rows()) + " rows but " +
-                                              vector_name + " has " +
-                                              std::to_string(vector.size()) + " entries");
-  require(matrix.cols() == n, std::string(matrix_name) + " has " + std::to_string(matrix.cols()) +
-                                  " columns, expected num_variables = " + std::to_string(n));
+  if (matrix.rows() != vector.size()) {
+    fail(std::string(matrix_name) + " has " + std::to_string(matrix.rows()) + " rows but " +
+         vector_name + " has " + std::to_string(vector.size()) + " entries");
+  }
+  if (matrix.cols() != n) {
+    fail(std::string(matrix_name) + " has " + std::to_string(matrix.cols()) +
+         " columns, expected num_variables = " + std::to_string(n));
+  }
 }
 
 }  // namespace
 
 void check_dimensions(const QpProblem& problem) {
   const Index n = problem.num_variables();
-  require(problem.hessian.rows() == n && problem.hessian.cols() == n,
-          "hessian is " + std::to_string(problem.hessian.rows()) + "x" +
-              std::to_string(problem.hessian.cols()) + ", expected num_variables = " +
-              std::to_string(n) + " (the size of gradient) square");
+  if (problem.hessian.rows() != n || problem.hessian.cols() != n) {
+    fail("hessian is " + std::to_string(problem.hessian.rows()) + "x" +
+         std::to_string(problem.hessian.cols()) + ", expected num_variables = " +
+         std::to_string(n) + " (the size of gradient) square");
+  }
   check_block(problem.eq_matrix, problem.eq_vector, n, "eq_matrix", "eq_vector");
   check_block(problem.ineq_matrix, problem.ineq_vector, n, "ineq_matrix", "ineq_vector");
 }

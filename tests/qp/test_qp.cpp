@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <numeric>
 #include <optional>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -59,8 +61,9 @@ class Random {
 
 // Diagonal: entries over two decades. Dense: random eigenvectors, eigenvalues over four decades.
 Matrix random_hessian(Index n, bool diagonal, Random& rng) {
+  const double decades = diagonal ? 1.0 : 2.0;
   Vector eigenvalues(n);
-  for (Index i = 0; i < n; ++i) eigenvalues[i] = std::pow(10.0, rng.uniform(diagonal ? -1 : -2, diagonal ? 1 : 2));
+  for (Index i = 0; i < n; ++i) eigenvalues[i] = std::pow(10.0, rng.uniform(-decades, decades));
   if (diagonal) return eigenvalues.asDiagonal();
   const Matrix q = Eigen::HouseholderQR<Matrix>(rng.normal_matrix(n, n)).householderQ();
   const Matrix h = q * eigenvalues.asDiagonal() * q.transpose();
@@ -124,15 +127,15 @@ double relative_difference(const Vector& a, const Vector& b) {
 }
 
 std::string describe(const QpSolution& solution, const QpProblem& problem) {
-  std::string out = std::string("status ") + to_string(solution.status) + ", " +
-                    std::to_string(solution.iterations) + " iterations";
+  std::ostringstream out;
+  out << "status " << to_string(solution.status) << ", " << solution.iterations << " iterations";
   if (solution.x.size() == problem.num_variables()) {
     const KktResiduals r = kkt_residuals(problem, solution);
-    out += ", kkt stat " + std::to_string(r.stationarity) + " eq " + std::to_string(r.equality) +
-           " ineq " + std::to_string(r.inequality) + " dual " +
-           std::to_string(r.dual_feasibility) + " comp " + std::to_string(r.complementarity);
+    out << std::scientific << std::setprecision(2) << ", kkt stationarity " << r.stationarity
+        << " equality " << r.equality << " inequality " << r.inequality << " dual "
+        << r.dual_feasibility << " complementarity " << r.complementarity;
   }
-  return out;
+  return out.str();
 }
 
 void expect_optimal(const QpProblem& problem, const QpSolution& solution) {
@@ -442,6 +445,10 @@ TEST(GoldfarbIdnaniDegenerateTest, RedundantEqualities) {
     expect_optimal(problem, solution);
     EXPECT_LT(relative_difference(solution.x, planted.optimum), 1e-8);
     EXPECT_LT(relative_difference(solution.x, solver.solve(base).x), 1e-9);
+    // Redundant equalities must not cost the warm start its rows.
+    const QpSolution warm = solver.solve(problem, solution.active_inequalities);
+    expect_optimal(problem, warm);
+    EXPECT_LE(warm.iterations, solution.iterations);
   }
 }
 
@@ -594,7 +601,8 @@ TEST(GoldfarbIdnaniTest, IterationLimit) {
   ASSERT_EQ(cold.status, QpStatus::Optimal);
   ASSERT_GT(cold.iterations, 1);
 
-  const QpSolution limited = GoldfarbIdnaniSolver(QpSettings{.max_iterations = 1}).solve(planted.problem);
+  const QpSolution limited =
+      GoldfarbIdnaniSolver(QpSettings{.max_iterations = 1}).solve(planted.problem);
   EXPECT_EQ(limited.status, QpStatus::IterationLimit);
   EXPECT_EQ(limited.iterations, 1);
 
@@ -695,8 +703,7 @@ TEST(GoldfarbIdnaniTest, ControllerShapedBoundsAsRows) {
 }
 
 TEST(GoldfarbIdnaniTest, DenseHessianMatchesDiagonalPath) {
-  // The same diagonal H, once with an off-diagonal entry of exactly zero replaced by a tiny
-  // symmetric coupling, must give (nearly) the same answer: the two code paths agree.
+  // A 1e-300 coupling makes H formally dense: the Cholesky path must agree with the diagonal one.
   Random rng(15);
   Planted planted = planted_problem(30, 2, 60, true, rng);
   const QpSolution diagonal = GoldfarbIdnaniSolver().solve(planted.problem);

@@ -14,12 +14,12 @@ namespace stealthcov::qp {
 // Keeps H = LLᵀ and the active normals N factorised as J = L⁻ᵀQ with JᵀN = [R; 0], updated by
 // Givens rotations. Equalities are active before the first iteration and never dropped; every
 // full step recomputes x and the multipliers from the factorisation, so rounding does not
-// accumulate.
-// All workspaces are members: repeated solves of one size allocate nothing new (use the overload
-// that fills a QpSolution to reuse its vectors too).
+// accumulate. All workspaces are members: repeated solves of one size allocate nothing (with the
+// overload that fills a QpSolution, which reuses its vectors too). One solver per thread.
 class GoldfarbIdnaniSolver {
  public:
-  // Throws std::invalid_argument for a negative max_iterations or a non-positive tolerance.
+  // Throws std::invalid_argument for a negative max_iterations or a tolerance that is not
+  // positive and finite.
   explicit GoldfarbIdnaniSolver(QpSettings settings = {});
 
   // warm_start: indices of inequalities to try to make active first (e.g. last step's active set);
@@ -53,7 +53,6 @@ class GoldfarbIdnaniSolver {
   void drop_constraint(Index position);
   void rotate_columns(Index i, Index j, double c, double s);
   void compute_primal_dual();
-  void clamp_inequality_multipliers();
   void compute_residuals();
   Index most_violated_inequality();
   void write_solution(QpStatus status, const QpProblem& problem, QpSolution& solution);
@@ -81,13 +80,13 @@ class GoldfarbIdnaniSolver {
   Vector norm1_;
   Vector norm2_;
 
-  Matrix j_;       // J = L⁻ᵀQ
-  Matrix r_;       // leading |active|×|active| block upper triangular
-  Vector jt_g_;    // Jᵀg, rotated along with J
-  Vector d_;       // Jᵀa for the row being added
-  Vector z_;       // primal step direction
-  Vector r_step_;  // R⁻¹d₁: change of the active multipliers per unit step
-  Vector y_;       // x in J coordinates
+  Matrix j_;           // J = L⁻ᵀQ
+  Matrix r_;           // leading |active|×|active| block upper triangular
+  Vector jt_g_;        // Jᵀg, rotated along with J
+  Vector d_;           // Jᵀa for the row being added
+  Vector z_;           // primal step direction
+  Vector r_step_;      // R⁻¹d₁: change of the active multipliers per unit step
+  Vector y_;           // x in J coordinates
   Vector x_;
   Vector u_;           // multipliers of the active constraints, in active-set order
   Vector residuals_;   // a_kᵀx − b_k for every row
@@ -96,8 +95,7 @@ class GoldfarbIdnaniSolver {
   std::vector<Index> active_;
   std::vector<char> is_active_;
   std::vector<Index> redundant_eq_;
-  double x_scale_ = 0;     // ‖x‖∞ at the last compute_residuals()
-  double threshold_ = 0;   // relative violation threshold at the last compute_residuals()
+  double x_scale_ = 0;  // ‖x‖∞ at the last compute_residuals()
   int iterations_ = 0;
 };
 

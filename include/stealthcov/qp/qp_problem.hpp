@@ -9,10 +9,10 @@ namespace stealthcov::qp {
 // minimise ½ xᵀ H x + gᵀ x   subject to   A_eq x = b_eq,   A_in x ≥ b_in.
 // A block with no rows may keep any column count (a default-constructed 0×0 matrix is fine).
 struct QpProblem {
-  Matrix hessian;    // n×n, symmetric positive definite
-  Vector gradient;   // n
-  Matrix eq_matrix;  // p×n (p may be 0)
-  Vector eq_vector;  // p
+  Matrix hessian;      // n×n, symmetric positive definite
+  Vector gradient;     // n
+  Matrix eq_matrix;    // p×n (p may be 0)
+  Vector eq_vector;    // p
   Matrix ineq_matrix;  // q×n (q may be 0)
   Vector ineq_vector;  // q
 
@@ -31,8 +31,8 @@ const char* to_string(QpStatus status);
 struct QpSettings {
   // Additions plus removals of inequalities; 0 → 3·(n + p + q) + 30.
   int max_iterations = 0;
-  // Relative primal tolerance: a row is violated when its residual is beyond tolerance times
-  // max(‖a_i‖₁‖x‖∞, |b_i|) (raised automatically to the rounding level of the active rows).
+  // Relative primal tolerance: a row counts as violated (and a redundant equality as
+  // inconsistent) when its residual exceeds tolerance · max(‖a_i‖₁‖x‖∞, |b_i|).
   double tolerance = 1e-12;
   // A row is linearly dependent on the active rows when the part of Jᵀa_i outside their span
   // is at most this fraction of ‖Jᵀa_i‖ (J = L⁻ᵀQ, so this is measured in the H⁻¹ metric).
@@ -51,8 +51,8 @@ struct QpSolution {
   double objective = 0;
 };
 
-// Every residual is a ratio of like quantities, so it is dimensionless and invariant to scaling
-// the objective, a row with its bound, or (stationarity aside) x. With ∞-norms,
+// Every residual is a ratio of like quantities, so it is dimensionless and unchanged when the
+// objective, or a row together with its bound (and multiplier), is scaled. With ∞-norms,
 //   G = max(‖Hx‖, ‖g‖, ‖A_eqᵀλ‖, ‖A_inᵀμ‖)          (gradient scale)
 //   S_i = max(‖a_i‖₁‖x‖, |b_i|)                        (scale of row i, bounds |a_iᵀx| and |b_i|)
 //   stationarity     = ‖Hx + g − A_eqᵀλ − A_inᵀμ‖ / G
