@@ -1,0 +1,6 @@
+add_executable(bench_recon_render bench_render.cpp)
+target_link_libraries(bench_recon_render PRIVATE stealthcov_recon benchmark::benchmark TBB::tbb)
+cmake_path(SET _recon_scene_dir NORMALIZE "${CMAKE_CURRENT_SOURCE_DIR}/../../configs/scenes")
+target_compile_definitions(bench_recon_render PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
+add_executable(bench_recon_fusion bench_fusion.cpp)
+target_link_libraries(bench_recon_fusion PRIVATE stealthcov_recon benchmark::benchmark)

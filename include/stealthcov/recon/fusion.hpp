@@ -1,0 +1,85 @@
+#pragma once
+// Live TSDF fusion of RGB-D frames into a sparse voxel volume, mesh extraction by marching cubes,
+// and queries of what the volume has observed in a region.
+//
+// The volume is Open3D's legacy ScalableTSDFVolume (hash map of 8^3-voxel blocks, allocated within
+// sdf_trunc of the depth samples). Integration and extraction follow its Integrate and
+// ExtractTriangleMesh rule for rule, but run as TBB tasks over the blocks: Open3D forks an OpenMP
+// team per block, which costs several times the work when the cores are busy (e.g. with the
+// renderer), and its extraction is single-threaded. Results equal Open3D's up to float rounding.
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "stealthcov/recon/types.hpp"
+
+namespace open3d::pipelines::integration {
+class ScalableTSDFVolume;
+}
+
+namespace stealthcov::recon {
+
+struct FusionConfig {
+  double voxel_length = 0.02;  // metres
+  double sdf_trunc = 0.06;     // truncation distance of the signed distance, metres
+  double depth_max = 4.0;      // depth beyond this (metres) is ignored
+};
+
+// One voxel as the volume holds it. weight is the number of frames that updated the voxel (a frame
+// updates the voxels of the blocks near its depth samples that project onto a valid depth and lie
+// in front of it or less than sdf_trunc behind it), so 0 means never observed. tsdf is the fused signed distance in units of sdf_trunc,
+// in [-1, 1], positive in front of the surface; meaningless where weight is 0.
+struct VoxelObservation {
+  float weight = 0;
+  float tsdf = 0;
+};
+
+// What the volume knows about a set of voxels.
+struct RegionConfidence {
+  std::size_t voxels = 0;        // voxels queried
+  std::size_t observed = 0;      // of those, with weight > 0
+  std::size_t near_surface = 0;  // observed and |tsdf| < 1, i.e. within sdf_trunc of a surface
+  double mean_weight = 0;        // over the observed ones, 0 when none
+
+  double observed_fraction() const { return voxels ? double(observed) / double(voxels) : 0.0; }
+};
+
+// Not thread-safe: integrate and reset must not overlap any other call; the const members may run
+// concurrently with each other.
+class TsdfFusion {
+ public:
+  explicit TsdfFusion(const FusionConfig& config = {});
+  ~TsdfFusion();
+  TsdfFusion(TsdfFusion&&) noexcept;
+  TsdfFusion& operator=(TsdfFusion&&) noexcept;
+
+  // Fuses one frame; depth 0, non-finite or beyond depth_max is skipped. Throws
+  // std::invalid_argument when the image sizes do not match the intrinsics.
+  void integrate(const RgbdFrame& frame);
+
+  // Marching-cubes surface as one object "model" with vertex colours.
+  LabelledMesh extract_mesh() const;
+
+  void reset();
+
+  std::size_t frames_integrated() const { return frames_integrated_; }
+  std::size_t allocated_blocks() const;
+  const FusionConfig& config() const { return config_; }
+
+  // The voxel whose cell contains p (cells are voxel_length cubes aligned with the world origin).
+  VoxelObservation voxel_at(const Eigen::Vector3d& p) const;
+  // The voxel of each point, counted once per point.
+  RegionConfidence confidence(const std::vector<Eigen::Vector3d>& points) const;
+  // Every voxel whose centre lies in box, allocated or not.
+  RegionConfidence confidence(const Eigen::AlignedBox3d& box) const;
+
+ private:
+  FusionConfig config_;
+  std::unique_ptr<open3d::pipelines::integration::ScalableTSDFVolume> volume_;
+  std::size_t frames_integrated_ = 0;
+};
+
+}  // namespace stealthcov::recon

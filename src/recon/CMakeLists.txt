@@ -1,0 +1,25 @@
+# GLOBAL: Open3D's link options name Open3D::Open3D, so every directory that links this library
+# must see the imported targets.
+find_package(TBB REQUIRED GLOBAL)
+find_package(embree 3 REQUIRED GLOBAL)
+find_package(Open3D REQUIRED GLOBAL)
+
+add_library(stealthcov_recon STATIC
+  camera.cpp
+  depth_noise.cpp
+  fusion.cpp
+  mesh_io.cpp
+  metrics.cpp
+  renderer.cpp
+  scene.cpp
+  scene_config.cpp
+  texture.cpp
+)
+target_include_directories(stealthcov_recon PUBLIC ${PROJECT_SOURCE_DIR}/include)
+# Only Eigen appears in the public headers.
+target_link_libraries(stealthcov_recon
+  PUBLIC Eigen3::Eigen
+  PRIVATE yaml-cpp embree Open3D::Open3D TBB::tbb
+)
+# metrics.hpp declares to_json(nlohmann::json&, ...) through <nlohmann/json_fwd.hpp>.
+target_link_libraries(stealthcov_recon PUBLIC nlohmann_json::nlohmann_json)
