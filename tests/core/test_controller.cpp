@@ -7,18 +7,12 @@
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/geometry.hpp"
 
+#include "test_grids.hpp"
+
 namespace stealthcov::core {
 namespace {
 
-GridSpec small_grid() {
-  GridSpec spec;
-  spec.lo = Vector3(-2.0, -2.0, 0.4);
-  spec.hi = Vector3(2.0, 2.0, 1.2);
-  spec.cell_size = 0.4;
-  spec.num_yaw_bins = 7;
-  spec.num_pitch_bins = 3;
-  return spec;
-}
+using test_support::small_grid;
 
 struct Case {
   Swarm swarm;

@@ -6,18 +6,13 @@
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
 
+#include "test_grids.hpp"
+
 namespace stealthcov::core {
 namespace {
 
-GridSpec small_grid() {
-  GridSpec spec;
-  spec.lo = Vector3(-2.0, -2.0, 0.4);
-  spec.hi = Vector3(2.0, 2.0, 1.2);
-  spec.cell_size = 0.4;
-  spec.num_yaw_bins = 7;
-  spec.num_pitch_bins = 3;
-  return spec;
-}
+using test_support::medium_grid;
+using test_support::small_grid;
 
 Swarm random_swarm(std::mt19937_64& rng, int n) {
   std::uniform_real_distribution<double> xy(-2.0, 2.0), z(2.0, 2.4), yaw(-3.14, 3.14), pitch(0.6, 1.5);
@@ -78,16 +73,6 @@ TEST(Coverage, FactoredEvaluationEqualsPerCellReference) {
       }
     }
   }
-}
-
-GridSpec medium_grid() {
-  GridSpec spec;
-  spec.lo = Vector3(-4.0, -4.0, 0.4);
-  spec.hi = Vector3(4.0, 4.0, 1.2);
-  spec.cell_size = 0.2;
-  spec.num_yaw_bins = 9;
-  spec.num_pitch_bins = 3;
-  return spec;
 }
 
 Swarm spread_swarm(std::mt19937_64& rng, int n, double half_width) {
