@@ -1,6 +1,7 @@
 #include "stealthcov/io/config.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -227,6 +228,8 @@ const std::map<std::string, InputKind> kInputs{{"zero", InputKind::Zero},
                                                {"circle", InputKind::Circle},
                                                {"waypoints", InputKind::Waypoints},
                                                {"replay", InputKind::Replay}};
+const std::map<std::string, recon::DepthNoiseMode> kNoiseModels{
+    {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
 
 Vector3 as3(const Vector& v) { return v.head<3>(); }
 
@@ -272,6 +275,10 @@ const char* to_string(core::ObserverRule rule) {
 }
 const char* to_string(core::OrientationBasis basis) {
   for (const auto& [name, value] : kBases) if (value == basis) return name.c_str();
+  return "unknown";
+}
+const char* to_string(recon::DepthNoiseMode mode) {
+  for (const auto& [name, value] : kNoiseModels) if (value == mode) return name.c_str();
   return "unknown";
 }
 const char* to_string(InputKind kind) {
@@ -345,6 +352,13 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   imp.initial = importance.number("initial", imp.initial, Range{0.0, 1.0});
   imp.observer = importance.choice("observer", imp.observer, kObservers);
   importance.finish();
+
+  Section evaluation = top.section("evaluation");
+  core::EvaluationParams& eval = sim.coverage.evaluation;
+  eval.threads = evaluation.integer("threads", eval.threads, 0, 1024);
+  eval.culling = evaluation.boolean("culling", eval.culling);
+  eval.cull_epsilon = evaluation.number("cull_epsilon", eval.cull_epsilon, Range{0.0, 1e-3, true, false});
+  evaluation.finish();
 
   Section performance = top.section("performance");
   core::PerformanceParams& perf = sim.coverage.performance;
@@ -441,6 +455,43 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   config.record_every = output.integer("record_every", config.record_every, 1, 1000000);
   config.plots = output.boolean("plots", config.plots);
   output.finish();
+
+  Section recon_section = top.section("reconstruction");
+  recon::ReconstructionConfig& rc = config.reconstruction;
+  rc.enabled = recon_section.boolean("enabled", rc.enabled);
+  const std::string scene = recon_section.text("scene", "");
+  if (!scene.empty()) {
+    rc.scene = std::filesystem::path(scene).is_absolute() ? std::filesystem::path(scene) : base_dir / scene;
+    if (!std::filesystem::is_regular_file(rc.scene)) recon_section.fail("scene", "names no file");
+  } else if (rc.enabled) {
+    recon_section.fail("scene", "is required when reconstruction.enabled is true");
+  }
+  rc.capture_period = recon_section.number("capture_period", rc.capture_period, kPositive);
+  Section camera = recon_section.section("camera");
+  rc.width = camera.integer("width", rc.width, 16, 8192);
+  rc.height = camera.integer("height", rc.height, 16, 8192);
+  rc.hfov_deg = camera.number("hfov_deg", rc.hfov_deg, Range{0.0, 180.0, true, true});
+  camera.finish();
+  Section noise = recon_section.section("noise");
+  rc.noise = noise.choice("model", rc.noise, kNoiseModels);
+  rc.noise_seed = static_cast<std::uint64_t>(
+      noise.integer("seed", static_cast<int>(rc.noise_seed), 0, std::numeric_limits<int>::max()));
+  noise.finish();
+  Section fusion = recon_section.section("fusion");
+  rc.fusion.voxel_length = fusion.number("voxel", rc.fusion.voxel_length, Range{0.0, 1.0, true, false});
+  rc.fusion.sdf_trunc = fusion.number("truncation", rc.fusion.sdf_trunc, kPositive);
+  if (!(rc.fusion.sdf_trunc > rc.fusion.voxel_length)) {
+    fusion.fail("truncation", "must exceed reconstruction.fusion.voxel");
+  }
+  rc.fusion.depth_max = fusion.number("depth_max", rc.fusion.depth_max, kPositive);
+  fusion.finish();
+  rc.metrics_period = recon_section.number("metrics_period", rc.metrics_period, kPositive);
+  Section observable = recon_section.section("observable");
+  rc.observable_spacing = observable.number("spacing", rc.observable_spacing, Range{0.01, kInf, false, true});
+  rc.observable_max_range = observable.number("max_range", rc.observable_max_range, kPositive);
+  observable.finish();
+  rc.sample_density = recon_section.number("sample_density", rc.sample_density, Range{1.0, 1e6});
+  recon_section.finish();
 
   top.finish();
   return config;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <optional>
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/io/svg_plot.hpp"
@@ -152,6 +153,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
   const core::SensingParams& s = sim.coverage.sensing;
   const core::SafetyParams& safety = sim.controller.safety;
   const core::StealthParams& stealth = sim.controller.stealth;
+  const recon::ReconstructionConfig& rc = config.reconstruction;
   nlohmann::json input = {{"type", to_string(config.input.kind)}};
   switch (config.input.kind) {
     case InputKind::Constant: input["value"] = vec(config.input.value); break;
@@ -181,6 +183,9 @@ nlohmann::json to_json(const ScenarioConfig& config) {
       {"importance", {{"delta", sim.coverage.importance.delta},
                       {"initial", sim.coverage.importance.initial},
                       {"observer", to_string(sim.coverage.importance.observer)}}},
+      {"evaluation", {{"threads", sim.coverage.evaluation.threads},
+                      {"culling", sim.coverage.evaluation.culling},
+                      {"cull_epsilon", sim.coverage.evaluation.cull_epsilon}}},
       {"performance", {{"gamma", sim.coverage.performance.gamma},
                        {"a", sim.coverage.performance.alpha_gain},
                        {"slack_weight", sim.controller.slack_weight}}},
@@ -197,7 +202,17 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                     {"deadman_timeout", sim.command_limits.deadman_timeout},
                     {"input", input}}},
       {"drones", {{"initial", drones}}},
-      {"output", {{"record_every", config.record_every}, {"plots", config.plots}}}};
+      {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
+      {"reconstruction", {{"enabled", rc.enabled}, {"scene", rc.scene.string()},
+                          {"capture_period", rc.capture_period},
+                          {"camera", {{"width", rc.width}, {"height", rc.height}, {"hfov_deg", rc.hfov_deg}}},
+                          {"noise", {{"model", to_string(rc.noise)}, {"seed", rc.noise_seed}}},
+                          {"fusion", {{"voxel", rc.fusion.voxel_length}, {"truncation", rc.fusion.sdf_trunc},
+                                      {"depth_max", rc.fusion.depth_max}}},
+                          {"metrics_period", rc.metrics_period},
+                          {"observable", {{"spacing", rc.observable_spacing},
+                                          {"max_range", rc.observable_max_range}}},
+                          {"sample_density", rc.sample_density}}}};
 }
 
 std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
@@ -213,11 +228,16 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   const long num_steps = std::lround(config.duration / config.simulation.dt);
   std::vector<RunFigures> runs;
   std::vector<PlotTrace> traces;
+  std::vector<nlohmann::json> reconstructions;
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
     sim::SimulationConfig sim_config = config.simulation;
     sim_config.mode = config.variants[v];
     sim::Simulation simulation(sim_config, make_operator_input(config.input));
     const Vector3 initial_axis = simulation.initial_axis();
+    std::optional<recon::ReconstructionSession> reconstruction;
+    if (config.reconstruction.enabled) {
+      reconstruction.emplace(config.reconstruction, sim_config.controller.safety, sim_config.grid);
+    }
 
     RunFigures figures;
     figures.name = to_string(sim_config.mode);
@@ -230,6 +250,11 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
       const auto step_start = Clock::now();
       const sim::StepRecord& r = simulation.step();
       step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+      if (reconstruction) {
+        // The poses after the step, at its end time (SPEC section 8).
+        reconstruction->maybe_capture(simulation.time(), simulation.swarm());
+        reconstruction->maybe_evaluate(simulation.time());
+      }
 
       if (k == 0) figures.initial_J = r.cost;
       figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, r.position_deviation);
@@ -278,6 +303,10 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
     figures.inside_flight_field = figures.inside_flight_field &&
                                   inside_limits(simulation.swarm().state(), sim_config.controller.safety);
     figures.final_J = simulation.importance().mean();
+    if (reconstruction) {
+      reconstructions.push_back(
+          reconstruction->finish(config.variants.size() == 1 ? out_dir : out_dir / figures.name));
+    }
     runs.push_back(figures);
     traces.push_back(std::move(trace));
   }
@@ -292,6 +321,13 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   summary["m"] = core::CellGrid(config.simulation.grid).num_cells();
   summary["n"] = config.simulation.initial_poses.size();
   for (const RunFigures& figures : runs) summary["runs"][figures.name] = to_json(figures);
+  if (reconstructions.size() == 1 && runs.size() == 1) {
+    summary["reconstruction"] = reconstructions.front();
+  } else {
+    for (std::size_t v = 0; v < reconstructions.size(); ++v) {
+      summary["runs"][runs[v].name]["reconstruction"] = reconstructions[v];
+    }
+  }
   const std::filesystem::path summary_path = out_dir / "summary.json";
   std::ofstream summary_file(summary_path);
   if (!summary_file) throw std::runtime_error(summary_path.string() + ": cannot open for writing");

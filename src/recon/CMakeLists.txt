@@ -13,12 +13,13 @@ add_library(stealthcov_recon STATIC
   renderer.cpp
   scene.cpp
   scene_config.cpp
+  session.cpp
   texture.cpp
 )
 target_include_directories(stealthcov_recon PUBLIC ${PROJECT_SOURCE_DIR}/include)
-# Only Eigen appears in the public headers.
+# Only Eigen and (session.hpp) the core types appear in the public headers.
 target_link_libraries(stealthcov_recon
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen stealthcov_core
   PRIVATE yaml-cpp embree Open3D::Open3D TBB::tbb
 )
 # metrics.hpp declares to_json(nlohmann::json&, ...) through <nlohmann/json_fwd.hpp>.

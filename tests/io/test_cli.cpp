@@ -35,8 +35,10 @@ std::string read(const fs::path& path) {
   return text.str();
 }
 
+// One folder per test: CTest runs them in parallel.
 fs::path scratch() {
-  const fs::path dir = fs::temp_directory_path() / "stealthcov_cli_test";
+  const fs::path dir = fs::temp_directory_path() /
+                       ("stealthcov_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

@@ -76,6 +76,8 @@ TEST(Config, OverridesReachEveryKeyWithTheSameValidation) {
 TEST(Config, BadValuesAreRejectedWithFileKeyAndValue) {
   const std::string base = kMinimal;
   expect_error(base + "sensing:\n  sigma2: 0\n", "sensing.sigma2", "0");
+  expect_error(base + "evaluation:\n  cull_epsilon: 0.5\n", "evaluation.cull_epsilon", "0.5");
+  expect_error(base + "evaluation:\n  threads: -1\n", "evaluation.threads", "-1");
   expect_error(base + "sensing:\n  sigma2: abc\n", "sensing.sigma2", "abc");
   expect_error(base + "sensing:\n  sigmaa: 1\n", "sensing.sigmaa", "1");
   expect_error(base + "bogus: 1\n", "bogus", "1");

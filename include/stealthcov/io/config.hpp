@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "stealthcov/recon/session.hpp"
 #include "stealthcov/sim/operator_input.hpp"
 #include "stealthcov/sim/simulation.hpp"
 
@@ -39,6 +40,7 @@ struct ScenarioConfig {
   OperatorInputSpec input;
   int record_every = 1;  // write every k-th step to the time series
   bool plots = true;
+  recon::ReconstructionConfig reconstruction;
 };
 
 // A `--set key.path=value` override; the value is parsed as YAML (numbers, lists, strings).
@@ -68,5 +70,6 @@ const char* to_string(core::StealthMode mode);
 const char* to_string(core::ObserverRule rule);
 const char* to_string(core::OrientationBasis basis);
 const char* to_string(InputKind kind);
+const char* to_string(recon::DepthNoiseMode mode);
 
 }  // namespace stealthcov::io

@@ -1,0 +1,92 @@
+#pragma once
+// Live reconstruction during a run: every capture period each drone's camera view of the scene is
+// rendered, noised and fused; every metrics period the fused mesh is scored against the part of the
+// ground truth that the flight field can see.
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "stealthcov/core/grid.hpp"
+#include "stealthcov/core/safety.hpp"
+#include "stealthcov/core/swarm.hpp"
+#include "stealthcov/recon/depth_noise.hpp"
+#include "stealthcov/recon/fusion.hpp"
+#include "stealthcov/recon/metrics.hpp"
+#include "stealthcov/recon/renderer.hpp"
+#include "stealthcov/recon/scene.hpp"
+
+namespace stealthcov::recon {
+
+struct ReconstructionConfig {
+  bool enabled = false;
+  std::filesystem::path scene;  // scene YAML (.yaml/.yml) or any mesh file Open3D reads
+  double capture_period = 1.0;  // seconds between captures (every drone once per capture)
+  int width = 320;
+  int height = 240;
+  double hfov_deg = 87.0;
+  DepthNoiseMode noise = DepthNoiseMode::nguyen2012;
+  std::uint64_t noise_seed = 0;
+  FusionConfig fusion;
+  double metrics_period = 60.0;       // seconds between evaluations; the end of the run is always one
+  double observable_spacing = 0.5;    // metres between the viewpoints of the lattice over P
+  double observable_max_range = 4.0;  // metres from a viewpoint to an observable sample
+  // Surface samples per m² for the metrics. A quarter of the 10 000/m² (1 cm spacing) of
+  // MetricsConfig: 2 cm spacing, still finer than the 5 cm and 2 cm thresholds' scale, and the
+  // evaluations over time stay at a fraction of the run's cost.
+  double sample_density = 2500.0;
+};
+
+// One evaluation of the fused model.
+struct ReconstructionSample {
+  double time = 0;
+  std::size_t frames = 0;
+  ReconMetrics metrics;
+};
+
+// Not copyable or movable: the tracer and renderer keep the scene's address.
+class ReconstructionSession {
+ public:
+  // flight.flight_lo/hi is P, the box of the observability viewpoints; region.lo/hi is Q, the part
+  // of the ground truth that is scored for recall and completeness. Loads the scene and computes
+  // the observable ground truth.
+  ReconstructionSession(const ReconstructionConfig& config, const core::SafetyParams& flight,
+                        const core::GridSpec& region);
+  ReconstructionSession(const ReconstructionSession&) = delete;
+  ReconstructionSession& operator=(const ReconstructionSession&) = delete;
+
+  // Captures every drone's view when t reaches the next multiple of the capture period (t is the
+  // time of the poses in swarm). Returns whether it captured.
+  bool maybe_capture(double t, const core::Swarm& swarm);
+  // Scores the model when t reaches the next multiple of the metrics period.
+  bool maybe_evaluate(double t);
+
+  // Evaluates once more (unless nothing was fused since the last evaluation) and writes into
+  // out_dir: mesh.ply, scene.ply, observable_gt.ply, recon_metrics.csv, model_view{0,1,2}.png and
+  // scene_view{0,1,2}.png. Returns the summary of the final evaluation and the timings.
+  nlohmann::json finish(const std::filesystem::path& out_dir);
+
+ private:
+  void evaluate(double t);
+
+  ReconstructionConfig config_;
+  MetricsConfig metrics_config_;
+  Scene scene_;
+  RayTracer tracer_;
+  Renderer renderer_;
+  DepthNoise noise_;
+  TsdfFusion fusion_;
+  SurfaceSamples observable_gt_;
+  RgbdFrame noisy_frame_;  // reused by every noised capture
+  LabelledMesh model_;     // the mesh of the last evaluation
+  std::vector<CameraPose> picture_poses_;
+  long captures_ = 0;      // capture periods passed
+  long evaluations_ = 0;   // metrics periods passed
+  double last_time_ = 0;
+  std::vector<ReconstructionSample> history_;
+  std::vector<double> render_ms_, integrate_ms_, extract_ms_;
+};
+
+}  // namespace stealthcov::recon

@@ -1,0 +1,264 @@
+#include "stealthcov/recon/session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <stdexcept>
+
+#include <open3d/geometry/Image.h>
+#include <open3d/io/ImageIO.h>
+
+namespace stealthcov::recon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+// Periods passed by time t; the tolerance absorbs the rounding of t = k·dt.
+long periods_at(double t, double period) { return static_cast<long>(std::floor(t / period + 1e-9)); }
+
+Scene load_scene(const std::filesystem::path& path) {
+  const std::string extension = path.extension().string();
+  if (extension == ".yaml" || extension == ".yml") return Scene::from_yaml(path);
+  return Scene::from_mesh_file(path);
+}
+
+CameraIntrinsics intrinsics_of(const ReconstructionConfig& config) {
+  return CameraIntrinsics::from_horizontal_fov(config.width, config.height,
+                                               config.hfov_deg * std::numbers::pi / 180.0);
+}
+
+// The rule of observable_samples (range, incidence, region, lifted target), with the visibility
+// rays of each viewpoint cast as one batch against the samples no earlier viewpoint has seen.
+SurfaceSamples observable_ground_truth(const RayTracer& tracer, const SurfaceSamples& samples,
+                                       const std::vector<Eigen::Vector3d>& viewpoints,
+                                       const ObservabilityConfig& config) {
+  const double cos_max = std::cos(config.max_incidence_deg * std::numbers::pi / 180.0);
+  const double range2 = config.max_range * config.max_range;
+  std::vector<std::size_t> pending;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!config.region || config.region->contains(samples.points[i])) pending.push_back(i);
+  }
+  std::vector<char> seen(samples.size(), 0);
+  std::vector<std::size_t> batch;
+  std::vector<Eigen::Vector3f> origins, directions;
+  std::vector<RayHit> hits;
+  for (const Eigen::Vector3d& view : viewpoints) {
+    batch.clear();
+    origins.clear();
+    directions.clear();
+    for (std::size_t i : pending) {
+      const Eigen::Vector3d& p = samples.points[i];
+      const Eigen::Vector3d& normal = samples.normals[i];
+      const Eigen::Vector3d ray = view - p;
+      const double d2 = ray.squaredNorm();
+      if (d2 > range2 || normal.dot(ray) <= cos_max * std::sqrt(d2)) continue;
+      batch.push_back(i);
+      origins.push_back(view.cast<float>());
+      directions.push_back((p + config.surface_offset * normal - view).cast<float>());
+    }
+    hits.resize(batch.size());
+    // Directions end at the targets, so any hit with t < 1 blocks the view.
+    tracer.intersect(origins, directions, hits, 0.0f, 1.0f);
+    for (std::size_t k = 0; k < batch.size(); ++k) seen[batch[k]] = !hits[k].hit();
+    std::erase_if(pending, [&](std::size_t i) { return seen[i] != 0; });
+    if (pending.empty()) break;
+  }
+  SurfaceSamples kept;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!seen[i]) continue;
+    kept.points.push_back(samples.points[i]);
+    kept.normals.push_back(samples.normals[i]);
+    kept.triangle.push_back(samples.triangle[i]);
+    kept.object.push_back(samples.object[i]);
+  }
+  return kept;
+}
+
+// Cameras above three corners of P, a little outside it, looking at the centre of Q.
+std::vector<CameraPose> picture_poses(const core::SafetyParams& flight, const core::GridSpec& region) {
+  const Eigen::Vector3d target = 0.5 * (region.lo + region.hi);
+  const Eigen::Vector3d lo = flight.flight_lo, hi = flight.flight_hi;
+  const double z = hi.z() + 0.4;
+  std::vector<CameraPose> poses;
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(lo.x(), lo.y()), Eigen::Vector2d(hi.x(), lo.y()), Eigen::Vector2d(hi.x(), hi.y())}) {
+    const Eigen::Vector3d position(corner.x(), corner.y(), z);
+    const Eigen::Vector3d to_target = target - position;
+    const double yaw = std::atan2(to_target.y(), to_target.x());
+    const double pitch = std::atan2(-to_target.z(), to_target.head<2>().norm());
+    poses.push_back(CameraPose::from_drone_state(position, yaw, pitch));
+  }
+  return poses;
+}
+
+void write_png(const std::filesystem::path& path, const RgbdFrame& frame) {
+  open3d::geometry::Image image;
+  image.Prepare(frame.intrinsics.width, frame.intrinsics.height, 3, 1);
+  std::memcpy(image.data_.data(), frame.rgb.data(), frame.rgb.size());
+  if (!open3d::io::WriteImage(path.string(), image)) {
+    throw std::runtime_error(path.string() + ": cannot write the image");
+  }
+}
+
+// The three pictures of one tracer's scene; a model without triangles gives black pictures.
+void write_pictures(const std::filesystem::path& out_dir, const std::string& stem, const RayTracer* tracer,
+                    const std::vector<CameraPose>& poses) {
+  const CameraIntrinsics intrinsics =
+      CameraIntrinsics::from_horizontal_fov(640, 480, 87.0 * std::numbers::pi / 180.0);
+  RgbdFrame black{.intrinsics = intrinsics,
+                  .rgb = std::vector<std::uint8_t>(std::size_t(3) * intrinsics.width * intrinsics.height, 0)};
+  std::optional<Renderer> renderer;
+  if (tracer) renderer.emplace(*tracer, intrinsics);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const std::filesystem::path path = out_dir / (stem + "_view" + std::to_string(k) + ".png");
+    write_png(path, renderer ? renderer->render(poses[k]).frame : black);
+  }
+}
+
+// Empty for a non-finite value: a metric that is undefined (a mean over no samples, a distance to
+// an empty model) is left blank rather than written as nan or inf.
+std::string csv_number(double value) { return std::isfinite(value) ? std::to_string(value) : ""; }
+
+}  // namespace
+
+ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
+                                             const core::SafetyParams& flight,
+                                             const core::GridSpec& region)
+    : config_(config),
+      metrics_config_{.points_per_m2 = config.sample_density},
+      scene_(load_scene(config.scene)),
+      tracer_(scene_),
+      renderer_(tracer_, intrinsics_of(config)),
+      noise_(DepthNoiseParams{.mode = config.noise, .seed = config.noise_seed}),
+      fusion_(config.fusion) {
+  if (!(config.capture_period > 0) || !(config.metrics_period > 0) || !(config.sample_density > 0) ||
+      !(config.observable_spacing > 0)) {
+    throw std::invalid_argument("ReconstructionSession: periods, spacing and density must be positive");
+  }
+  // Q's footprint from the floor up to Q's top: the furniture and the floor under the drones are
+  // scored (the walls, outside the footprint, count for precision only).
+  Eigen::Vector3d scored_lo = region.lo;
+  scored_lo.z() = -std::numeric_limits<double>::infinity();
+  ObservabilityConfig observability{.max_range = config.observable_max_range,
+                                    .region = Eigen::AlignedBox3d(scored_lo, region.hi)};
+  const SurfaceSamples samples = sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed);
+  observable_gt_ = observable_ground_truth(
+      tracer_, samples,
+      lattice_viewpoints(Eigen::AlignedBox3d(flight.flight_lo, flight.flight_hi), config.observable_spacing),
+      observability);
+  picture_poses_ = picture_poses(flight, region);
+}
+
+bool ReconstructionSession::maybe_capture(double t, const core::Swarm& swarm) {
+  last_time_ = t;
+  const long periods = periods_at(t, config_.capture_period);
+  if (periods <= captures_) return false;
+  captures_ = periods;
+  for (Index i = 0; i < swarm.size(); ++i) {
+    const auto render_start = Clock::now();
+    const RenderOutput& view =
+        renderer_.render(CameraPose::from_drone_state(swarm.position(i), swarm.yaw(i), swarm.pitch(i)));
+    render_ms_.push_back(ms_since(render_start));
+    const auto integrate_start = Clock::now();
+    if (config_.noise == DepthNoiseMode::none) {
+      fusion_.integrate(view.frame);
+    } else {
+      noisy_frame_.intrinsics = view.frame.intrinsics;
+      noisy_frame_.pose = view.frame.pose;
+      noisy_frame_.rgb = view.frame.rgb;
+      noisy_frame_.depth.resize(view.frame.depth.size());
+      noise_.apply(view.frame.intrinsics, view.frame.depth, view.cos_incidence, noisy_frame_.depth);
+      fusion_.integrate(noisy_frame_);
+    }
+    integrate_ms_.push_back(ms_since(integrate_start));
+  }
+  return true;
+}
+
+bool ReconstructionSession::maybe_evaluate(double t) {
+  const long periods = periods_at(t, config_.metrics_period);
+  if (periods <= evaluations_) return false;
+  evaluations_ = periods;
+  evaluate(t);
+  return true;
+}
+
+void ReconstructionSession::evaluate(double t) {
+  const auto extract_start = Clock::now();
+  model_ = fusion_.extract_mesh();
+  extract_ms_.push_back(ms_since(extract_start));
+  history_.push_back({.time = t,
+                      .frames = fusion_.frames_integrated(),
+                      .metrics = evaluate_reconstruction(model_, scene_.mesh(), observable_gt_, metrics_config_)});
+}
+
+nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_dir) {
+  if (history_.empty() || history_.back().frames != fusion_.frames_integrated()) evaluate(last_time_);
+  std::filesystem::create_directories(out_dir);
+
+  write_ply(model_, out_dir / "mesh.ply");
+  // Texture baked into 5 cm triangles, as the renderer colours the scene.
+  write_ply(scene_.textured_mesh(0.05), out_dir / "scene.ply");
+  write_samples_ply((out_dir / "observable_gt.ply").string(), observable_gt_, scene_.mesh().object_names);
+
+  const std::filesystem::path csv_path = out_dir / "recon_metrics.csv";
+  std::ofstream csv(csv_path);
+  if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
+  csv << "t,frames,accuracy_m,completeness_m,chamfer_m,precision_5cm,recall_5cm,f_score_5cm,"
+         "precision_2cm,recall_2cm,f_score_2cm\n";
+  for (const ReconstructionSample& s : history_) {
+    const ReconMetrics& m = s.metrics;
+    csv << s.time << ',' << s.frames << ',' << csv_number(m.accuracy) << ',' << csv_number(m.completeness)
+        << ',' << csv_number(m.chamfer) << ',' << m.at_5cm.precision << ',' << m.at_5cm.recall << ','
+        << m.at_5cm.fscore << ',' << m.at_2cm.precision << ',' << m.at_2cm.recall << ','
+        << m.at_2cm.fscore << '\n';
+  }
+  csv.close();
+  if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
+
+  write_pictures(out_dir, "scene", &tracer_, picture_poses_);
+  if (model_.triangles.empty()) {
+    write_pictures(out_dir, "model", nullptr, picture_poses_);
+  } else {
+    const Scene model_scene = Scene::from_mesh(model_);
+    const RayTracer model_tracer(model_scene);
+    write_pictures(out_dir, "model", &model_tracer, picture_poses_);
+  }
+
+  // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.
+  const ReconMetrics& m = history_.back().metrics;
+  return {{"f_score_5cm", m.at_5cm.fscore},
+          {"f_score_2cm", m.at_2cm.fscore},
+          {"precision_5cm", m.at_5cm.precision},
+          {"recall_5cm", m.at_5cm.recall},
+          {"precision_2cm", m.at_2cm.precision},
+          {"recall_2cm", m.at_2cm.recall},
+          {"accuracy_m", m.accuracy},
+          {"completeness_m", m.completeness},
+          {"chamfer_m", m.chamfer},
+          {"per_object", to_json(m)["objects"]},
+          {"frames", fusion_.frames_integrated()},
+          {"evaluations", history_.size()},
+          {"observable_gt_points", observable_gt_.size()},
+          {"render_ms_median", median(render_ms_)},
+          {"integrate_ms_median", median(integrate_ms_)},
+          {"extract_ms_median", median(extract_ms_)}};
+}
+
+}  // namespace stealthcov::recon

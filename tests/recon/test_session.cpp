@@ -1,0 +1,116 @@
+// A short run with reconstruction through io::run_scenario, and the config's reconstruction keys.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "stealthcov/io/config.hpp"
+#include "stealthcov/io/scenario_runner.hpp"
+
+namespace stealthcov {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kScenario = R"(
+scenario: {name: recon_short, duration: 5}
+grid: {cell_size: 0.4, yaw_bins: 7, pitch_bins: 3}
+drones:
+  initial:
+    - [2.5, 0.0, 2.2, 0.0, 1.2]
+    - [-1.25, 2.17, 2.2, 2.09, 1.2]
+    - [-1.25, -2.17, 2.2, -2.09, 1.2]
+output: {plots: false}
+reconstruction:
+  enabled: true
+  scene: paper_room.yaml
+  capture_period: 1
+  noise: {model: none}
+  metrics_period: 2
+)";
+
+io::ScenarioConfig parse(const std::string& text, const std::vector<io::Override>& overrides = {}) {
+  return io::parse_scenario(YAML::Load(text), "test.yaml", STEALTHCOV_SCENE_DIR, overrides);
+}
+
+TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
+  const io::ScenarioConfig config = parse(kScenario);
+  const fs::path dir = fs::temp_directory_path() / "stealthcov_recon_session_test";
+  fs::remove_all(dir);
+  io::run_scenario(config, dir);
+
+  for (const char* name : {"summary.json", "timeseries.csv", "mesh.ply", "scene.ply", "observable_gt.ply",
+                           "recon_metrics.csv", "model_view0.png", "model_view1.png", "model_view2.png",
+                           "scene_view0.png", "scene_view1.png", "scene_view2.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(dir / name) && fs::file_size(dir / name) > 0) << name;
+  }
+
+  // Evaluations at t = 2 and 4 and at the end.
+  std::ifstream csv(dir / "recon_metrics.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("t,frames,accuracy_m,", 0), 0u) << line;
+  int rows = 0;
+  while (std::getline(csv, line)) rows += !line.empty();
+  EXPECT_EQ(rows, 3);
+
+  std::ifstream summary_file(dir / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(summary_file);
+  ASSERT_TRUE(summary.contains("reconstruction"));
+  const nlohmann::json& recon = summary["reconstruction"];
+  for (const char* key : {"f_score_5cm", "f_score_2cm", "precision_5cm", "recall_5cm", "accuracy_m",
+                          "completeness_m", "chamfer_m", "render_ms_median", "integrate_ms_median",
+                          "extract_ms_median", "observable_gt_points", "frames"}) {
+    ASSERT_TRUE(recon.contains(key) && recon[key].is_number()) << key;
+    EXPECT_TRUE(std::isfinite(recon[key].get<double>())) << key;
+  }
+  EXPECT_EQ(recon["frames"].get<int>(), 5 * 3);  // captures at t = 1..5, three drones each
+  EXPECT_GT(recon["observable_gt_points"].get<int>(), 0);
+  for (const char* key : {"f_score_5cm", "f_score_2cm", "precision_5cm", "recall_5cm"}) {
+    EXPECT_GE(recon[key].get<double>(), 0.0) << key;
+    EXPECT_LE(recon[key].get<double>(), 1.0) << key;
+  }
+  EXPECT_GT(recon["f_score_5cm"].get<double>(), 0.0);
+  EXPECT_TRUE(recon["per_object"].is_array() && !recon["per_object"].empty());
+  EXPECT_TRUE(summary["parameters"]["reconstruction"]["enabled"].get<bool>());
+  fs::remove_all(dir);
+}
+
+void expect_rejected(const std::string& key, const std::string& value) {
+  try {
+    parse(kScenario, {io::parse_override(key + "=" + value)});
+    ADD_FAILURE() << "accepted " << key << " = " << value;
+  } catch (const io::ConfigError& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find("'" + key + "'"), std::string::npos) << message;
+    EXPECT_NE(message.find(value), std::string::npos) << message;
+  }
+}
+
+TEST(ReconstructionConfig, BadKeysAndValuesAreRejectedNamingTheKey) {
+  const io::ScenarioConfig config = parse(kScenario);
+  EXPECT_TRUE(config.reconstruction.enabled);
+  EXPECT_EQ(config.reconstruction.noise, recon::DepthNoiseMode::none);
+  EXPECT_DOUBLE_EQ(config.reconstruction.metrics_period, 2.0);
+  EXPECT_DOUBLE_EQ(config.reconstruction.fusion.voxel_length, 0.02);
+  EXPECT_FALSE(parse("drones: {initial: [[0, 0, 2.2, 0, 1.2]]}").reconstruction.enabled);
+
+  expect_rejected("reconstruction.capture_period", "0");
+  expect_rejected("reconstruction.camera.width", "4.5");
+  expect_rejected("reconstruction.camera.hfov_deg", "180");
+  expect_rejected("reconstruction.noise.model", "gaussian");
+  expect_rejected("reconstruction.fusion.truncation", "0.01");
+  expect_rejected("reconstruction.observable.spacing", "-1");
+  expect_rejected("reconstruction.sample_density", "0");
+  expect_rejected("reconstruction.scene", "missing.yaml");
+  expect_rejected("reconstruction.colour", "3");
+  expect_rejected("reconstruction.fusion.voxels", "0.02");
+}
+
+}  // namespace
+}  // namespace stealthcov
