@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/recon/session.hpp"
 
 namespace stealthcov {
 namespace {
@@ -78,6 +80,35 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
   EXPECT_GT(recon["f_score_5cm"].get<double>(), 0.0);
   EXPECT_TRUE(recon["per_object"].is_array() && !recon["per_object"].empty());
   EXPECT_TRUE(summary["parameters"]["reconstruction"]["enabled"].get<bool>());
+  fs::remove_all(dir);
+}
+
+// Noise-free views from all around the room, fused, reach F@5cm ≥ 0.99 against the observable
+// ground truth: what every camera in P could see is what the pipeline reconstructs.
+TEST(ReconstructionSession, NoiseFreeViewsAllAroundTheRoomReconstructIt) {
+  const io::ScenarioConfig config = parse(kScenario);
+  recon::ReconstructionConfig recon_config = config.reconstruction;
+  recon_config.noise = recon::DepthNoiseMode::none;
+  const core::SafetyParams& flight = config.simulation.controller.safety;
+  recon::ReconstructionSession session(recon_config, flight, config.simulation.grid);
+  std::vector<Vector5> poses;
+  for (double x : {-3.5, -1.75, 0.0, 1.75, 3.5}) {
+    for (double y : {-3.5, -1.75, 0.0, 1.75, 3.5}) {
+      for (int heading = 0; heading < 6; ++heading) {
+        for (double pitch : {0.6, 1.0, 1.45}) {
+          poses.push_back((Vector5() << x, y, 2.2, -std::numbers::pi + (heading + 0.5) * std::numbers::pi / 3.0, pitch).finished());
+        }
+      }
+    }
+  }
+  ASSERT_TRUE(session.maybe_capture(1.0, core::Swarm::from_poses(poses)));
+  const fs::path dir = fs::temp_directory_path() / "stealthcov_recon_all_views_test";
+  fs::remove_all(dir);
+  const nlohmann::json result = session.finish(dir);
+  EXPECT_EQ(result["frames"].get<std::size_t>(), poses.size());
+  EXPECT_GE(result["f_score_5cm"].get<double>(), 0.99) << result.dump();
+  EXPECT_GE(result["recall_5cm"].get<double>(), 0.99);
+  EXPECT_GE(result["precision_5cm"].get<double>(), 0.99);
   fs::remove_all(dir);
 }
 
