@@ -428,6 +428,7 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
     const std::string file = input.text("file", "");
     if (file.empty()) input.fail("file", "is required for type replay");
     spec.file = std::filesystem::path(file).is_absolute() ? std::filesystem::path(file) : base_dir / file;
+    spec.commands = read_command_csv(spec.file);  // read now: a bad file fails before any output
   }
   input.finish();
   op.finish();
@@ -560,7 +561,7 @@ std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec&
     case InputKind::Circle:
       return std::make_unique<sim::CircleInput>(spec.angular_frequency, spec.angular_rate);
     case InputKind::Waypoints: return std::make_unique<sim::WaypointInput>(spec.waypoints);
-    case InputKind::Replay: return std::make_unique<sim::ReplayInput>(read_command_csv(spec.file));
+    case InputKind::Replay: return std::make_unique<sim::ReplayInput>(spec.commands);
   }
   return std::make_unique<sim::ZeroInput>();
 }

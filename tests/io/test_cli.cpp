@@ -84,6 +84,16 @@ TEST(Cli, BadOverrideNamesTheKeyAndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
+TEST(Cli, ReplayOfAMissingFileFailsBeforeAnyOutput) {
+  const fs::path dir = scratch();
+  const Result result = run("run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_circle.yaml --out " +
+                            (dir / "out").string() + " --set operator.input.type=replay" +
+                            " --set operator.input.file=" + (dir / "missing.csv").string());
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("missing.csv"), std::string::npos) << result.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
 TEST(Cli, StepPrintsJson) {
   const fs::path dir = scratch();
   std::ofstream(dir / "state.json") << R"({"drones": [[1, 0, 2.2, 0, 1.2], [-1, 0, 2.2, 3, 1.0]],

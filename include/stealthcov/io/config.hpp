@@ -30,6 +30,7 @@ struct OperatorInputSpec {
   Vector2 angular_rate = Vector2::Zero();    // circle: added (ωh, ωv)
   std::vector<sim::Waypoint> waypoints;      // waypoints
   std::filesystem::path file;                // replay: CSV t, vx, vy, vz, wh, wv
+  std::vector<sim::HumanCommand> commands;   // replay: the file's rows, read at validation
 };
 
 struct ScenarioConfig {
@@ -60,7 +61,7 @@ ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
                               const std::filesystem::path& base_dir,
                               const std::vector<Override>& overrides = {});
 
-// The operator input a spec describes (reads the replay file).
+// The operator input a spec describes.
 std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec);
 
 // Replay commands from CSV with the header t,vx,vy,vz,wh,wv.
