@@ -123,11 +123,12 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
   const Index num_inputs = kDroneDofs * n;
   const Index num_vars = num_inputs + n;
 
-  qp::QpProblem problem;
-  problem.hessian = Matrix::Zero(num_vars, num_vars);
+  // The problem and solution buffers are members: same-size steps reuse their storage.
+  qp::QpProblem& problem = problem_;
+  problem.hessian.setZero(num_vars, num_vars);
   problem.hessian.diagonal().head(num_inputs).setConstant(2.0);
   problem.hessian.diagonal().tail(n).setConstant(2.0 * params_.slack_weight);
-  problem.gradient = Vector::Zero(num_vars);
+  problem.gradient.setZero(num_vars);
   if (relaxed) {
     const double w = params_.stealth.penalty_weight;
     problem.hessian.topLeftCorner(num_inputs, num_inputs) += 2.0 * w * eq_matrix.transpose() * eq_matrix;
@@ -135,14 +136,14 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
     problem.eq_matrix.resize(0, num_vars);
     problem.eq_vector.resize(0);
   } else {
-    problem.eq_matrix = Matrix::Zero(eq_matrix.rows(), num_vars);
+    problem.eq_matrix.setZero(eq_matrix.rows(), num_vars);
     problem.eq_matrix.leftCols(num_inputs) = eq_matrix;
     problem.eq_vector = eq_vector;
   }
 
   const Index num_box_rows = 2 * num_inputs;
-  problem.ineq_matrix = Matrix::Zero(num_box_rows + 2 * n, num_vars);
-  problem.ineq_vector = Vector::Zero(num_box_rows + 2 * n);
+  problem.ineq_matrix.setZero(num_box_rows + 2 * n, num_vars);
+  problem.ineq_vector.setZero(num_box_rows + 2 * n);
   Index row = 0;
   for (Index v = 0; v < num_inputs; ++v) {
     problem.ineq_matrix(row, v) = 1.0;
@@ -162,7 +163,8 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
   }
 
   std::vector<Index>& warm = warm_start_[relaxed ? 1 : 0];
-  const qp::QpSolution solution = solver_.solve(problem, warm);
+  qp::QpSolution& solution = solution_;
+  solver_.solve(problem, warm, solution);
   decision.qp_iterations += solution.iterations;
   if (!relaxed) decision.qp_status = solution.status;
   if (solution.status != qp::QpStatus::Optimal) {

@@ -70,6 +70,8 @@ class StealthController {
 
   ControllerParams params_;
   qp::GoldfarbIdnaniSolver solver_;
+  qp::QpProblem problem_;
+  qp::QpSolution solution_;
   std::array<std::vector<Index>, 2> warm_start_;  // hard and relaxed joint problems
   std::vector<std::vector<Index>> warm_start_off_;
 };
