@@ -9,6 +9,7 @@
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/io/svg_plot.hpp"
+#include "stealthcov/statistics.hpp"
 
 namespace stealthcov::io {
 namespace {
@@ -109,13 +110,6 @@ void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& con
   write_svg(out_dir / "deviation.svg", deviation_figure);
   write_svg(out_dir / "axis_drift.svg", drift_figure);
   write_svg(out_dir / "cost.svg", cost_figure);
-}
-
-double median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
 }
 
 }  // namespace

@@ -14,18 +14,12 @@
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
+#include "stealthcov/statistics.hpp"
 
 namespace stealthcov::io {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double quantile(std::vector<double> values, double q) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const auto index = static_cast<std::size_t>(std::lround(q * static_cast<double>(values.size() - 1)));
-  return values[index];
-}
 
 double peak_rss_mb() {
   rusage usage{};

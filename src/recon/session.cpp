@@ -1,4 +1,5 @@
 #include "stealthcov/recon/session.hpp"
+#include "stealthcov/statistics.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -20,13 +21,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-double median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
 }
 
 // Periods passed by time t; the tolerance absorbs the rounding of t = k·dt.
@@ -175,17 +169,19 @@ bool ReconstructionSession::maybe_capture(double t, const core::Swarm& swarm) {
     const RenderOutput& view =
         renderer_.render(CameraPose::from_drone_state(swarm.position(i), swarm.yaw(i), swarm.pitch(i)));
     render_ms_.push_back(ms_since(render_start));
-    const auto integrate_start = Clock::now();
-    if (config_.noise == DepthNoiseMode::none) {
-      fusion_.integrate(view.frame);
-    } else {
+    const RgbdFrame* frame = &view.frame;
+    if (config_.noise != DepthNoiseMode::none) {
+      const auto noise_start = Clock::now();
       noisy_frame_.intrinsics = view.frame.intrinsics;
       noisy_frame_.pose = view.frame.pose;
       noisy_frame_.rgb = view.frame.rgb;
       noisy_frame_.depth.resize(view.frame.depth.size());
       noise_.apply(view.frame.intrinsics, view.frame.depth, view.cos_incidence, noisy_frame_.depth);
-      fusion_.integrate(noisy_frame_);
+      noise_ms_.push_back(ms_since(noise_start));
+      frame = &noisy_frame_;
     }
+    const auto integrate_start = Clock::now();
+    fusion_.integrate(*frame);
     integrate_ms_.push_back(ms_since(integrate_start));
   }
   return true;
@@ -257,6 +253,7 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"evaluations", history_.size()},
           {"observable_gt_points", observable_gt_.size()},
           {"render_ms_median", median(render_ms_)},
+          {"noise_ms_median", median(noise_ms_)},
           {"integrate_ms_median", median(integrate_ms_)},
           {"extract_ms_median", median(extract_ms_)}};
 }

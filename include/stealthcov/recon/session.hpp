@@ -86,7 +86,7 @@ class ReconstructionSession {
   long evaluations_ = 0;   // metrics periods passed
   double last_time_ = 0;
   std::vector<ReconstructionSample> history_;
-  std::vector<double> render_ms_, integrate_ms_, extract_ms_;
+  std::vector<double> render_ms_, noise_ms_, integrate_ms_, extract_ms_;
 };
 
 }  // namespace stealthcov::recon
