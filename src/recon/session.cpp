@@ -1,5 +1,4 @@
 #include "stealthcov/recon/session.hpp"
-#include "stealthcov/statistics.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -13,6 +12,8 @@
 
 #include <open3d/geometry/Image.h>
 #include <open3d/io/ImageIO.h>
+
+#include "stealthcov/statistics.hpp"
 
 namespace stealthcov::recon {
 namespace {
