@@ -439,21 +439,32 @@ SurfaceSamples observable_samples(const SurfaceSamples& samples,
                                   const ObservabilityConfig& config) {
   const double cos_max = std::cos(config.max_incidence_deg * std::numbers::pi / 180.0);
   const double range2 = config.max_range * config.max_range;
-  const auto observed = [&](std::size_t i) {
-    const Eigen::Vector3d& p = samples.points[i];
-    const Eigen::Vector3d& normal = samples.normals[i];
-    if (config.region && !config.region->contains(p)) return false;
-    const Eigen::Vector3d target = p + config.surface_offset * normal;
-    for (const Eigen::Vector3d& view : viewpoints) {
+  std::vector<std::size_t> pending;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!config.region || config.region->contains(samples.points[i])) pending.push_back(i);
+  }
+  std::vector<char> keep(samples.size(), 0);
+  std::vector<std::size_t> batch;
+  std::vector<Eigen::Vector3d> targets;
+  std::vector<char> visible_in_batch;
+  for (const Eigen::Vector3d& view : viewpoints) {
+    batch.clear();
+    targets.clear();
+    for (std::size_t i : pending) {
+      const Eigen::Vector3d& p = samples.points[i];
+      const Eigen::Vector3d& normal = samples.normals[i];
       const Eigen::Vector3d ray = view - p;
       const double d2 = ray.squaredNorm();
       if (d2 > range2 || normal.dot(ray) <= cos_max * std::sqrt(d2)) continue;
-      if (visible(view, target)) return true;
+      batch.push_back(i);
+      targets.push_back(p + config.surface_offset * normal);
     }
-    return false;
-  };
-  std::vector<char> keep(samples.size(), 0);
-  tbb::parallel_for(std::size_t(0), samples.size(), [&](std::size_t i) { keep[i] = observed(i); });
+    visible_in_batch.assign(batch.size(), 0);
+    visible(view, targets, visible_in_batch);
+    for (std::size_t k = 0; k < batch.size(); ++k) keep[batch[k]] = visible_in_batch[k];
+    std::erase_if(pending, [&](std::size_t i) { return keep[i] != 0; });
+    if (pending.empty()) break;
+  }
   SurfaceSamples kept;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     if (!keep[i]) continue;

@@ -38,51 +38,19 @@ CameraIntrinsics intrinsics_of(const ReconstructionConfig& config) {
                                                config.hfov_deg * std::numbers::pi / 180.0);
 }
 
-// The rule of observable_samples (range, incidence, region, lifted target), with the visibility
-// rays of each viewpoint cast as one batch against the samples no earlier viewpoint has seen.
-SurfaceSamples observable_ground_truth(const RayTracer& tracer, const SurfaceSamples& samples,
-                                       const std::vector<Eigen::Vector3d>& viewpoints,
-                                       const ObservabilityConfig& config) {
-  const double cos_max = std::cos(config.max_incidence_deg * std::numbers::pi / 180.0);
-  const double range2 = config.max_range * config.max_range;
-  std::vector<std::size_t> pending;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (!config.region || config.region->contains(samples.points[i])) pending.push_back(i);
-  }
-  std::vector<char> seen(samples.size(), 0);
-  std::vector<std::size_t> batch;
-  std::vector<Eigen::Vector3f> origins, directions;
-  std::vector<RayHit> hits;
-  for (const Eigen::Vector3d& view : viewpoints) {
-    batch.clear();
-    origins.clear();
-    directions.clear();
-    for (std::size_t i : pending) {
-      const Eigen::Vector3d& p = samples.points[i];
-      const Eigen::Vector3d& normal = samples.normals[i];
-      const Eigen::Vector3d ray = view - p;
-      const double d2 = ray.squaredNorm();
-      if (d2 > range2 || normal.dot(ray) <= cos_max * std::sqrt(d2)) continue;
-      batch.push_back(i);
-      origins.push_back(view.cast<float>());
-      directions.push_back((p + config.surface_offset * normal - view).cast<float>());
-    }
-    hits.resize(batch.size());
+// Visibility for observable_samples: each viewpoint's segments cast as one batch of rays.
+VisibilityOracle ray_cast_visibility(const RayTracer& tracer) {
+  return [&tracer, origins = std::vector<Eigen::Vector3f>(), directions = std::vector<Eigen::Vector3f>(),
+          hits = std::vector<RayHit>()](const Eigen::Vector3d& from, std::span<const Eigen::Vector3d> targets,
+                                        std::span<char> visible) mutable {
+    origins.assign(targets.size(), from.cast<float>());
+    directions.resize(targets.size());
+    for (std::size_t k = 0; k < targets.size(); ++k) directions[k] = (targets[k] - from).cast<float>();
+    hits.resize(targets.size());
     // Directions end at the targets, so any hit with t < 1 blocks the view.
     tracer.intersect(origins, directions, hits, 0.0f, 1.0f);
-    for (std::size_t k = 0; k < batch.size(); ++k) seen[batch[k]] = !hits[k].hit();
-    std::erase_if(pending, [&](std::size_t i) { return seen[i] != 0; });
-    if (pending.empty()) break;
-  }
-  SurfaceSamples kept;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (!seen[i]) continue;
-    kept.points.push_back(samples.points[i]);
-    kept.normals.push_back(samples.normals[i]);
-    kept.triangle.push_back(samples.triangle[i]);
-    kept.object.push_back(samples.object[i]);
-  }
-  return kept;
+    for (std::size_t k = 0; k < targets.size(); ++k) visible[k] = !hits[k].hit();
+  };
 }
 
 // Cameras above three corners of P, a little outside it, looking at the centre of Q.
@@ -153,10 +121,10 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
   ObservabilityConfig observability{.max_range = config.observable_max_range,
                                     .region = Eigen::AlignedBox3d(scored_lo, region.hi)};
   const SurfaceSamples samples = sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed);
-  observable_gt_ = observable_ground_truth(
-      tracer_, samples,
+  observable_gt_ = observable_samples(
+      samples,
       lattice_viewpoints(Eigen::AlignedBox3d(flight.flight_lo, flight.flight_hi), config.observable_spacing),
-      observability);
+      ray_cast_visibility(tracer_), observability);
   picture_poses_ = picture_poses(flight, region);
 }
 

@@ -365,9 +365,12 @@ TEST(ObservableGt, BoxOnFloorSeenFromAbove) {
   append_plane(gt, -2, 2, -2, 2, 0, 4, "floor");
   append_box(gt, box_lo, box_hi, "box");
   const SurfaceSamples samples = sample_surface(gt, 2000, 9);
-  const VisibilityOracle visible = [&](const Vector3d& from, const Vector3d& to) {
-    const bool crosses_floor = (from.z() > 0) != (to.z() > 0);
-    return !crosses_floor && !segment_enters_box(from, to, box_lo, box_hi);
+  const VisibilityOracle visible = [&](const Vector3d& from, std::span<const Vector3d> targets,
+                                       std::span<char> seen) {
+    for (std::size_t k = 0; k < targets.size(); ++k) {
+      const bool crosses_floor = (from.z() > 0) != (targets[k].z() > 0);
+      seen[k] = !crosses_floor && !segment_enters_box(from, targets[k], box_lo, box_hi);
+    }
   };
   const std::vector<Vector3d> viewpoints = lattice_viewpoints(
       Eigen::AlignedBox3d(Vector3d(-1.5, -1.5, 2), Vector3d(1.5, 1.5, 2.5)), 0.5);

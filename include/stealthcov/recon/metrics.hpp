@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -129,9 +130,12 @@ ReconMetrics evaluate_reconstruction(const LabelledMesh& model, const LabelledMe
 void to_json(nlohmann::json& json, const ReconMetrics& metrics);
 nlohmann::json to_json(const ReconMetrics& metrics);
 
-// True when the segment from -> to is unobstructed. Called from several threads at once.
-using VisibilityOracle =
-    std::function<bool(const Eigen::Vector3d& from, const Eigen::Vector3d& to)>;
+// visible[k] = whether the segment from → targets[k] is unobstructed. Called once per viewpoint
+// with every sample not yet seen that is in range and faces it, so a ray caster can answer the
+// whole batch at once.
+using VisibilityOracle = std::function<void(const Eigen::Vector3d& from,
+                                            std::span<const Eigen::Vector3d> targets,
+                                            std::span<char> visible)>;
 
 struct ObservabilityConfig {
   double max_range = 4.0;           // metres from viewpoint to sample
@@ -146,7 +150,8 @@ struct ObservabilityConfig {
 std::vector<Eigen::Vector3d> lattice_viewpoints(const Eigen::AlignedBox3d& box, double spacing);
 
 // The samples that at least one viewpoint sees within range and from the front side. Keeps the
-// input order; deterministic when the oracle is.
+// input order; deterministic when the oracle is. Viewpoints are visited in order and a sample is
+// not asked about again once some viewpoint has seen it.
 SurfaceSamples observable_samples(const SurfaceSamples& samples,
                                   const std::vector<Eigen::Vector3d>& viewpoints,
                                   const VisibilityOracle& visible,
