@@ -105,7 +105,9 @@ void tile_exponent_bounds(const StepInputs& in, const Vector3& box_lo, const Vec
 #define STEALTHCOV_CLONES [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
 
 // One drone's exponents −P − Q(b) folded into the running argmax (ties to the lowest index, as
-// drones come in index order) and, for the paper's literal rule, the running minimum.
+// drones come in index order) and, for the paper's literal rule, the running minimum. The first
+// drone of a position initialises the arrays instead.
+template <bool kFirst, bool kTrackWorst>
 STEALTHCOV_CLONES
 void fold_drone(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
                 int nd, double rx, double ry, double rz, double position_exponent, double inv_two_s2,
@@ -114,11 +116,11 @@ void fold_drone(const double* __restrict dx, const double* __restrict dy, const 
   for (int b = 0; b < nd; ++b) {
     const double gap = 1.0 + dx[b] * rx + dy[b] * ry + dz[b] * rz;  // 1 − c2
     const double e = -position_exponent - gap * gap * inv_two_s2;
-    const bool better = e > best[b];
+    const bool better = kFirst || e > best[b];
     best[b] = better ? e : best[b];
     owner[b] = better ? drone : owner[b];
     gap_of_best[b] = better ? gap : gap_of_best[b];
-    worst[b] = e < worst[b] ? e : worst[b];
+    if constexpr (kTrackWorst) worst[b] = (kFirst || e < worst[b]) ? e : worst[b];
   }
 }
 
@@ -131,30 +133,37 @@ int owned_bins(const int* __restrict owner, int padded_nd, int drone) {
 }
 
 // The owner of every direction bin of a position: the argmax over the competing drones, and
-// drone 0 where every f1 underflows; padding owns nothing. Marks the drones that may own a bin.
+// drone 0 where every f1 underflows; padding owns nothing. Counts the bins each drone owns.
 void find_owners(const StepInputs& in, Scratch& s, int nd) {
   double* best = s.best_exponent.data();
   double* gap_of_best = s.best_gap.data();
   double* worst = s.worst_exponent.data();
   int* owner = s.owner.data();
-  for (int b = 0; b < padded(nd); ++b) {
-    best[b] = -kInf;
-    worst[b] = kInf;
-    owner[b] = 0;
-    gap_of_best[b] = 0.0;
+  const int padded_nd = padded(nd);
+  if (s.viewers.empty()) {
+    for (int b = 0; b < padded_nd; ++b) {
+      best[b] = -kInf;
+      worst[b] = kInf;
+      owner[b] = 0;
+      gap_of_best[b] = 0.0;
+    }
   }
-  for (const ViewerAtPosition& v : s.viewers) {
-    fold_drone(in.dx, in.dy, in.dz, nd, v.r_hat.x(), v.r_hat.y(), v.r_hat.z(), v.exponent,
-               in.inv_two_s2, static_cast<int>(v.drone), best, owner, gap_of_best, worst);
+  for (std::size_t k = 0; k < s.viewers.size(); ++k) {
+    const ViewerAtPosition& v = s.viewers[k];
+    const auto fold = k == 0 ? (in.best_observer ? fold_drone<true, false> : fold_drone<true, true>)
+                             : (in.best_observer ? fold_drone<false, false> : fold_drone<false, true>);
+    fold(in.dx, in.dy, in.dz, nd, v.r_hat.x(), v.r_hat.y(), v.r_hat.z(), v.exponent, in.inv_two_s2,
+         static_cast<int>(v.drone), best, owner, gap_of_best, worst);
   }
+  for (int b = nd; b < padded_nd; ++b) gap_of_best[b] = 0.0;
   for (int b = 0; b < nd; ++b) owner[b] = best[b] < kExpUnderflow ? 0 : owner[b];
-  for (int b = nd; b < padded(nd); ++b) owner[b] = -1;
-  s.zero_owned = padded(nd);  // drone 0 by underflow, unless it is a viewer (counted there)
+  for (int b = nd; b < padded_nd; ++b) owner[b] = -1;
+  s.zero_owned = padded_nd;  // drone 0 by underflow, unless it is a viewer (counted there)
   for (ViewerAtPosition& v : s.viewers) {
-    v.owned = owned_bins(owner, padded(nd), static_cast<int>(v.drone));
+    v.owned = owned_bins(owner, padded_nd, static_cast<int>(v.drone));
     if (v.drone == 0) s.zero_owned = 0;
   }
-  if (s.zero_owned != 0) s.zero_owned = owned_bins(owner, padded(nd), 0);
+  if (s.zero_owned != 0) s.zero_owned = owned_bins(owner, padded_nd, 0);
 }
 
 // Bins and Σφ of the bins one drone owns (positions where only the partition matters).
@@ -233,8 +242,8 @@ void cell_pass(const double* __restrict dx, const double* __restrict dy, const d
 }
 
 // Sums over the direction bins one drone owns, one accumulator per lane so that they vectorise
-// without reassociation. terms: cells, φ, φ̇, k²φ̇, S0 = Σ w f1, S1 = Σ w f1 (1−c2)/σ2² d.
-enum { kCells, kPhi, kRate, kK2Rate, kS0, kS1x, kS1y, kS1z, kTerms };
+// without reassociation. terms: φ, φ̇, k²φ̇, S0 = Σ w f1, S1 = Σ w f1 (1−c2)/σ2² d.
+enum { kPhi, kRate, kK2Rate, kS0, kS1x, kS1y, kS1z, kTerms };
 
 STEALTHCOV_CLONES
 void owner_sums(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
@@ -247,7 +256,6 @@ void owner_sums(const double* __restrict dx, const double* __restrict dy, const 
     for (int l = 0; l < kLanes; ++l) {
       const int b = b0 + l;
       const bool mine = owner[b] == drone;
-      lanes[kCells][l] += mine ? 1.0 : 0.0;
       lanes[kPhi][l] += mine ? old_phi[b] : 0.0;
       lanes[kRate][l] += mine ? rate[b] : 0.0;
       lanes[kK2Rate][l] += mine ? k2_rate[b] : 0.0;
@@ -317,7 +325,11 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         for (Index i : s.tile_candidates) {
           const Vector3 r = q - in.positions[static_cast<std::size_t>(i)];
           const double dist = r.norm();
-          if (dist < kMinViewDistance) continue;  // f1 = 0 in every direction
+          if (dist < kMinViewDistance) {
+            // f1 = 0 in every direction: it never owns, but it is the worst observer.
+            if (!in.best_observer) s.viewers.push_back({i, Vector3::Zero(), dist, 0.0, 0.0, kInf});
+            continue;
+          }
           ViewerAtPosition v{i, r / dist, dist, 0.0, dist - in.distance, 0.0};
           v.c1 = in.axes[static_cast<std::size_t>(i)].dot(v.r_hat);
           const double axis_gap = 1.0 - v.c1;
@@ -393,15 +405,15 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
             in.log_epsilon, in.delta, in.advance_dt, phi, old_phi, rate, k2_rate, weighted_f1);
         for (int b = nd; b < padded_nd; ++b) old_phi[b] = rate[b] = k2_rate[b] = weighted_f1[b] = 0.0;
         // Sums per owner: the drones competing here, and drone 0 for the all-underflow cells.
-        const auto accumulate_owner = [&](Index drone, const ViewerAtPosition* view) {
+        const auto accumulate_owner = [&](Index drone, int owned, const ViewerAtPosition* view) {
           double total[kTerms];
           owner_sums(in.dx, in.dy, in.dz, padded_nd, static_cast<int>(drone), s.owner.data(),
                      s.best_gap.data(), old_phi, rate, k2_rate, weighted_f1, in.inv_s2, total);
-          const double cells = total[kCells], phi_sum = total[kPhi], rate_sum = total[kRate];
+          const double phi_sum = total[kPhi], rate_sum = total[kRate];
           const double k2_rate_sum = total[kK2Rate], s0 = total[kS0];
           const double s1x = total[kS1x], s1y = total[kS1y], s1z = total[kS1z];
           DroneSums& sums = tile_sums[drone];
-          sums.cells += cells;
+          sums.cells += owned;
           sums.phi += phi_sum;
           sums.phi_rate += rate_sum;
           sums.k2_phi_rate += k2_rate_sum;
@@ -422,9 +434,9 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
           sums.weighted_gradient.tail<2>() += s0 * axis_weight * dc1_dtheta.transpose();
         };
         for (const ViewerAtPosition& v : s.viewers) {
-          if (v.owned > 0) accumulate_owner(v.drone, &v);
+          if (v.owned > 0) accumulate_owner(v.drone, v.owned, &v);
         }
-        if (s.zero_owned > 0) accumulate_owner(0, nullptr);
+        if (s.zero_owned > 0) accumulate_owner(0, s.zero_owned, nullptr);
       }
     }
   }
