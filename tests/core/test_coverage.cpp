@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/coverage.hpp"
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
@@ -129,14 +130,16 @@ TEST(Coverage, CullingStaysWithinItsBound) {
 }
 
 // The fast path (culling on, threads) against the per-cell double-precision reference: J, b, β, c
-// at random states and φ after 10 steps agree to 1e−6 relative.
+// at random states, φ after 10 steps and the controller's U agree to 1e−6 relative.
 TEST(Coverage, FastPathEqualsReferenceOverSteps) {
   std::mt19937_64 rng(23);
+  int inputs_compared = 0;
   for (const GridSpec& spec : {small_grid(), medium_grid()}) {
     const CellGrid grid(spec);
     for (int threads : {1, 2}) {
       CoverageParams params;
       params.evaluation.threads = threads;
+      params.performance.gamma = 5e-3;  // demanding, so that the rows bind and U ≠ 0
       CoverageEvaluator evaluator(grid, params);
       const Swarm swarm = spread_swarm(rng, 3 + threads, spec.hi.x());
       const AveragePose average = average_pose(swarm);
@@ -153,8 +156,20 @@ TEST(Coverage, FastPathEqualsReferenceOverSteps) {
         worst = std::max(worst, std::abs(phi.values[j] - phi_reference[j]) / std::max(phi_reference[j], 1e-3));
       }
       EXPECT_LT(worst, 1e-6) << "φ after 10 steps, " << threads << " thread(s)";
+
+      const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+      for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
+        StealthController on_fast{ControllerParams{}}, on_reference{ControllerParams{}};
+        const Vector u_fast =
+            on_fast.compute(swarm, average, virtual_drone, Vector5::Zero(), fast, mode).total_input();
+        const Vector u_reference =
+            on_reference.compute(swarm, average, virtual_drone, Vector5::Zero(), reference, mode).total_input();
+        EXPECT_LE((u_fast - u_reference).norm(), 1e-6 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
+        inputs_compared += u_reference.norm() > 0.0;
+      }
     }
   }
+  EXPECT_GE(inputs_compared, 6) << "the rows should move the drones in most cases";
 }
 
 // Each tile is summed by one thread and tiles are added in order: 1 and 2 threads agree exactly.
