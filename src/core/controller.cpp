@@ -175,7 +175,41 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
   decision.autonomous_input = solution.x.head(num_inputs);
   decision.slacks = solution.x.tail(n);
   decision.kkt_residual = qp::kkt_residuals(problem, solution).max();
+  if (!relaxed) {
+    polish_equalities(box, eq_matrix, eq_vector, solution.active_inequalities, decision.autonomous_input);
+  }
   return true;
+}
+
+// The solver meets its constraints to rounding of the problem's scale, which a huge slack (a row
+// with tiny ‖β‖) can set far above the inputs'. Polishing on the solver's active set puts the
+// active bounds exactly on their bounds and corrects the equalities with the least change of the
+// other inputs, so that stealth holds to rounding of the inputs themselves.
+void StealthController::polish_equalities(const Box& box, const Matrix& eq_matrix,
+                                          const Vector& eq_vector,
+                                          const std::vector<Index>& active_rows,
+                                          Vector& input) const {
+  if (eq_matrix.rows() == 0) return;
+  const Vector before = input;
+  std::vector<char> pinned(static_cast<std::size_t>(input.size()), 0);
+  for (Index row : active_rows) {
+    if (row >= 2 * input.size()) continue;  // a performance or slack row
+    const Index v = row / 2;
+    input[v] = row % 2 == 0 ? box.lower[v] : box.upper[v];
+    pinned[static_cast<std::size_t>(v)] = 1;
+  }
+  std::vector<Index> free;
+  for (Index v = 0; v < input.size(); ++v) {
+    if (!pinned[static_cast<std::size_t>(v)]) free.push_back(v);
+  }
+  Matrix free_columns(eq_matrix.rows(), static_cast<Index>(free.size()));
+  for (std::size_t k = 0; k < free.size(); ++k) free_columns.col(static_cast<Index>(k)) = eq_matrix.col(free[k]);
+  const Vector change = -truncated_pseudo_inverse(free_columns, params_.stealth.rank_tolerance) *
+                        (eq_matrix * input - eq_vector);
+  for (std::size_t k = 0; k < free.size(); ++k) input[free[k]] += change[static_cast<Index>(k)];
+  // Only a rounding matter is polished: anything larger keeps the solver's answer.
+  const bool inside = (input.array() >= box.lower.array()).all() && (input.array() <= box.upper.array()).all();
+  if (!inside || (input - before).cwiseAbs().maxCoeff() > 1e-6 * params_.safety.input_limit) input = before;
 }
 
 bool StealthController::solve_off(const Box& box, const CoverageEvaluation& coverage,

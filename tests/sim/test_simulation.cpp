@@ -177,6 +177,29 @@ TEST(ObserverRule, PaperLiteralStallsCoverage) {
   EXPECT_LT(final_cost[0], final_cost[1] - 0.01);
 }
 
+// A drone exactly on a cell centre makes ‖β‖ tiny against c: the slack then reaches 1e8 and sets
+// the QP's scale; the polish on the active set keeps the average on the virtual drone to 1e−12
+// (2e−10 without it).
+TEST(ECircle, HugeSlacksDoNotBreakStealth) {
+  SimulationConfig config;
+  config.grid.lo = Vector3(-1.0, -1.0, 2.0);
+  config.grid.hi = Vector3(1.0, 1.0, 2.4);
+  config.grid.num_yaw_bins = 5;
+  config.grid.num_pitch_bins = 3;
+  config.initial_poses = {(Vector5() << 0.1, 0.1, 2.1, 0.0, 1.2).finished(),
+                          (Vector5() << -0.5, 0.3, 2.3, 2.0, 1.0).finished()};
+  Simulation simulation(config, std::make_unique<ZeroInput>());
+  double max_slack = 0.0, max_deviation = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const StepRecord& r = simulation.step();
+    max_slack = std::max(max_slack, r.decision.slacks.maxCoeff());
+    max_deviation = std::max(max_deviation, r.position_deviation);
+    ASSERT_EQ(r.decision.outcome, core::ControlOutcome::Optimal) << "step " << k;
+  }
+  EXPECT_GT(max_slack, 1e6) << "the case this test is about";
+  EXPECT_LT(std::max(max_deviation, simulation.current_deviations().position), 1e-12);
+}
+
 TEST(Deadman, StaleReplayedCommandsAreZeroed) {
   CommandLimits limits;
   ReplayInput replay({{0.0, (Vector5() << 0.2, 0, 0, 0, 0).finished()},

@@ -67,6 +67,8 @@ class StealthController {
   bool solve_off(const Box& box, const CoverageEvaluation& coverage, ControlDecision& decision);
   bool solve_joint(const Box& box, const CoverageEvaluation& coverage, const Matrix& eq_matrix,
                    const Vector& eq_vector, bool relaxed, ControlDecision& decision);
+  void polish_equalities(const Box& box, const Matrix& eq_matrix, const Vector& eq_vector,
+                         const std::vector<Index>& active_rows, Vector& input) const;
 
   ControllerParams params_;
   qp::GoldfarbIdnaniSolver solver_;
