@@ -1,8 +1,10 @@
+#include "stealthcov/recon/types.hpp"
+
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
 
-#include "stealthcov/recon/types.hpp"
+#include "stealthcov/core/geometry.hpp"
 
 namespace stealthcov::recon {
 
@@ -21,11 +23,9 @@ CameraIntrinsics CameraIntrinsics::from_horizontal_fov(int width, int height, do
 }
 
 CameraPose CameraPose::from_drone_state(const Eigen::Vector3d& position, double yaw, double pitch) {
-  const double cv = std::cos(pitch), sv = std::sin(pitch);
-  const double ch = std::cos(yaw), sh = std::sin(yaw);
-  const Eigen::Vector3d z_cam(cv * ch, cv * sh, -sv);
+  const Eigen::Vector3d z_cam = core::optical_axis(yaw, pitch);
   // normalize(o × world_z) for cos(pitch) > 0; written out so that pitch = ±π/2 keeps the yaw.
-  const Eigen::Vector3d x_cam(sh, -ch, 0.0);
+  const Eigen::Vector3d x_cam(std::sin(yaw), -std::cos(yaw), 0.0);
   const Eigen::Vector3d y_cam = z_cam.cross(x_cam);
   CameraPose pose;
   Eigen::Matrix3d r;
