@@ -116,10 +116,10 @@ StealthController::Box StealthController::safety_box(const Swarm& swarm,
   return box;
 }
 
-bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& coverage,
+bool StealthController::solve_joint(const Box& box, std::span<const DroneCoverage> drones,
                                     const Matrix& eq_matrix, const Vector& eq_vector, bool relaxed,
-                                    ControlDecision& decision) {
-  const Index n = static_cast<Index>(coverage.drones.size());
+                                    std::vector<Index>& warm, ControlDecision& decision) {
+  const Index n = static_cast<Index>(drones.size());
   const Index num_inputs = kDroneDofs * n;
   const Index num_vars = num_inputs + n;
 
@@ -152,7 +152,7 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
     problem.ineq_vector[row++] = -box.upper[v];
   }
   for (Index i = 0; i < n; ++i) {
-    const DroneCoverage& drone = coverage.drones[static_cast<std::size_t>(i)];
+    const DroneCoverage& drone = drones[static_cast<std::size_t>(i)];
     const double beta_norm = drone.beta.norm();
     problem.ineq_matrix(row + i, num_inputs + i) = 1.0;  // s_i ≥ 0
     if (beta_norm < kMinRowNorm) continue;
@@ -162,7 +162,6 @@ bool StealthController::solve_joint(const Box& box, const CoverageEvaluation& co
     problem.ineq_vector[perf_row] = drone.c / beta_norm;
   }
 
-  std::vector<Index>& warm = warm_start_[relaxed ? 1 : 0];
   qp::QpSolution& solution = solution_;
   solver_.solve(problem, warm, solution);
   decision.qp_iterations += solution.iterations;
@@ -221,13 +220,10 @@ bool StealthController::solve_off(const Box& box, const CoverageEvaluation& cove
   decision.kkt_residual = 0.0;
   for (Index i = 0; i < n; ++i) {
     Box drone_box{box.lower.segment<kDroneDofs>(var(i, 0)), box.upper.segment<kDroneDofs>(var(i, 0))};
-    CoverageEvaluation single;
-    single.drones = {coverage.drones[static_cast<std::size_t>(i)]};
-    std::swap(warm_start_[0], warm_start_off_[static_cast<std::size_t>(i)]);
     ControlDecision drone_decision;
-    const bool ok = solve_joint(drone_box, single, Matrix::Zero(0, kDroneDofs), Vector::Zero(0),
-                                false, drone_decision);
-    std::swap(warm_start_[0], warm_start_off_[static_cast<std::size_t>(i)]);
+    const bool ok = solve_joint(drone_box, std::span(coverage.drones).subspan(static_cast<std::size_t>(i), 1),
+                                Matrix::Zero(0, kDroneDofs), Vector::Zero(0), false,
+                                warm_start_off_[static_cast<std::size_t>(i)], drone_decision);
     decision.qp_iterations += drone_decision.qp_iterations;
     if (!ok) {
       decision.qp_status = drone_decision.qp_status;
@@ -266,10 +262,12 @@ ControlDecision StealthController::compute(const Swarm& swarm, const AveragePose
     const EqualityRows equalities = stealth_equalities(
         jacobian_ptr, params_.stealth, n, nominal - decision.human_input, decision.orientation_rank);
     const bool finite = equalities.matrix.allFinite() && equalities.vector.allFinite();
-    solved = finite && solve_joint(box, coverage, equalities.matrix, equalities.vector, false, decision);
+    solved = finite && solve_joint(box, coverage.drones, equalities.matrix, equalities.vector, false,
+                                   warm_start_hard_, decision);
     if (!finite) decision.qp_status = qp::QpStatus::InvalidInput;
     if (!solved && finite) {
-      solved = solve_joint(box, coverage, equalities.matrix, equalities.vector, true, decision);
+      solved = solve_joint(box, coverage.drones, equalities.matrix, equalities.vector, true,
+                           warm_start_relaxed_, decision);
       if (solved) decision.outcome = ControlOutcome::StealthRelaxed;
     }
   }

@@ -2,7 +2,7 @@
 // Step 3 of SPEC section 8: the quadratic programs of section 6 that turn the coverage rows into
 // the autonomous input U_a, under safety (hard), stealth (hard while feasible) and performance
 // (soft), with the fallbacks of sections 6–7.
-#include <array>
+#include <span>
 #include <vector>
 
 #include "stealthcov/core/coverage.hpp"
@@ -65,8 +65,9 @@ class StealthController {
   Box safety_box(const Swarm& swarm, const Vector& human_input) const;
   Vector clip_human_input(const Swarm& swarm, const Vector& nominal) const;
   bool solve_off(const Box& box, const CoverageEvaluation& coverage, ControlDecision& decision);
-  bool solve_joint(const Box& box, const CoverageEvaluation& coverage, const Matrix& eq_matrix,
-                   const Vector& eq_vector, bool relaxed, ControlDecision& decision);
+  bool solve_joint(const Box& box, std::span<const DroneCoverage> drones, const Matrix& eq_matrix,
+                   const Vector& eq_vector, bool relaxed, std::vector<Index>& warm,
+                   ControlDecision& decision);
   void polish_equalities(const Box& box, const Matrix& eq_matrix, const Vector& eq_vector,
                          const std::vector<Index>& active_rows, Vector& input) const;
 
@@ -74,8 +75,9 @@ class StealthController {
   qp::GoldfarbIdnaniSolver solver_;
   qp::QpProblem problem_;
   qp::QpSolution solution_;
-  std::array<std::vector<Index>, 2> warm_start_;  // hard and relaxed joint problems
-  std::vector<std::vector<Index>> warm_start_off_;
+  // Active sets of the last solves, the next warm starts.
+  std::vector<Index> warm_start_hard_, warm_start_relaxed_;
+  std::vector<std::vector<Index>> warm_start_off_;  // per drone
 };
 
 // The two ways of writing the stealthy performance QP without safety and slack (section 6):
