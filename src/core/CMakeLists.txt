@@ -4,6 +4,7 @@ add_library(stealthcov_core STATIC
   grid.cpp
   reference_coverage.cpp
   importance.cpp
+  importance_map.cpp
   safety.cpp
   sensing.cpp
   stealth.cpp

@@ -1,5 +1,6 @@
 add_library(stealthcov_io STATIC
   config.cpp
+  mission.cpp
   scenario_runner.cpp
   step_benchmark.cpp
   step_io.cpp

@@ -554,7 +554,9 @@ std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& pat
   return commands;
 }
 
-std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec) {
+std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
+                                                        const sim::SimulationConfig& /*simulation*/,
+                                                        const recon::ReconstructionSession* /*reconstruction*/) {
   switch (spec.kind) {
     case InputKind::Zero: return std::make_unique<sim::ZeroInput>();
     case InputKind::Constant: return std::make_unique<sim::ConstantInput>(spec.value);

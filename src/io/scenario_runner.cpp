@@ -16,64 +16,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The columns of timeseries.csv (README documents them).
-void write_header(std::ostream& out, Index num_drones) {
-  out << "variant,t,J,Jdot,pbar_x,pbar_y,pbar_z,obar_x,obar_y,obar_z,"
-         "pv_x,pv_y,pv_z,ov_x,ov_y,ov_z,pos_dev,axis_dev,axis_drift,"
-         "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv";
-  for (Index i = 0; i < num_drones; ++i) {
-    for (const char* field : {"x", "y", "z", "yaw", "pitch", "ua_x", "ua_y", "ua_z", "ua_yaw",
-                              "ua_pitch", "u_x", "u_y", "u_z", "u_yaw", "u_pitch", "slack"}) {
-      out << ",d" << i << "_" << field;
-    }
-  }
-  out << ",outcome,qp_status,qp_iterations,kkt_residual,orientation_rank,deadman,"
-         "command_saturated,human_clipped,degenerate_axis\n";
-}
-
-void write_row(std::ostream& out, const std::string& variant, const sim::StepRecord& r) {
-  const Index n = r.state.size() / core::kDroneDofs;
-  const Vector3 virtual_axis = r.virtual_drone.axis();
-  out << variant << ',' << r.time << ',' << r.cost << ',' << r.cost_rate;
-  for (const Vector3* v : {&r.average.position, &r.average.axis, &r.virtual_drone.position, &virtual_axis}) {
-    out << ',' << (*v)[0] << ',' << (*v)[1] << ',' << (*v)[2];
-  }
-  out << ',' << r.position_deviation << ',' << r.axis_deviation << ',' << r.axis_drift;
-  for (int k = 0; k < 5; ++k) out << ',' << r.human_command[k];
-  const Vector total = r.decision.total_input();
-  for (Index i = 0; i < n; ++i) {
-    for (int k = 0; k < 5; ++k) out << ',' << r.state[core::kDroneDofs * i + k];
-    for (int k = 0; k < 5; ++k) out << ',' << r.decision.autonomous_input[core::kDroneDofs * i + k];
-    for (int k = 0; k < 5; ++k) out << ',' << total[core::kDroneDofs * i + k];
-    out << ',' << r.decision.slacks[i];
-  }
-  out << ',' << core::to_string(r.decision.outcome) << ',' << qp::to_string(r.decision.qp_status)
-      << ',' << r.decision.qp_iterations << ',' << r.decision.kkt_residual << ','
-      << r.decision.orientation_rank << ',' << r.deadman << ',' << r.command_saturated << ','
-      << r.decision.human_clipped << ',' << r.decision.degenerate_axis << '\n';
-}
-
-bool inside_limits(const Vector& state, const core::SafetyParams& safety) {
-  constexpr double kRounding = 1e-12;
-  for (Index i = 0; i < state.size() / core::kDroneDofs; ++i) {
-    for (int k = 0; k < 3; ++k) {
-      const double p = state[core::kDroneDofs * i + k];
-      if (p < safety.flight_lo[k] - kRounding || p > safety.flight_hi[k] + kRounding) return false;
-    }
-    const double pitch = state[core::kDroneDofs * i + 4];
-    if (pitch < safety.pitch_min - kRounding || pitch > safety.pitch_max + kRounding) return false;
-  }
-  return state.allFinite();
-}
-
-// What the plots need of one variant, sampled every recorded step.
-struct PlotTrace {
-  std::vector<double> t, J, pbar_x, pbar_y, pv_x, pv_y, pos_dev, axis_dev, axis_drift;
-  std::array<std::vector<double>, 3> axis_change;  // ō − ō(0), per component
-};
-
 void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& config,
-                 const std::vector<PlotTrace>& traces) {
+                 const std::vector<RunTrace>& traces) {
   Figure path_figure{.title = config.name + ": average position and virtual drone (x–y)"};
   Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
   Figure deviation_figure{.title = config.name + ": deviation from the virtual drone"};
@@ -84,7 +28,7 @@ void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& con
   Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
 
   for (std::size_t v = 0; v < traces.size(); ++v) {
-    const PlotTrace& trace = traces[v];
+    const RunTrace& trace = traces[v];
     const std::string name = to_string(config.variants[v]);
     path_panel.series.push_back({.label = "p̄ (" + name + ")", .x = trace.pbar_x, .y = trace.pbar_y});
     position_panel.series.push_back({.label = name, .x = trace.t, .y = trace.pos_dev});
@@ -113,28 +57,6 @@ void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& con
 }
 
 }  // namespace
-
-nlohmann::json to_json(const RunFigures& f) {
-  return {{"steps", f.steps},
-          {"wall_s", f.wall_s},
-          {"step_ms_median", f.step_ms_median},
-          {"max_pos_dev_m", f.max_pos_dev_m},
-          {"max_axis_dev_rad", f.max_axis_dev_rad},
-          {"max_axis_drift_rad", f.max_axis_drift_rad},
-          {"max_restoration_residual_rad", f.max_restoration_residual_rad},
-          {"relaxed_steps", f.relaxed_steps},
-          {"fallback_steps", f.fallback_steps},
-          {"slack_active_steps", f.slack_active_steps},
-          {"human_clipped_steps", f.human_clipped_steps},
-          {"deadman_steps", f.deadman_steps},
-          {"degenerate_axis_steps", f.degenerate_axis_steps},
-          {"max_kkt_residual", f.max_kkt_residual},
-          {"mean_qp_iterations", f.mean_qp_iterations},
-          {"max_slack", f.max_slack},
-          {"initial_J", f.initial_J},
-          {"final_J", f.final_J},
-          {"inside_flight_field", f.inside_flight_field}};
-}
 
 nlohmann::json to_json(const ScenarioConfig& config) {
   const sim::SimulationConfig& sim = config.simulation;
@@ -209,6 +131,15 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                           {"sample_density", rc.sample_density}}}};
 }
 
+nlohmann::json summary_header(const ScenarioConfig& config) {
+  return {{"scenario", config.name},
+          {"parameters", to_json(config)},
+          {"duration_s", config.duration},
+          {"dt_s", config.simulation.dt},
+          {"m", core::CellGrid(config.simulation.grid).num_cells()},
+          {"n", config.simulation.initial_poses.size()}};
+}
+
 std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress) {
@@ -217,103 +148,37 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   std::ofstream csv(csv_path);
   if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
   csv << std::setprecision(17);
-  write_header(csv, static_cast<Index>(config.simulation.initial_poses.size()));
+  RunRecorder::write_header(csv, static_cast<Index>(config.simulation.initial_poses.size()));
 
-  const long num_steps = std::lround(config.duration / config.simulation.dt);
   std::vector<RunFigures> runs;
-  std::vector<PlotTrace> traces;
+  std::vector<RunTrace> traces;
   std::vector<nlohmann::json> reconstructions;
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
-    sim::SimulationConfig sim_config = config.simulation;
-    sim_config.mode = config.variants[v];
-    sim::Simulation simulation(sim_config, make_operator_input(config.input));
-    const Vector3 initial_axis = simulation.initial_axis();
-    std::optional<recon::ReconstructionSession> reconstruction;
-    if (config.reconstruction.enabled) {
-      reconstruction.emplace(config.reconstruction, sim_config.controller.safety, sim_config.grid);
-    }
-
-    RunFigures figures;
-    figures.name = to_string(sim_config.mode);
-    PlotTrace trace;
-    std::vector<double> step_ms;
-    step_ms.reserve(static_cast<std::size_t>(num_steps));
-    double qp_iterations = 0.0;
+    Mission mission(config, config.variants[v]);
+    RunRecorder recorder(csv, to_string(config.variants[v]), mission.simulation(), config.record_every);
+    const long num_steps = mission.total_steps();
     const auto run_start = Clock::now();
     for (long k = 0; k < num_steps; ++k) {
       const auto step_start = Clock::now();
-      const sim::StepRecord& r = simulation.step();
-      step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
-      if (reconstruction) {
-        // The poses after the step, at its end time (SPEC section 8).
-        reconstruction->maybe_capture(simulation.time(), simulation.swarm());
-        reconstruction->maybe_evaluate(simulation.time());
-      }
-
-      if (k == 0) figures.initial_J = r.cost;
-      figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, r.position_deviation);
-      figures.max_axis_dev_rad = std::max(figures.max_axis_dev_rad, r.axis_deviation);
-      figures.max_axis_drift_rad = std::max(figures.max_axis_drift_rad, r.axis_drift);
-      figures.max_restoration_residual_rad =
-          std::max(figures.max_restoration_residual_rad, r.restoration_residual);
-      figures.relaxed_steps += r.decision.outcome == core::ControlOutcome::StealthRelaxed;
-      figures.fallback_steps += r.decision.outcome == core::ControlOutcome::Fallback;
-      figures.slack_active_steps += r.decision.slacks.maxCoeff() > 1e-9;
-      figures.max_slack = std::max(figures.max_slack, r.decision.slacks.maxCoeff());
-      figures.human_clipped_steps += r.decision.human_clipped;
-      figures.deadman_steps += r.deadman;
-      figures.degenerate_axis_steps += r.decision.degenerate_axis;
-      figures.max_kkt_residual = std::max(figures.max_kkt_residual, r.decision.kkt_residual);
-      qp_iterations += r.decision.qp_iterations;
-      figures.inside_flight_field =
-          figures.inside_flight_field && inside_limits(r.state, sim_config.controller.safety);
-
-      if (k % config.record_every == 0) {
-        write_row(csv, figures.name, r);
-        trace.t.push_back(r.time);
-        trace.J.push_back(r.cost);
-        trace.pbar_x.push_back(r.average.position.x());
-        trace.pbar_y.push_back(r.average.position.y());
-        trace.pv_x.push_back(r.virtual_drone.position.x());
-        trace.pv_y.push_back(r.virtual_drone.position.y());
-        trace.pos_dev.push_back(r.position_deviation);
-        trace.axis_dev.push_back(r.axis_deviation);
-        trace.axis_drift.push_back(r.axis_drift);
-        for (int c = 0; c < 3; ++c) trace.axis_change[c].push_back(r.average.axis[c] - initial_axis[c]);
-      }
+      const sim::StepRecord& record = mission.step();
+      recorder.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
       if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
         progress(v, static_cast<double>(k + 1) / static_cast<double>(num_steps));
       }
     }
-    figures.wall_s = std::chrono::duration<double>(Clock::now() - run_start).count();
-    figures.steps = num_steps;
-    figures.step_ms_median = median(step_ms);
-    figures.mean_qp_iterations = num_steps > 0 ? qp_iterations / static_cast<double>(num_steps) : 0.0;
-    // The state after the last step counts too.
-    const sim::Deviations last = simulation.current_deviations();
-    figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, last.position);
-    figures.max_axis_dev_rad = std::max(figures.max_axis_dev_rad, last.axis);
-    figures.max_axis_drift_rad = std::max(figures.max_axis_drift_rad, last.drift);
-    figures.inside_flight_field = figures.inside_flight_field &&
-                                  inside_limits(simulation.swarm().state(), sim_config.controller.safety);
-    figures.final_J = simulation.importance().mean();
-    if (reconstruction) {
+    const RunFigures figures =
+        recorder.finish(mission.simulation(), std::chrono::duration<double>(Clock::now() - run_start).count());
+    if (recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
       reconstructions.push_back(
           reconstruction->finish(config.variants.size() == 1 ? out_dir : out_dir / figures.name));
     }
     runs.push_back(figures);
-    traces.push_back(std::move(trace));
+    traces.push_back(recorder.trace());
   }
   csv.close();
   if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
 
-  nlohmann::json summary;
-  summary["scenario"] = config.name;
-  summary["parameters"] = to_json(config);
-  summary["duration_s"] = config.duration;
-  summary["dt_s"] = config.simulation.dt;
-  summary["m"] = core::CellGrid(config.simulation.grid).num_cells();
-  summary["n"] = config.simulation.initial_poses.size();
+  nlohmann::json summary = summary_header(config);
   for (const RunFigures& figures : runs) summary["runs"][figures.name] = to_json(figures);
   if (reconstructions.size() == 1 && runs.size() == 1) {
     summary["reconstruction"] = reconstructions.front();
@@ -322,10 +187,7 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
       summary["runs"][runs[v].name]["reconstruction"] = reconstructions[v];
     }
   }
-  const std::filesystem::path summary_path = out_dir / "summary.json";
-  std::ofstream summary_file(summary_path);
-  if (!summary_file) throw std::runtime_error(summary_path.string() + ": cannot open for writing");
-  summary_file << summary.dump(2) << '\n';
+  write_json(out_dir / "summary.json", summary);
 
   if (config.plots) write_plots(out_dir, config, traces);
   return runs;

@@ -8,7 +8,7 @@
 
 namespace stealthcov::sim {
 
-std::optional<HumanCommand> CircleInput::latest(double t) {
+std::optional<HumanCommand> CircleInput::latest(double t, const core::VirtualDrone&) {
   Vector5 value;
   value << -omega_ * std::sin(omega_ * t), omega_ * std::cos(omega_ * t), 0.0, angular_rate_;
   return HumanCommand{t, value};
@@ -23,7 +23,7 @@ WaypointInput::WaypointInput(std::vector<Waypoint> waypoints) : waypoints_(std::
   }
 }
 
-std::optional<HumanCommand> WaypointInput::latest(double t) {
+std::optional<HumanCommand> WaypointInput::latest(double t, const core::VirtualDrone&) {
   Vector5 value = Vector5::Zero();
   const auto after = std::upper_bound(waypoints_.begin(), waypoints_.end(), t,
                                       [](double time, const Waypoint& w) { return time < w.time; });
@@ -46,7 +46,7 @@ ReplayInput::ReplayInput(std::vector<HumanCommand> commands) : commands_(std::mo
   }
 }
 
-std::optional<HumanCommand> ReplayInput::latest(double t) {
+std::optional<HumanCommand> ReplayInput::latest(double t, const core::VirtualDrone&) {
   // Simulation time only moves forward, so a cursor suffices.
   while (next_ < commands_.size() && commands_[next_].time <= t) ++next_;
   if (next_ == 0) return std::nullopt;

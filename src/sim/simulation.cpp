@@ -51,7 +51,7 @@ const StepRecord& Simulation::step() {
   const core::SafetyParams& safety = config_.controller.safety;
   StepRecord& record = record_;
 
-  const GatedCommand gated = gate_command(input_->latest(t), t, config_.command_limits);
+  const GatedCommand gated = gate_command(input_->latest(t, virtual_drone_), t, config_.command_limits);
   record.time = t;
   record.deadman = gated.deadman;
   record.command_saturated = gated.saturated;

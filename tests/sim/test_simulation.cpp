@@ -204,10 +204,10 @@ TEST(Deadman, StaleReplayedCommandsAreZeroed) {
   CommandLimits limits;
   ReplayInput replay({{0.0, (Vector5() << 0.2, 0, 0, 0, 0).finished()},
                       {1.0, (Vector5() << 0.9, 0, 0, 0, 0.5).finished()}});
-  EXPECT_TRUE(gate_command(replay.latest(-0.1), -0.1, limits).deadman) << "nothing sent yet";
-  EXPECT_DOUBLE_EQ(gate_command(replay.latest(0.2), 0.2, limits).value[0], 0.2);
-  EXPECT_TRUE(gate_command(replay.latest(0.5), 0.5, limits).deadman) << "older than 0.3 s";
-  const GatedCommand saturated = gate_command(replay.latest(1.1), 1.1, limits);
+  EXPECT_TRUE(gate_command(replay.latest(-0.1, core::VirtualDrone{}), -0.1, limits).deadman) << "nothing sent yet";
+  EXPECT_DOUBLE_EQ(gate_command(replay.latest(0.2, core::VirtualDrone{}), 0.2, limits).value[0], 0.2);
+  EXPECT_TRUE(gate_command(replay.latest(0.5, core::VirtualDrone{}), 0.5, limits).deadman) << "older than 0.3 s";
+  const GatedCommand saturated = gate_command(replay.latest(1.1, core::VirtualDrone{}), 1.1, limits);
   EXPECT_FALSE(saturated.deadman);
   EXPECT_TRUE(saturated.saturated);
   EXPECT_DOUBLE_EQ(saturated.value[0], 0.5);
@@ -220,12 +220,12 @@ TEST(Deadman, StaleReplayedCommandsAreZeroed) {
 TEST(Waypoints, CommandIsTheSlopeOfTheCurrentSegment) {
   WaypointInput input({{0.0, (Vector5() << 0, 0, 2.2, 3.0, 1.0).finished()},
                        {10.0, (Vector5() << 1, -2, 2.2, -3.0, 1.5).finished()}});
-  const Vector5 command = input.latest(5.0)->value;
+  const Vector5 command = input.latest(5.0, core::VirtualDrone{})->value;
   EXPECT_NEAR(command[0], 0.1, 1e-15);
   EXPECT_NEAR(command[1], -0.2, 1e-15);
   EXPECT_NEAR(command[3], (2 * std::numbers::pi - 6.0) / 10.0, 1e-12) << "yaw takes the short way";
   EXPECT_NEAR(command[4], 0.05, 1e-15);
-  EXPECT_TRUE(input.latest(10.5)->value.isZero());
+  EXPECT_TRUE(input.latest(10.5, core::VirtualDrone{})->value.isZero());
 }
 
 TEST(VirtualDrone, StaysInsideTheFlightFieldUnderAnyCommand) {

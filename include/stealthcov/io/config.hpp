@@ -61,8 +61,11 @@ ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
                               const std::filesystem::path& base_dir,
                               const std::vector<Override>& overrides = {});
 
-// The operator input a spec describes.
-std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec);
+// The operator input a spec describes, for a simulation of that config; the operators that look at
+// the model need the run's reconstruction (null when it has none).
+std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
+                                                        const sim::SimulationConfig& simulation,
+                                                        const recon::ReconstructionSession* reconstruction);
 
 // Replay commands from CSV with the header t,vx,vy,vz,wh,wv.
 std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& path);

@@ -68,6 +68,15 @@ class ReconstructionSession {
   // scene_view{0,1,2}.png. Returns the summary of the final evaluation and the timings.
   nlohmann::json finish(const std::filesystem::path& out_dir);
 
+  // The mesh of the last evaluation (empty before the first) and every evaluation so far.
+  const LabelledMesh& model() const { return model_; }
+  const std::vector<ReconstructionSample>& history() const { return history_; }
+  // What an operator model may look at: the live volume, the scene and its observable part.
+  const TsdfFusion& fusion() const { return fusion_; }
+  const Scene& scene() const { return scene_; }
+  const SurfaceSamples& observable_ground_truth() const { return observable_gt_; }
+  const ReconstructionConfig& config() const { return config_; }
+
  private:
   void evaluate(double t);
 

@@ -4,6 +4,7 @@
 #include <optional>
 #include <vector>
 
+#include "stealthcov/core/stealth.hpp"
 #include "stealthcov/fwd.hpp"
 
 namespace stealthcov::sim {
@@ -14,22 +15,23 @@ struct HumanCommand {
   Vector5 value = Vector5::Zero();
 };
 
-// A source of operator commands: the latest command issued at or before t, if any.
+// A source of operator commands: the latest command issued at or before t, if any. The operator
+// sees the virtual drone (the average pose it steers), as a person sees it on the display.
 class OperatorInput {
  public:
   virtual ~OperatorInput() = default;
-  virtual std::optional<HumanCommand> latest(double t) = 0;
+  virtual std::optional<HumanCommand> latest(double t, const core::VirtualDrone& virtual_drone) = 0;
 };
 
 class ZeroInput final : public OperatorInput {
  public:
-  std::optional<HumanCommand> latest(double t) override { return HumanCommand{t, Vector5::Zero()}; }
+  std::optional<HumanCommand> latest(double t, const core::VirtualDrone&) override { return HumanCommand{t, Vector5::Zero()}; }
 };
 
 class ConstantInput final : public OperatorInput {
  public:
   explicit ConstantInput(const Vector5& value) : value_(value) {}
-  std::optional<HumanCommand> latest(double t) override { return HumanCommand{t, value_}; }
+  std::optional<HumanCommand> latest(double t, const core::VirtualDrone&) override { return HumanCommand{t, value_}; }
 
  private:
   Vector5 value_;
@@ -41,7 +43,7 @@ class CircleInput final : public OperatorInput {
  public:
   CircleInput(double angular_frequency, const Vector2& angular_rate = Vector2::Zero())
       : omega_(angular_frequency), angular_rate_(angular_rate) {}
-  std::optional<HumanCommand> latest(double t) override;
+  std::optional<HumanCommand> latest(double t, const core::VirtualDrone&) override;
 
  private:
   double omega_;
@@ -58,7 +60,7 @@ struct Waypoint {
 class WaypointInput final : public OperatorInput {
  public:
   explicit WaypointInput(std::vector<Waypoint> waypoints);  // times strictly increasing
-  std::optional<HumanCommand> latest(double t) override;
+  std::optional<HumanCommand> latest(double t, const core::VirtualDrone&) override;
 
  private:
   std::vector<Waypoint> waypoints_;
@@ -69,7 +71,7 @@ class WaypointInput final : public OperatorInput {
 class ReplayInput final : public OperatorInput {
  public:
   explicit ReplayInput(std::vector<HumanCommand> commands);  // times non-decreasing
-  std::optional<HumanCommand> latest(double t) override;
+  std::optional<HumanCommand> latest(double t, const core::VirtualDrone&) override;
 
  private:
   std::vector<HumanCommand> commands_;

@@ -1,0 +1,184 @@
+#include "stealthcov/io/mission.hpp"
+
+#include <cmath>
+#include <fstream>
+
+#include "stealthcov/core/geometry.hpp"
+#include "stealthcov/statistics.hpp"
+
+namespace stealthcov::io {
+namespace {
+
+sim::SimulationConfig with_mode(sim::SimulationConfig config, core::StealthMode mode) {
+  config.mode = mode;
+  return config;
+}
+
+std::unique_ptr<recon::ReconstructionSession> make_reconstruction(const ScenarioConfig& config) {
+  if (!config.reconstruction.enabled) return nullptr;
+  return std::make_unique<recon::ReconstructionSession>(
+      config.reconstruction, config.simulation.controller.safety, config.simulation.grid);
+}
+
+void write_row(std::ostream& out, const std::string& run_name, const sim::StepRecord& r) {
+  const Index n = r.state.size() / core::kDroneDofs;
+  const Vector3 virtual_axis = r.virtual_drone.axis();
+  out << run_name << ',' << r.time << ',' << r.cost << ',' << r.cost_rate;
+  for (const Vector3* v : {&r.average.position, &r.average.axis, &r.virtual_drone.position, &virtual_axis}) {
+    out << ',' << (*v)[0] << ',' << (*v)[1] << ',' << (*v)[2];
+  }
+  out << ',' << r.position_deviation << ',' << r.axis_deviation << ',' << r.axis_drift;
+  for (int k = 0; k < 5; ++k) out << ',' << r.human_command[k];
+  const Vector total = r.decision.total_input();
+  for (Index i = 0; i < n; ++i) {
+    for (int k = 0; k < 5; ++k) out << ',' << r.state[core::kDroneDofs * i + k];
+    for (int k = 0; k < 5; ++k) out << ',' << r.decision.autonomous_input[core::kDroneDofs * i + k];
+    for (int k = 0; k < 5; ++k) out << ',' << total[core::kDroneDofs * i + k];
+    out << ',' << r.decision.slacks[i];
+  }
+  out << ',' << core::to_string(r.decision.outcome) << ',' << qp::to_string(r.decision.qp_status)
+      << ',' << r.decision.qp_iterations << ',' << r.decision.kkt_residual << ','
+      << r.decision.orientation_rank << ',' << r.deadman << ',' << r.command_saturated << ','
+      << r.decision.human_clipped << ',' << r.decision.degenerate_axis << '\n';
+}
+
+}  // namespace
+
+Mission::Mission(const ScenarioConfig& config, core::StealthMode mode,
+                 std::unique_ptr<sim::OperatorInput> input)
+    : config_(config),
+      reconstruction_(make_reconstruction(config)),
+      simulation_(with_mode(config.simulation, mode),
+                  input ? std::move(input)
+                        : make_operator_input(config.input, config.simulation, reconstruction_.get())),
+      total_steps_(std::lround(config.duration / config.simulation.dt)) {}
+
+const sim::StepRecord& Mission::step() {
+  const sim::StepRecord& record = simulation_.step();
+  if (reconstruction_) {
+    // The poses after the step, at its end time (SPEC section 8).
+    reconstruction_->maybe_capture(simulation_.time(), simulation_.swarm());
+    reconstruction_->maybe_evaluate(simulation_.time());
+  }
+  return record;
+}
+
+nlohmann::json to_json(const RunFigures& f) {
+  return {{"steps", f.steps},
+          {"wall_s", f.wall_s},
+          {"step_ms_median", f.step_ms_median},
+          {"max_pos_dev_m", f.max_pos_dev_m},
+          {"max_axis_dev_rad", f.max_axis_dev_rad},
+          {"max_axis_drift_rad", f.max_axis_drift_rad},
+          {"max_restoration_residual_rad", f.max_restoration_residual_rad},
+          {"relaxed_steps", f.relaxed_steps},
+          {"fallback_steps", f.fallback_steps},
+          {"slack_active_steps", f.slack_active_steps},
+          {"human_clipped_steps", f.human_clipped_steps},
+          {"deadman_steps", f.deadman_steps},
+          {"degenerate_axis_steps", f.degenerate_axis_steps},
+          {"max_kkt_residual", f.max_kkt_residual},
+          {"mean_qp_iterations", f.mean_qp_iterations},
+          {"max_slack", f.max_slack},
+          {"initial_J", f.initial_J},
+          {"final_J", f.final_J},
+          {"inside_flight_field", f.inside_flight_field}};
+}
+
+bool inside_flight_field(const Vector& state, const core::SafetyParams& safety) {
+  constexpr double kRounding = 1e-12;
+  for (Index i = 0; i < state.size() / core::kDroneDofs; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const double p = state[core::kDroneDofs * i + k];
+      if (p < safety.flight_lo[k] - kRounding || p > safety.flight_hi[k] + kRounding) return false;
+    }
+    const double pitch = state[core::kDroneDofs * i + 4];
+    if (pitch < safety.pitch_min - kRounding || pitch > safety.pitch_max + kRounding) return false;
+  }
+  return state.allFinite();
+}
+
+RunRecorder::RunRecorder(std::ostream& csv, std::string run_name, const sim::Simulation& simulation,
+                         int record_every)
+    : csv_(csv),
+      safety_(simulation.config().controller.safety),
+      initial_axis_(simulation.initial_axis()),
+      record_every_(record_every) {
+  figures_.name = std::move(run_name);
+}
+
+// The columns of timeseries.csv (README documents them).
+void RunRecorder::write_header(std::ostream& out, Index num_drones) {
+  out << "variant,t,J,Jdot,pbar_x,pbar_y,pbar_z,obar_x,obar_y,obar_z,"
+         "pv_x,pv_y,pv_z,ov_x,ov_y,ov_z,pos_dev,axis_dev,axis_drift,"
+         "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv";
+  for (Index i = 0; i < num_drones; ++i) {
+    for (const char* field : {"x", "y", "z", "yaw", "pitch", "ua_x", "ua_y", "ua_z", "ua_yaw",
+                              "ua_pitch", "u_x", "u_y", "u_z", "u_yaw", "u_pitch", "slack"}) {
+      out << ",d" << i << "_" << field;
+    }
+  }
+  out << ",outcome,qp_status,qp_iterations,kkt_residual,orientation_rank,deadman,"
+         "command_saturated,human_clipped,degenerate_axis\n";
+}
+
+void RunRecorder::record(const sim::StepRecord& r, double step_ms) {
+  RunFigures& figures = figures_;
+  if (steps_ == 0) figures.initial_J = r.cost;
+  step_ms_.push_back(step_ms);
+  figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, r.position_deviation);
+  figures.max_axis_dev_rad = std::max(figures.max_axis_dev_rad, r.axis_deviation);
+  figures.max_axis_drift_rad = std::max(figures.max_axis_drift_rad, r.axis_drift);
+  figures.max_restoration_residual_rad = std::max(figures.max_restoration_residual_rad, r.restoration_residual);
+  figures.relaxed_steps += r.decision.outcome == core::ControlOutcome::StealthRelaxed;
+  figures.fallback_steps += r.decision.outcome == core::ControlOutcome::Fallback;
+  figures.slack_active_steps += r.decision.slacks.maxCoeff() > 1e-9;
+  figures.max_slack = std::max(figures.max_slack, r.decision.slacks.maxCoeff());
+  figures.human_clipped_steps += r.decision.human_clipped;
+  figures.deadman_steps += r.deadman;
+  figures.degenerate_axis_steps += r.decision.degenerate_axis;
+  figures.max_kkt_residual = std::max(figures.max_kkt_residual, r.decision.kkt_residual);
+  qp_iterations_ += r.decision.qp_iterations;
+  figures.inside_flight_field = figures.inside_flight_field && inside_flight_field(r.state, safety_);
+
+  if (steps_ % record_every_ == 0) {
+    write_row(csv_, figures.name, r);
+    trace_.t.push_back(r.time);
+    trace_.J.push_back(r.cost);
+    trace_.pbar_x.push_back(r.average.position.x());
+    trace_.pbar_y.push_back(r.average.position.y());
+    trace_.pv_x.push_back(r.virtual_drone.position.x());
+    trace_.pv_y.push_back(r.virtual_drone.position.y());
+    trace_.pv_yaw.push_back(r.virtual_drone.yaw);
+    trace_.pos_dev.push_back(r.position_deviation);
+    trace_.axis_dev.push_back(r.axis_deviation);
+    trace_.axis_drift.push_back(r.axis_drift);
+    for (int c = 0; c < 3; ++c) trace_.axis_change[c].push_back(r.average.axis[c] - initial_axis_[c]);
+  }
+  ++steps_;
+}
+
+RunFigures RunRecorder::finish(const sim::Simulation& simulation, double wall_s) {
+  RunFigures figures = figures_;
+  figures.wall_s = wall_s;
+  figures.steps = steps_;
+  figures.step_ms_median = median(step_ms_);
+  figures.mean_qp_iterations = steps_ > 0 ? qp_iterations_ / static_cast<double>(steps_) : 0.0;
+  const sim::Deviations last = simulation.current_deviations();
+  figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, last.position);
+  figures.max_axis_dev_rad = std::max(figures.max_axis_dev_rad, last.axis);
+  figures.max_axis_drift_rad = std::max(figures.max_axis_drift_rad, last.drift);
+  figures.inside_flight_field = figures.inside_flight_field && inside_flight_field(simulation.swarm().state(), safety_);
+  figures.final_J = simulation.importance().mean();
+  return figures;
+}
+
+void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
+  std::ofstream file(path);
+  if (!file) throw std::runtime_error(path.string() + ": cannot open for writing");
+  file << json.dump(2) << '\n';
+  file.close();
+  if (!file) throw std::runtime_error(path.string() + ": write failed");
+}
+
+}  // namespace stealthcov::io
