@@ -27,6 +27,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/sim)
 add_subdirectory(src/io)
 add_subdirectory(src/recon)
+add_subdirectory(src/operators)
 add_subdirectory(apps/stealthcov)
 
 if(STEALTHCOV_BUILD_TESTS)

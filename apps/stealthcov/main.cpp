@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/experiment.hpp"
 #include "stealthcov/io/scenario_runner.hpp"
 #include "stealthcov/io/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
@@ -17,11 +18,33 @@ namespace {
 
 using namespace stealthcov;
 
+int experiment_command(const io::ScenarioConfig& config, const std::string& out_dir) {
+  io::ExperimentProgress progress;
+  if (isatty(STDERR_FILENO)) {
+    progress = [](const std::string& run, double fraction) {
+      std::fprintf(stderr, "\r%-20s %5.1f%%", run.c_str(), 100.0 * fraction);
+      if (fraction >= 1.0) std::fputc('\n', stderr);
+    };
+  }
+  const std::vector<io::ExperimentRun> runs = io::run_experiment(config, out_dir, progress);
+  std::printf("%s: %zu run(s), report in %s/report.html\n", config.name.c_str(), runs.size(), out_dir.c_str());
+  std::printf("%-22s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
+  for (const io::ExperimentRun& run : runs) {
+    const auto& history = run.result.reconstruction_history;
+    const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
+    const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
+    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8zu\n", run.name.c_str(), f5, f2, run.result.figures.final_J,
+                run.result.figures.wall_s, run.result.visits.size());
+  }
+  return 0;
+}
+
 int run_command(const std::string& config_path, const std::string& out_dir,
                 const std::vector<std::string>& settings) {
   std::vector<io::Override> overrides;
   for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
   const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  if (config.experiment.enabled) return experiment_command(config, out_dir);
 
   io::ProgressCallback progress;
   if (isatty(STDERR_FILENO)) {

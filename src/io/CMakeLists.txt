@@ -1,5 +1,7 @@
 add_library(stealthcov_io STATIC
   config.cpp
+  experiment.cpp
+  report.cpp
   mission.cpp
   scenario_runner.cpp
   step_benchmark.cpp
@@ -7,4 +9,4 @@ add_library(stealthcov_io STATIC
   svg_plot.cpp
 )
 target_include_directories(stealthcov_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(stealthcov_io PUBLIC stealthcov_sim stealthcov_recon yaml-cpp nlohmann_json::nlohmann_json PRIVATE TBB::tbb)
+target_link_libraries(stealthcov_io PUBLIC stealthcov_sim stealthcov_recon stealthcov_operators yaml-cpp nlohmann_json::nlohmann_json PRIVATE TBB::tbb)

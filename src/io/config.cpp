@@ -135,6 +135,22 @@ class Section {
     return number_list(value, key_path(key), fallback.size(), range);
   }
 
+  // A non-empty list of any length of numbers, each in range (and whole when integers is set).
+  std::vector<double> list(const std::string& key, Range range, bool integers = false) {
+    const YAML::Node value = get(key);
+    std::vector<double> result;
+    if (!value.IsDefined() || value.IsNull()) return result;
+    if (!value.IsSequence() || value.size() == 0) fail_at(key_path(key), "must be a non-empty list of numbers", value);
+    for (std::size_t k = 0; k < value.size(); ++k) {
+      const std::string entry = key_path(key) + "[" + std::to_string(k) + "]";
+      const double number = scalar_number(value[k], entry);
+      if (!range.contains(number)) fail_at(entry, "is out of range " + range.text(), value[k]);
+      if (integers && number != std::floor(number)) fail_at(entry, "must be an integer", value[k]);
+      result.push_back(number);
+    }
+    return result;
+  }
+
   // A list of fixed-length rows of numbers.
   std::vector<Vector> rows(const std::string& key, Index row_length, std::size_t min_rows) {
     const YAML::Node value = get(key);
@@ -223,11 +239,46 @@ const std::map<std::string, core::ObserverRule> kObservers{
     {"best", core::ObserverRule::Best}, {"paper_literal", core::ObserverRule::PaperLiteral}};
 const std::map<std::string, core::OrientationBasis> kBases{
     {"svd", core::OrientationBasis::Svd}, {"delete_column", core::OrientationBasis::DeleteColumn}};
-const std::map<std::string, InputKind> kInputs{{"zero", InputKind::Zero},
+const std::map<std::string, InputKind> kInputs{{"none", InputKind::Zero},
+                                               {"zero", InputKind::Zero},
                                                {"constant", InputKind::Constant},
                                                {"circle", InputKind::Circle},
                                                {"waypoints", InputKind::Waypoints},
-                                               {"replay", InputKind::Replay}};
+                                               {"replay", InputKind::Replay},
+                                               {"oracle", InputKind::Oracle},
+                                               {"confidence", InputKind::Confidence}};
+const std::map<std::string, InputKind> kExperimentOperators{{"none", InputKind::Zero},
+                                                            {"oracle", InputKind::Oracle},
+                                                            {"confidence", InputKind::Confidence},
+                                                            {"replay", InputKind::Replay}};
+
+bool looks_at_the_model(InputKind kind) { return kind == InputKind::Oracle || kind == InputKind::Confidence; }
+
+void parse_guidance(Section& guidance, const sim::SimulationConfig& sim, GuidanceSpec& spec) {
+  operators::PatchOperatorParams& patrol = spec.patrol;
+  patrol.start_time = guidance.number("start", patrol.start_time, kNonNegative);
+  patrol.view_distance = guidance.number("view_distance", sim.coverage.sensing.distance, kPositive);
+  patrol.rescore_period = guidance.number("rescore_period", patrol.rescore_period, kPositive);
+  patrol.dwell_timeout = guidance.number("dwell_timeout", patrol.dwell_timeout, kPositive);
+  patrol.travel_timeout = guidance.number("travel_timeout", patrol.travel_timeout, kPositive);
+  patrol.improvement = guidance.number("improvement", patrol.improvement, Range{0.0, 1.0, false, true});
+  patrol.min_badness = guidance.number("min_badness", patrol.min_badness, Range{0.0, 1.0, false, true});
+  patrol.revisit_cooldown = guidance.number("revisit_cooldown", patrol.revisit_cooldown, kNonNegative);
+  patrol.arrive_distance = guidance.number("arrive_distance", patrol.arrive_distance, kPositive);
+  patrol.arrive_angle = guidance.number("arrive_angle", patrol.arrive_angle, kPositive);
+  patrol.command_period = guidance.number("command_period", patrol.command_period, kPositive);
+  patrol.pilot.position_gain = guidance.number("position_gain", patrol.pilot.position_gain, kPositive);
+  patrol.pilot.angle_gain = guidance.number("angle_gain", patrol.pilot.angle_gain, kPositive);
+  patrol.pilot.limits = sim.command_limits;
+  patrol.flight = sim.controller.safety;
+  const double patch_size = guidance.number("patch_size", spec.oracle.patch_size, kPositive);
+  spec.oracle.patch_size = patch_size;
+  spec.confidence.patch_size = patch_size;
+  spec.oracle.threshold = guidance.number("threshold", spec.oracle.threshold, kPositive);
+  spec.confidence.saturation_weight =
+      guidance.number("saturation_weight", spec.confidence.saturation_weight, kPositive);
+  guidance.finish();
+}
 const std::map<std::string, recon::DepthNoiseMode> kNoiseModels{
     {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
 
@@ -431,6 +482,8 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
     spec.commands = read_command_csv(spec.file);  // read now: a bad file fails before any output
   }
   input.finish();
+  Section guidance = op.section("guidance");
+  parse_guidance(guidance, sim, spec.guidance);
   op.finish();
 
   Section drones = top.section("drones");
@@ -493,6 +546,33 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   observable.finish();
   rc.sample_density = recon_section.number("sample_density", rc.sample_density, Range{1.0, 1e6});
   recon_section.finish();
+  if (looks_at_the_model(spec.kind) && !rc.enabled) {
+    input.fail("type", "looks at the live model, so it needs reconstruction.enabled: true");
+  }
+
+  Section experiment = top.section("experiment");
+  ExperimentConfig& ex = config.experiment;
+  ex.operators = experiment.choices("operators", kExperimentOperators);
+  ex.enabled = !ex.operators.empty();
+  for (double seed : experiment.list("seeds", Range{0.0, double(std::numeric_limits<int>::max())}, true)) {
+    ex.seeds.push_back(static_cast<int>(seed));
+  }
+  if (ex.enabled && ex.seeds.empty()) ex.seeds = {static_cast<int>(rc.noise_seed)};
+  if (!ex.enabled && experiment.has("seeds")) experiment.fail("seeds", "needs experiment.operators");
+  ex.initial_jitter = experiment.number("initial_jitter", ex.initial_jitter, kNonNegative);
+  ex.snapshot_times = experiment.list("snapshots", Range{0.0, config.duration});
+  for (InputKind kind : ex.operators) {
+    if (looks_at_the_model(kind) && !rc.enabled) {
+      experiment.fail("operators", "has an operator that looks at the live model, so it needs reconstruction.enabled: true");
+    }
+    if (kind == InputKind::Replay && spec.kind != InputKind::Replay) {
+      experiment.fail("operators", "has replay, which replays operator.input's file: set operator.input.type: replay");
+    }
+  }
+  if (ex.enabled && config.variants.size() != 1) {
+    experiment.fail("operators", "runs one stealth mode: give scenario.variants one entry or none");
+  }
+  experiment.finish();
 
   top.finish();
   return config;
@@ -555,8 +635,11 @@ std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& pat
 }
 
 std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
-                                                        const sim::SimulationConfig& /*simulation*/,
-                                                        const recon::ReconstructionSession* /*reconstruction*/) {
+                                                        const recon::ReconstructionSession* reconstruction) {
+  if (looks_at_the_model(spec.kind) && !reconstruction) {
+    throw std::invalid_argument(std::string("the ") + to_string(spec.kind) +
+                                " operator looks at the live model: the run needs a reconstruction");
+  }
   switch (spec.kind) {
     case InputKind::Zero: return std::make_unique<sim::ZeroInput>();
     case InputKind::Constant: return std::make_unique<sim::ConstantInput>(spec.value);
@@ -564,6 +647,12 @@ std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec&
       return std::make_unique<sim::CircleInput>(spec.angular_frequency, spec.angular_rate);
     case InputKind::Waypoints: return std::make_unique<sim::WaypointInput>(spec.waypoints);
     case InputKind::Replay: return std::make_unique<sim::ReplayInput>(spec.commands);
+    case InputKind::Oracle:
+      return std::make_unique<operators::PatchOperator>(
+          spec.guidance.patrol, operators::oracle_scorer(*reconstruction, spec.guidance.oracle));
+    case InputKind::Confidence:
+      return std::make_unique<operators::PatchOperator>(
+          spec.guidance.patrol, operators::confidence_scorer(*reconstruction, spec.guidance.confidence));
   }
   return std::make_unique<sim::ZeroInput>();
 }

@@ -50,7 +50,7 @@ Mission::Mission(const ScenarioConfig& config, core::StealthMode mode,
       reconstruction_(make_reconstruction(config)),
       simulation_(with_mode(config.simulation, mode),
                   input ? std::move(input)
-                        : make_operator_input(config.input, config.simulation, reconstruction_.get())),
+                        : make_operator_input(config.input, reconstruction_.get())),
       total_steps_(std::lround(config.duration / config.simulation.dt)) {}
 
 const sim::StepRecord& Mission::step() {

@@ -16,20 +16,24 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& config,
-                 const std::vector<RunTrace>& traces) {
-  Figure path_figure{.title = config.name + ": average position and virtual drone (x–y)"};
+nlohmann::json guidance_json(const GuidanceSpec& g);
+
+}  // namespace
+
+void write_run_plots(const std::filesystem::path& out_dir, const std::string& title,
+                     const std::vector<std::string>& names, const std::vector<RunTrace>& traces) {
+  Figure path_figure{.title = title + ": average position and virtual drone (x–y)"};
   Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
-  Figure deviation_figure{.title = config.name + ": deviation from the virtual drone"};
+  Figure deviation_figure{.title = title + ": deviation from the virtual drone"};
   Panel position_panel{.title = "position", .x_label = "t [s]", .y_label = "‖p̄ − p̄_v‖ [m]", .log_y = true};
   Panel axis_panel{.title = "axis", .x_label = "t [s]", .y_label = "∠(ō, ō_v) [rad]", .log_y = true};
-  Figure drift_figure{.title = config.name + ": deviation of ō from its initial value (Figs. 6–7)"};
-  Figure cost_figure{.title = config.name + ": coverage cost J"};
+  Figure drift_figure{.title = title + ": deviation of ō from its initial value (Figs. 6–7)"};
+  Figure cost_figure{.title = title + ": coverage cost J"};
   Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
 
   for (std::size_t v = 0; v < traces.size(); ++v) {
     const RunTrace& trace = traces[v];
-    const std::string name = to_string(config.variants[v]);
+    const std::string& name = names[v];
     path_panel.series.push_back({.label = "p̄ (" + name + ")", .x = trace.pbar_x, .y = trace.pbar_y});
     position_panel.series.push_back({.label = name, .x = trace.t, .y = trace.pos_dev});
     axis_panel.series.push_back({.label = name, .x = trace.t, .y = trace.axis_dev});
@@ -54,6 +58,20 @@ void write_plots(const std::filesystem::path& out_dir, const ScenarioConfig& con
   write_svg(out_dir / "deviation.svg", deviation_figure);
   write_svg(out_dir / "axis_drift.svg", drift_figure);
   write_svg(out_dir / "cost.svg", cost_figure);
+}
+
+namespace {
+
+nlohmann::json guidance_json(const GuidanceSpec& g) {
+  const operators::PatchOperatorParams& p = g.patrol;
+  return {{"start", p.start_time}, {"view_distance", p.view_distance}, {"rescore_period", p.rescore_period},
+          {"dwell_timeout", p.dwell_timeout}, {"travel_timeout", p.travel_timeout},
+          {"improvement", p.improvement}, {"min_badness", p.min_badness},
+          {"revisit_cooldown", p.revisit_cooldown}, {"arrive_distance", p.arrive_distance},
+          {"arrive_angle", p.arrive_angle}, {"command_period", p.command_period},
+          {"position_gain", p.pilot.position_gain}, {"angle_gain", p.pilot.angle_gain},
+          {"patch_size", g.oracle.patch_size}, {"threshold", g.oracle.threshold},
+          {"saturation_weight", g.confidence.saturation_weight}};
 }
 
 }  // namespace
@@ -87,6 +105,8 @@ nlohmann::json to_json(const ScenarioConfig& config) {
       break;
     case InputKind::Replay: input["file"] = config.input.file.string(); break;
     case InputKind::Zero: break;
+    case InputKind::Oracle:
+    case InputKind::Confidence: break;  // operator.guidance below
   }
   return {
       {"scenario", {{"name", config.name}, {"duration", config.duration}, {"dt", sim.dt}, {"variants", variants}}},
@@ -116,7 +136,8 @@ nlohmann::json to_json(const ScenarioConfig& config) {
       {"operator", {{"max_linear", sim.command_limits.linear},
                     {"max_angular", sim.command_limits.angular},
                     {"deadman_timeout", sim.command_limits.deadman_timeout},
-                    {"input", input}}},
+                    {"input", input},
+                    {"guidance", guidance_json(config.input.guidance)}}},
       {"drones", {{"initial", drones}}},
       {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
       {"reconstruction", {{"enabled", rc.enabled}, {"scene", rc.scene.string()},
@@ -140,6 +161,45 @@ nlohmann::json summary_header(const ScenarioConfig& config) {
           {"n", config.simulation.initial_poses.size()}};
 }
 
+RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesystem::path& recon_dir,
+                      const std::vector<double>& snapshot_times, const std::function<void(double)>& progress) {
+  RunResult result;
+  const sim::Simulation& simulation = mission.simulation();
+  std::size_t next_snapshot = 0;
+  const auto take_due_snapshots = [&] {
+    for (; next_snapshot < snapshot_times.size() && simulation.time() + 1e-9 >= snapshot_times[next_snapshot];
+         ++next_snapshot) {
+      const core::AveragePose average = core::average_pose(simulation.swarm());
+      result.snapshots.push_back({.time = simulation.time(),
+                                  .importance = core::project_importance_xy(simulation.grid(), simulation.importance()),
+                                  .average_position = average.position,
+                                  .average_axis = average.axis});
+    }
+  };
+  const long num_steps = mission.total_steps();
+  const auto run_start = Clock::now();
+  take_due_snapshots();
+  for (long k = 0; k < num_steps; ++k) {
+    const auto step_start = Clock::now();
+    const sim::StepRecord& record = mission.step();
+    recorder.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+    take_due_snapshots();
+    if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
+      progress(static_cast<double>(k + 1) / static_cast<double>(num_steps));
+    }
+  }
+  result.figures = recorder.finish(simulation, std::chrono::duration<double>(Clock::now() - run_start).count());
+  result.trace = recorder.trace();
+  if (recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
+    result.reconstruction = reconstruction->finish(recon_dir);
+    result.reconstruction_history = reconstruction->history();
+  }
+  if (const auto* patrol = dynamic_cast<const operators::PatchOperator*>(&simulation.input())) {
+    result.visits = patrol->visits();
+  }
+  return result;
+}
+
 std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress) {
@@ -151,29 +211,19 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   RunRecorder::write_header(csv, static_cast<Index>(config.simulation.initial_poses.size()));
 
   std::vector<RunFigures> runs;
+  std::vector<std::string> names;
   std::vector<RunTrace> traces;
   std::vector<nlohmann::json> reconstructions;
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
+    const std::string name = to_string(config.variants[v]);
     Mission mission(config, config.variants[v]);
-    RunRecorder recorder(csv, to_string(config.variants[v]), mission.simulation(), config.record_every);
-    const long num_steps = mission.total_steps();
-    const auto run_start = Clock::now();
-    for (long k = 0; k < num_steps; ++k) {
-      const auto step_start = Clock::now();
-      const sim::StepRecord& record = mission.step();
-      recorder.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
-      if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
-        progress(v, static_cast<double>(k + 1) / static_cast<double>(num_steps));
-      }
-    }
-    const RunFigures figures =
-        recorder.finish(mission.simulation(), std::chrono::duration<double>(Clock::now() - run_start).count());
-    if (recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
-      reconstructions.push_back(
-          reconstruction->finish(config.variants.size() == 1 ? out_dir : out_dir / figures.name));
-    }
-    runs.push_back(figures);
-    traces.push_back(recorder.trace());
+    RunRecorder recorder(csv, name, mission.simulation(), config.record_every);
+    RunResult result = run_mission(mission, recorder, config.variants.size() == 1 ? out_dir : out_dir / name, {},
+                                   [&](double fraction) { if (progress) progress(v, fraction); });
+    if (!result.reconstruction.is_null()) reconstructions.push_back(std::move(result.reconstruction));
+    runs.push_back(result.figures);
+    names.push_back(name);
+    traces.push_back(std::move(result.trace));
   }
   csv.close();
   if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
@@ -189,7 +239,7 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   }
   write_json(out_dir / "summary.json", summary);
 
-  if (config.plots) write_plots(out_dir, config, traces);
+  if (config.plots) write_run_plots(out_dir, config.name, names, traces);
   return runs;
 }
 

@@ -101,6 +101,42 @@ TEST(Config, BadValuesAreRejectedWithFileKeyAndValue) {
   expect_error("scenario:\n  name: x\n", "drones.initial", "null");
 }
 
+TEST(Config, OperatorModelsAndTheExperimentAreValidated) {
+  const std::string base = kMinimal;
+  const ScenarioConfig plain = parse(base);
+  EXPECT_FALSE(plain.experiment.enabled);
+  EXPECT_EQ(plain.input.kind, InputKind::Zero);
+  EXPECT_STREQ(to_string(InputKind::Zero), "none");
+  EXPECT_EQ(plain.input.guidance.patrol.view_distance, plain.simulation.coverage.sensing.distance);
+  EXPECT_EQ(plain.input.guidance.patrol.pilot.limits.linear, 0.5);
+  EXPECT_EQ(plain.input.guidance.patrol.start_time, 600.0);
+
+  const std::string with_scene = base + "reconstruction:\n  enabled: true\n  scene: " +
+                                 std::string(STEALTHCOV_SOURCE_DIR) + "/configs/scenes/paper_room.yaml\n";
+  const ScenarioConfig experiment = parse(
+      with_scene + "experiment:\n  operators: [none, oracle]\n  seeds: [4, 7]\n  snapshots: [0, 300]\n"
+                   "operator:\n  max_linear: 0.3\n  guidance:\n    start: 5\n    patch_size: 0.5\n");
+  EXPECT_TRUE(experiment.experiment.enabled);
+  EXPECT_EQ(experiment.experiment.operators, (std::vector<InputKind>{InputKind::Zero, InputKind::Oracle}));
+  EXPECT_EQ(experiment.experiment.seeds, (std::vector<int>{4, 7}));
+  EXPECT_EQ(experiment.input.guidance.patrol.start_time, 5.0);
+  EXPECT_EQ(experiment.input.guidance.oracle.patch_size, 0.5);
+  EXPECT_EQ(experiment.input.guidance.confidence.patch_size, 0.5);
+  EXPECT_EQ(experiment.input.guidance.patrol.pilot.limits.linear, 0.3) << "the operator's own limits";
+
+  expect_error(base + "operator:\n  input:\n    type: oracle\n", "operator.input.type", "oracle");
+  expect_error(base + "experiment:\n  operators: [none, confidence]\n", "experiment.operators", "confidence");
+  expect_error(base + "experiment:\n  operators: [none, psychic]\n", "experiment.operators[1]", "psychic");
+  expect_error(base + "experiment:\n  operators: [none]\n  seeds: [1.5]\n", "experiment.seeds[0]", "1.5");
+  expect_error(base + "experiment:\n  seeds: [1]\n", "experiment.seeds", "[1]");
+  expect_error(base + "experiment:\n  operators: [replay]\n", "experiment.operators", "replay");
+  expect_error(base + "experiment:\n  operators: [none]\n  snapshots: [400]\n", "experiment.snapshots[0]", "400");
+  expect_error(base + "experiment:\n  operators: [none]\nscenario:\n  variants: [off, exact]\n",
+               "experiment.operators", "none");
+  expect_error(base + "operator:\n  guidance:\n    improvement: 1.5\n", "operator.guidance.improvement", "1.5");
+  expect_error(base + "operator:\n  guidance:\n    patch_size: 0\n", "operator.guidance.patch_size", "0");
+}
+
 TEST(Config, LoadScenarioNamesTheFile) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "stealthcov_config_test";
   std::filesystem::create_directories(dir);

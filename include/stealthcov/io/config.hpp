@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "stealthcov/operators/patch_scoring.hpp"
 #include "stealthcov/recon/session.hpp"
 #include "stealthcov/sim/operator_input.hpp"
 #include "stealthcov/sim/simulation.hpp"
@@ -21,7 +22,15 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class InputKind { Zero, Constant, Circle, Waypoints, Replay };
+// Zero is written `none` (autonomous only); `zero` is accepted as its alias.
+enum class InputKind { Zero, Constant, Circle, Waypoints, Replay, Oracle, Confidence };
+
+// The patch-seeking operator models (oracle, confidence): operator.guidance.
+struct GuidanceSpec {
+  operators::PatchOperatorParams patrol;  // pilot limits, flight field and D are filled from the scenario
+  operators::OracleScoring oracle;
+  operators::ConfidenceScoring confidence;
+};
 
 struct OperatorInputSpec {
   InputKind kind = InputKind::Zero;
@@ -31,6 +40,16 @@ struct OperatorInputSpec {
   std::vector<sim::Waypoint> waypoints;      // waypoints
   std::filesystem::path file;                // replay: CSV t, vx, vy, vz, wh, wv
   std::vector<sim::HumanCommand> commands;   // replay: the file's rows, read at validation
+  GuidanceSpec guidance;                     // oracle, confidence
+};
+
+// The human-in-the-loop experiment: the same mission once per operator model and seed.
+struct ExperimentConfig {
+  bool enabled = false;
+  std::vector<InputKind> operators;  // none, oracle, confidence, replay (operator.input's file)
+  std::vector<int> seeds;            // each sets the depth noise seed and the start jitter
+  double initial_jitter = 0.0;       // m: each drone starts uniformly within ± this in x and y
+  std::vector<double> snapshot_times;  // s: φ maps in the report
 };
 
 struct ScenarioConfig {
@@ -42,6 +61,7 @@ struct ScenarioConfig {
   int record_every = 1;  // write every k-th step to the time series
   bool plots = true;
   recon::ReconstructionConfig reconstruction;
+  ExperimentConfig experiment;
 };
 
 // A `--set key.path=value` override; the value is parsed as YAML (numbers, lists, strings).
@@ -61,10 +81,9 @@ ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
                               const std::filesystem::path& base_dir,
                               const std::vector<Override>& overrides = {});
 
-// The operator input a spec describes, for a simulation of that config; the operators that look at
-// the model need the run's reconstruction (null when it has none).
+// The operator input a spec describes; the operators that look at the model need the run's
+// reconstruction (null when it has none).
 std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
-                                                        const sim::SimulationConfig& simulation,
                                                         const recon::ReconstructionSession* reconstruction);
 
 // Replay commands from CSV with the header t,vx,vy,vz,wh,wv.

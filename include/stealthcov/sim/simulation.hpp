@@ -63,6 +63,7 @@ class Simulation {
   const core::VirtualDrone& virtual_drone() const { return virtual_drone_; }
   const core::ImportanceField& importance() const { return importance_; }
   const Vector3& initial_axis() const { return initial_axis_; }
+  const OperatorInput& input() const { return *input_; }
   Deviations current_deviations() const;
 
  private:

@@ -1,0 +1,109 @@
+#include "stealthcov/io/experiment.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <fstream>
+#include <iomanip>
+
+namespace stealthcov::io {
+namespace {
+
+// SplitMix64: a fixed, portable stream of numbers for the start jitter.
+class Jitter {
+ public:
+  explicit Jitter(std::uint64_t seed) : state_(seed) {}
+  double uniform(double half_width) {  // in [−half_width, half_width)
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return half_width * (2.0 * static_cast<double>(z >> 11) * 0x1.0p-53 - 1.0);
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+std::string run_name(const ScenarioConfig& config, InputKind kind, int seed) {
+  std::string name = to_string(kind);
+  if (config.experiment.seeds.size() > 1) name += "-seed" + std::to_string(seed);
+  return name;
+}
+
+// One row per patch the operator chose: when, where, how bad, and how it was left.
+void write_visits_csv(const std::filesystem::path& path, const std::vector<operators::PatchVisit>& visits) {
+  std::ofstream csv(path);
+  if (!csv) throw std::runtime_error(path.string() + ": cannot open for writing");
+  csv << "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
+         "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch\n";
+  for (const operators::PatchVisit& v : visits) {
+    const operators::ScoredPatch& p = v.patch;
+    csv << v.chosen_at << ',' << v.arrived_at << ',' << v.left_at << ',' << p.key.object << ',' << p.centre.x()
+        << ',' << p.centre.y() << ',' << p.centre.z() << ',' << p.normal.x() << ',' << p.normal.y() << ','
+        << p.normal.z() << ',' << p.area << ',' << p.badness << ',' << v.badness_when_left << ','
+        << v.pose.position.x() << ',' << v.pose.position.y() << ',' << v.pose.position.z() << ',' << v.pose.yaw
+        << ',' << v.pose.pitch << '\n';
+  }
+  csv.close();
+  if (!csv) throw std::runtime_error(path.string() + ": write failed");
+}
+
+}  // namespace
+
+ScenarioConfig experiment_run_config(const ScenarioConfig& config, InputKind operator_kind, int seed) {
+  ScenarioConfig run = config;
+  run.input.kind = operator_kind;
+  run.reconstruction.noise_seed = static_cast<std::uint64_t>(seed);
+  run.experiment = {};
+  const double jitter = config.experiment.initial_jitter;
+  if (jitter > 0) {
+    Jitter random(static_cast<std::uint64_t>(seed));
+    const core::SafetyParams& safety = config.simulation.controller.safety;
+    for (Vector5& pose : run.simulation.initial_poses) {
+      for (int k = 0; k < 2; ++k) {
+        pose[k] = std::clamp(pose[k] + random.uniform(jitter), safety.flight_lo[k], safety.flight_hi[k]);
+      }
+    }
+  }
+  return run;
+}
+
+std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const std::filesystem::path& out_dir,
+                                          const ExperimentProgress& progress) {
+  if (!config.experiment.enabled) throw std::invalid_argument("run_experiment: the scenario has no experiment");
+  std::filesystem::create_directories(out_dir);
+  std::vector<ExperimentRun> runs;
+  for (int seed : config.experiment.seeds) {
+    for (InputKind kind : config.experiment.operators) {
+      const ScenarioConfig run_config = experiment_run_config(config, kind, seed);
+      const std::string name = run_name(config, kind, seed);
+      const std::filesystem::path run_dir = out_dir / name;
+      std::filesystem::create_directories(run_dir);
+      const std::filesystem::path csv_path = run_dir / "timeseries.csv";
+      std::ofstream csv(csv_path);
+      if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
+      csv << std::setprecision(17);
+      RunRecorder::write_header(csv, static_cast<Index>(run_config.simulation.initial_poses.size()));
+
+      Mission mission(run_config, run_config.variants.front());
+      RunRecorder recorder(csv, name, mission.simulation(), run_config.record_every);
+      RunResult result = run_mission(mission, recorder, run_dir, config.experiment.snapshot_times,
+                                     [&](double fraction) { if (progress) progress(name, fraction); });
+      csv.close();
+      if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
+
+      nlohmann::json summary = summary_header(run_config);
+      summary["runs"][name] = to_json(result.figures);
+      if (!result.reconstruction.is_null()) summary["reconstruction"] = result.reconstruction;
+      summary["operator_visits"] = result.visits.size();
+      if (!result.visits.empty()) write_visits_csv(run_dir / "operator_visits.csv", result.visits);
+      write_json(run_dir / "summary.json", summary);
+      if (run_config.plots) write_run_plots(run_dir, name, {name}, {result.trace});
+      runs.push_back({.name = name, .operator_name = to_string(kind), .seed = seed, .result = std::move(result)});
+    }
+  }
+  write_experiment_report(config, runs, out_dir);
+  return runs;
+}
+
+}  // namespace stealthcov::io

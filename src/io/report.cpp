@@ -1,0 +1,362 @@
+// The experiment's report: summary.json with every run and the mean ± sd per operator model, and
+// report.html with its tables and figures.
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <sstream>
+
+#include "stealthcov/io/experiment.hpp"
+#include "stealthcov/io/svg_plot.hpp"
+
+namespace stealthcov::io {
+namespace {
+
+// A metric of a finished run, by name.
+struct Metric {
+  const char* key;
+  const char* label;
+  double (*of)(const recon::ReconMetrics&);
+};
+const Metric kMetrics[] = {
+    {"accuracy_mm", "accuracy [mm]", [](const recon::ReconMetrics& m) { return 1e3 * m.accuracy; }},
+    {"completeness_mm", "completeness [mm]", [](const recon::ReconMetrics& m) { return 1e3 * m.completeness; }},
+    {"chamfer_mm", "Chamfer [mm]", [](const recon::ReconMetrics& m) { return 1e3 * m.chamfer; }},
+    {"precision_5cm", "precision@5cm", [](const recon::ReconMetrics& m) { return m.at_5cm.precision; }},
+    {"recall_5cm", "recall@5cm", [](const recon::ReconMetrics& m) { return m.at_5cm.recall; }},
+    {"f_score_5cm", "F@5cm", [](const recon::ReconMetrics& m) { return m.at_5cm.fscore; }},
+    {"f_score_2cm", "F@2cm", [](const recon::ReconMetrics& m) { return m.at_2cm.fscore; }},
+};
+
+struct ObjectMetric {
+  const char* key;
+  const char* label;
+  double (*of)(const recon::ObjectMetrics&);
+};
+double object_f5(const recon::ObjectMetrics& o) {
+  const double sum = o.precision_5cm + o.recall_5cm;
+  return sum > 0 ? 2 * o.precision_5cm * o.recall_5cm / sum : 0.0;
+}
+// Fractions over no samples are undefined here (NaN, shown as –), e.g. the recall of the walls,
+// which lie outside the scored region.
+double over_model(const recon::ObjectMetrics& o, double value) { return o.model_samples ? value : NAN; }
+double over_truth(const recon::ObjectMetrics& o, double value) { return o.gt_samples ? value : NAN; }
+const ObjectMetric kObjectMetrics[] = {
+    {"accuracy_mm", "accuracy [mm]", [](const recon::ObjectMetrics& o) { return 1e3 * o.accuracy; }},
+    {"completeness_mm", "completeness [mm]", [](const recon::ObjectMetrics& o) { return 1e3 * o.completeness; }},
+    {"precision_5cm", "precision@5cm", [](const recon::ObjectMetrics& o) { return over_model(o, o.precision_5cm); }},
+    {"recall_5cm", "recall@5cm", [](const recon::ObjectMetrics& o) { return over_truth(o, o.recall_5cm); }},
+    {"f_score_5cm", "F@5cm", [](const recon::ObjectMetrics& o) { return over_truth(o, over_model(o, object_f5(o))); }},
+};
+
+struct MeanSd {
+  double mean = NAN, sd = NAN;
+  std::size_t n = 0;
+};
+
+MeanSd mean_sd(const std::vector<double>& values) {
+  MeanSd stats;
+  double sum = 0;
+  for (double v : values) {
+    if (std::isfinite(v)) {
+      sum += v;
+      ++stats.n;
+    }
+  }
+  if (stats.n == 0) return stats;
+  stats.mean = sum / double(stats.n);
+  if (stats.n > 1) {
+    double squares = 0;
+    for (double v : values) if (std::isfinite(v)) squares += (v - stats.mean) * (v - stats.mean);
+    stats.sd = std::sqrt(squares / double(stats.n - 1));
+  }
+  return stats;
+}
+
+nlohmann::json to_json(const MeanSd& s) {
+  return {{"mean", s.mean}, {"sd", s.sd}, {"n", s.n}};  // NaN becomes null
+}
+
+std::string format(const MeanSd& s, int precision) {
+  if (s.n == 0) return "–";
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(precision) << s.mean;
+  if (s.n > 1) out << " ± " << std::setprecision(precision) << s.sd;
+  return out.str();
+}
+
+int precision_of(const std::string& key) { return key.find("_mm") != std::string::npos ? 2 : 4; }
+
+std::string escape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// Blue (low) → cyan → green → yellow → red (high), as the paper's colormaps.
+std::string heat_color(double fraction) {
+  const double f = std::clamp(fraction, 0.0, 1.0);
+  const auto channel = [f](double centre) { return std::clamp(1.5 - std::abs(4.0 * f - centre), 0.0, 1.0); };
+  std::ostringstream out;
+  out << "rgb(" << std::lround(255 * channel(3.0)) << ',' << std::lround(255 * channel(2.0)) << ','
+      << std::lround(255 * channel(1.0)) << ')';
+  return out.str();
+}
+
+// φ on x–y as coloured cells (x right, y up) with the average pose as an arrow and a colour bar.
+std::string heatmap_svg(const ImportanceSnapshot& snapshot, double lo, double hi, const std::string& title) {
+  const core::PlanarImportance& map = snapshot.importance;
+  constexpr double kPlot = 300.0, kMargin = 30.0, kBar = 14.0;
+  const double scale = kPlot / (std::max(map.nx, map.ny) * map.cell_size);  // px per metre
+  const double width = map.nx * map.cell_size * scale, height = map.ny * map.cell_size * scale;
+  const auto px = [&](double x) { return kMargin + (x - map.origin.x()) * scale; };
+  const auto py = [&](double y) { return kMargin + height - (y - map.origin.y()) * scale; };
+  std::ostringstream svg;
+  svg << std::fixed << std::setprecision(1);
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width + 2 * kMargin + 60 << "\" height=\""
+      << height + 2 * kMargin << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  svg << "<text x=\"" << kMargin << "\" y=\"18\">" << escape(title) << "</text>\n";
+  const double cell = map.cell_size * scale;
+  for (int iy = 0; iy < map.ny; ++iy) {
+    for (int ix = 0; ix < map.nx; ++ix) {
+      const double value = map.values[static_cast<std::size_t>(iy) * map.nx + ix];
+      svg << "<rect class=\"cell\" x=\"" << px(map.origin.x() + ix * map.cell_size) << "\" y=\""
+          << py(map.origin.y() + (iy + 1) * map.cell_size) << "\" width=\"" << cell + 0.3 << "\" height=\""
+          << cell + 0.3 << "\" fill=\"" << heat_color(hi > lo ? (value - lo) / (hi - lo) : 0.5) << "\"/>\n";
+    }
+  }
+  const Vector2 start = snapshot.average_position.head<2>();
+  const Vector2 horizontal = snapshot.average_axis.head<2>();
+  svg << "<circle class=\"average-pose\" cx=\"" << px(start.x()) << "\" cy=\"" << py(start.y()) << "\" r=\"4\" fill=\"black\"/>\n";
+  if (horizontal.norm() > 1e-6) {
+    const Vector2 end = start + 1.0 * horizontal.normalized();
+    svg << "<line class=\"average-axis\" x1=\"" << px(start.x()) << "\" y1=\"" << py(start.y()) << "\" x2=\""
+        << px(end.x()) << "\" y2=\"" << py(end.y()) << "\" stroke=\"black\" stroke-width=\"3\"/>\n";
+    const Vector2 back = -0.25 * horizontal.normalized();
+    const Vector2 side(-back.y(), back.x());
+    for (const Vector2& wing : {Vector2(end + back + 0.6 * side), Vector2(end + back - 0.6 * side)}) {
+      svg << "<line x1=\"" << px(end.x()) << "\" y1=\"" << py(end.y()) << "\" x2=\"" << px(wing.x())
+          << "\" y2=\"" << py(wing.y()) << "\" stroke=\"black\" stroke-width=\"3\"/>\n";
+    }
+  }
+  const double bar_x = kMargin + width + 12;
+  for (int k = 0; k < 50; ++k) {
+    svg << "<rect x=\"" << bar_x << "\" y=\"" << kMargin + height * (1 - (k + 1) / 50.0) << "\" width=\"" << kBar
+        << "\" height=\"" << height / 50.0 + 0.3 << "\" fill=\"" << heat_color((k + 0.5) / 50.0) << "\"/>\n";
+  }
+  svg << std::setprecision(3);
+  svg << "<text x=\"" << bar_x + kBar + 3 << "\" y=\"" << kMargin + 10 << "\">" << hi << "</text>\n";
+  svg << "<text x=\"" << bar_x + kBar + 3 << "\" y=\"" << kMargin + height << "\">" << lo << "</text>\n";
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+void write_text(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream file(path);
+  if (!file) throw std::runtime_error(path.string() + ": cannot open for writing");
+  file << text;
+  file.close();
+  if (!file) throw std::runtime_error(path.string() + ": write failed");
+}
+
+const recon::ReconMetrics* final_metrics(const ExperimentRun& run) {
+  const auto& history = run.result.reconstruction_history;
+  return history.empty() ? nullptr : &history.back().metrics;
+}
+
+std::string time_label(double t) {
+  std::ostringstream out;
+  out << std::setw(4) << std::setfill('0') << std::lround(t);
+  return out.str();
+}
+
+}  // namespace
+
+void write_experiment_report(const ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
+                             const std::filesystem::path& out_dir) {
+  std::filesystem::create_directories(out_dir);
+  std::vector<std::string> operator_names;
+  for (InputKind kind : config.experiment.operators) operator_names.push_back(to_string(kind));
+  std::vector<std::string> object_names;
+  for (const ExperimentRun& run : runs) {
+    if (const recon::ReconMetrics* m = final_metrics(run); m && object_names.empty()) {
+      for (const recon::ObjectMetrics& o : m->objects) object_names.push_back(o.name);
+    }
+  }
+
+  // Mean ± sd over seeds, per operator: overall and per object.
+  std::map<std::string, std::map<std::string, MeanSd>> overall;
+  std::map<std::string, std::map<std::string, std::map<std::string, MeanSd>>> per_object;
+  for (const std::string& op : operator_names) {
+    for (const Metric& metric : kMetrics) {
+      std::vector<double> values;
+      for (const ExperimentRun& run : runs) {
+        if (const recon::ReconMetrics* m = final_metrics(run); run.operator_name == op && m) values.push_back(metric.of(*m));
+      }
+      overall[op][metric.key] = mean_sd(values);
+    }
+    for (std::size_t o = 0; o < object_names.size(); ++o) {
+      for (const ObjectMetric& metric : kObjectMetrics) {
+        std::vector<double> values;
+        for (const ExperimentRun& run : runs) {
+          const recon::ReconMetrics* m = final_metrics(run);
+          if (run.operator_name == op && m && o < m->objects.size()) values.push_back(metric.of(m->objects[o]));
+        }
+        per_object[op][object_names[o]][metric.key] = mean_sd(values);
+      }
+    }
+  }
+
+  nlohmann::json summary = summary_header(config);
+  for (const ExperimentRun& run : runs) {
+    nlohmann::json entry = to_json(run.result.figures);
+    entry["operator"] = run.operator_name;
+    entry["seed"] = run.seed;
+    entry["operator_visits"] = run.result.visits.size();
+    if (!run.result.reconstruction.is_null()) entry["reconstruction"] = run.result.reconstruction;
+    summary["runs"][run.name] = entry;
+  }
+  for (const std::string& op : operator_names) {
+    for (const auto& [key, stats] : overall[op]) summary["aggregate"][op][key] = to_json(stats);
+    for (const auto& [object, metrics] : per_object[op]) {
+      for (const auto& [key, stats] : metrics) summary["aggregate_per_object"][op][object][key] = to_json(stats);
+    }
+  }
+  write_json(out_dir / "summary.json", summary);
+
+  // J(t) and F@5cm(t), one series per run.
+  Figure cost_figure{.title = config.name + ": coverage cost J(t)"};
+  Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
+  Figure fscore_figure{.title = config.name + ": F-score at 5 cm over time"};
+  Panel fscore_panel{.title = "", .x_label = "t [s]", .y_label = "F@5cm"};
+  const char* palette[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"};
+  for (const ExperimentRun& run : runs) {
+    const auto op_index = std::find(operator_names.begin(), operator_names.end(), run.operator_name) - operator_names.begin();
+    const std::string color = palette[op_index % 6];
+    cost_panel.series.push_back({.label = run.name, .x = run.result.trace.t, .y = run.result.trace.J, .color = color});
+    Series fscore{.label = run.name, .color = color, .markers = true};
+    for (const recon::ReconstructionSample& s : run.result.reconstruction_history) {
+      fscore.x.push_back(s.time);
+      fscore.y.push_back(s.metrics.at_5cm.fscore);
+    }
+    fscore_panel.series.push_back(std::move(fscore));
+  }
+  cost_figure.panels.push_back(std::move(cost_panel));
+  fscore_figure.panels.push_back(std::move(fscore_panel));
+  write_svg(out_dir / "cost.svg", cost_figure);
+  write_svg(out_dir / "fscore.svg", fscore_figure);
+
+  // The first seed's run of each operator: φ maps, paths, pictures.
+  std::vector<const ExperimentRun*> shown;
+  for (const std::string& op : operator_names) {
+    for (const ExperimentRun& run : runs) {
+      if (run.operator_name == op) {
+        shown.push_back(&run);
+        break;
+      }
+    }
+  }
+  double lo = INFINITY, hi = -INFINITY;
+  for (const ExperimentRun* run : shown) {
+    for (const ImportanceSnapshot& s : run->result.snapshots) {
+      for (float v : s.importance.values) {
+        lo = std::min(lo, double(v));
+        hi = std::max(hi, double(v));
+      }
+    }
+  }
+  std::ostringstream maps_html;
+  for (const ExperimentRun* run : shown) {
+    maps_html << "<h3>" << escape(run->name) << "</h3>\n<div class=\"row\">\n";
+    for (const ImportanceSnapshot& s : run->result.snapshots) {
+      const std::string file = "importance_" + run->name + "_t" + time_label(s.time) + ".svg";
+      write_text(out_dir / file, heatmap_svg(s, lo, hi, run->name + ", t = " + time_label(s.time) + " s"));
+      maps_html << "<img src=\"" << escape(file) << "\" alt=\"phi at " << s.time << " s\">\n";
+    }
+    maps_html << "</div>\n";
+  }
+
+  const core::SafetyParams& flight = config.simulation.controller.safety;
+  Figure path_figure{.title = config.name + ": virtual drone path over the room (x–y)"};
+  Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
+  path_panel.series.push_back({.label = "flight field P",
+                               .x = {flight.flight_lo.x(), flight.flight_hi.x(), flight.flight_hi.x(), flight.flight_lo.x(), flight.flight_lo.x()},
+                               .y = {flight.flight_lo.y(), flight.flight_lo.y(), flight.flight_hi.y(), flight.flight_hi.y(), flight.flight_lo.y()},
+                               .color = "#999999", .dashed = true});
+  for (const ExperimentRun* run : shown) {
+    const auto op_index = std::find(operator_names.begin(), operator_names.end(), run->operator_name) - operator_names.begin();
+    path_panel.series.push_back({.label = run->name, .x = run->result.trace.pv_x, .y = run->result.trace.pv_y,
+                                 .color = palette[op_index % 6]});
+  }
+  path_figure.panels.push_back(std::move(path_panel));
+  write_svg(out_dir / "virtual_path.svg", path_figure);
+
+  std::ostringstream html;
+  html << "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << escape(config.name)
+       << " report</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}"
+          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
+          "th:first-child,td:first-child{text-align:left}.row{display:flex;flex-wrap:wrap;gap:8px}"
+          ".row img{max-width:32%}</style></head><body>\n";
+  html << "<h1>" << escape(config.name) << ": operator models</h1>\n<p>" << runs.size() << " runs: operators ";
+  for (std::size_t k = 0; k < operator_names.size(); ++k) html << (k ? ", " : "") << escape(operator_names[k]);
+  html << "; seeds";
+  for (int seed : config.experiment.seeds) html << ' ' << seed;
+  html << "; " << config.duration << " s each. Metrics are of the final model against the observable ground truth; "
+          "mean ± sample sd over seeds.</p>\n";
+
+  html << "<h2>Final model</h2>\n<table id=\"overall\"><tr><th>operator</th>";
+  for (const Metric& metric : kMetrics) html << "<th>" << metric.label << "</th>";
+  html << "</tr>\n";
+  for (const std::string& op : operator_names) {
+    html << "<tr><td>" << escape(op) << "</td>";
+    for (const Metric& metric : kMetrics) html << "<td>" << format(overall[op][metric.key], precision_of(metric.key)) << "</td>";
+    html << "</tr>\n";
+  }
+  html << "</table>\n<h2>Per object</h2>\n<table id=\"per-object\"><tr><th>object</th><th>operator</th>";
+  for (const ObjectMetric& metric : kObjectMetrics) html << "<th>" << metric.label << "</th>";
+  html << "</tr>\n";
+  for (const std::string& object : object_names) {
+    for (const std::string& op : operator_names) {
+      html << "<tr><td>" << escape(object) << "</td><td>" << escape(op) << "</td>";
+      for (const ObjectMetric& metric : kObjectMetrics) {
+        html << "<td>" << format(per_object[op][object][metric.key], precision_of(metric.key)) << "</td>";
+      }
+      html << "</tr>\n";
+    }
+  }
+  html << "</table>\n<h2>Every run</h2>\n<table id=\"runs\"><tr><th>run</th><th>F@5cm</th><th>F@2cm</th>"
+          "<th>final J</th><th>max ‖p̄−p̄_v‖ [m]</th><th>patches visited</th><th>wall [s]</th></tr>\n";
+  for (const ExperimentRun& run : runs) {
+    const recon::ReconMetrics* m = final_metrics(run);
+    html << "<tr><td><a href=\"" << escape(run.name) << "/summary.json\">" << escape(run.name) << "</a></td><td>"
+         << (m ? std::to_string(m->at_5cm.fscore) : "–") << "</td><td>" << (m ? std::to_string(m->at_2cm.fscore) : "–")
+         << "</td><td>" << run.result.figures.final_J << "</td><td>" << run.result.figures.max_pos_dev_m << "</td><td>"
+         << run.result.visits.size() << "</td><td>" << run.result.figures.wall_s << "</td></tr>\n";
+  }
+  html << "</table>\n<h2>Over time</h2>\n<div class=\"row\"><img src=\"cost.svg\" alt=\"J(t)\">"
+          "<img src=\"fscore.svg\" alt=\"F@5cm(t)\"></div>\n";
+  html << "<h2>Importance φ on the x–y plane (mean over z and directions; red high, blue low; arrow: average pose)</h2>\n"
+       << maps_html.str();
+  html << "<h2>Virtual drone path</h2>\n<img src=\"virtual_path.svg\" alt=\"virtual drone path\">\n";
+  html << "<h2>Final models and the ground truth (same viewpoints)</h2>\n<h3>ground truth</h3>\n<div class=\"row\">";
+  const std::string first_dir = runs.empty() ? std::string() : runs.front().name;
+  for (int k = 0; k < 3; ++k) html << "<img src=\"" << escape(first_dir) << "/scene_view" << k << ".png\" alt=\"scene\">";
+  html << "</div>\n";
+  for (const ExperimentRun* run : shown) {
+    html << "<h3>" << escape(run->name) << "</h3>\n<div class=\"row\">";
+    for (int k = 0; k < 3; ++k) html << "<img src=\"" << escape(run->name) << "/model_view" << k << ".png\" alt=\"model\">";
+    html << "</div>\n";
+  }
+  html << "</body></html>\n";
+  write_text(out_dir / "report.html", html.str());
+}
+
+}  // namespace stealthcov::io
