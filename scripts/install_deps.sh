@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# Installs every build and test dependency of stealthcov from Debian 12 packages.
-# Idempotent: packages already present are left alone. Run as root on a fresh machine.
+# Installs every build and test dependency of stealthcov from Debian 12 packages, then the live
+# page's npm packages (web/node_modules, from web/package-lock.json) and its vendored three.js
+# (web/vendor/). Idempotent: packages already present are left alone. Run as root on a fresh machine.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 
 packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
-  libembree-dev libopen3d-dev
+  libembree-dev libopen3d-dev libboost-dev
+  chromium
 )
+# The browser tests need Node >= 20 (playwright-core). Debian's npm conflicts with a Node that came
+# from elsewhere (e.g. NodeSource), so Debian's nodejs and npm only where there is no node at all.
+command -v node >/dev/null 2>&1 || packages+=(nodejs npm)
 
 missing=()
 for pkg in "${packages[@]}"; do
@@ -17,15 +23,21 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install_deps: all ${#packages[@]} packages present"
-  exit 0
-fi
-
-if [ "$(id -u)" -ne 0 ]; then
+elif [ "$(id -u)" -ne 0 ]; then
   echo "install_deps: missing packages (${missing[*]}); run this script as root" >&2
   exit 1
+else
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "install_deps: installed ${missing[*]}"
 fi
 
-export DEBIAN_FRONTEND=noninteractive
-apt-get update -qq
-apt-get install -y -qq --no-install-recommends "${missing[@]}"
-echo "install_deps: installed ${missing[*]}"
+# npm ci only when web/node_modules is older than the lockfile (npm writes its own copy there).
+if [ ! web/node_modules/.package-lock.json -nt web/package-lock.json ]; then
+  (cd web && npm ci --no-audit --no-fund)
+  echo "install_deps: installed web/node_modules from web/package-lock.json"
+else
+  echo "install_deps: web/node_modules up to date"
+fi
+(cd web && npm run --silent vendor)

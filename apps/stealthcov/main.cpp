@@ -1,4 +1,6 @@
-// stealthcov: the command-line program (run a scenario, evaluate one step, benchmark the step).
+// stealthcov: the command-line program (run a scenario, serve it live, evaluate one step,
+// benchmark the step).
+#include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -13,6 +15,7 @@
 #include "stealthcov/io/scenario_runner.hpp"
 #include "stealthcov/io/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
+#include "stealthcov/serve/server.hpp"
 
 namespace {
 
@@ -69,6 +72,40 @@ int run_command(const std::string& config_path, const std::string& out_dir,
   return 0;
 }
 
+// Runs until SIGINT or SIGTERM, then finishes the recording; a failure of the mission ends it too.
+int serve_command(const std::string& config_path, serve::ServeOptions options,
+                  const std::vector<std::string>& settings) {
+  std::vector<io::Override> overrides;
+  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
+  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  if (options.out_dir.empty()) options.out_dir = std::filesystem::path("out") / (config.name + "-live");
+
+  // Blocked here, so in every thread started below; only the wait below takes them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  serve::LiveServer server(config, options);
+  server.start();
+  std::printf("open %s\n", server.url().c_str());
+  std::printf("recording into %s; Ctrl-C ends the mission\n", options.out_dir.c_str());
+  std::fflush(stdout);
+  const timespec poll{.tv_sec = 0, .tv_nsec = 200'000'000};
+  bool mission_reported = false;
+  while (sigtimedwait(&signals, nullptr, &poll) < 0 && !server.mission_failed()) {
+    if (server.mission_finished() && !mission_reported) {
+      std::printf("mission finished; serving its final state until Ctrl-C\n");
+      std::fflush(stdout);
+      mission_reported = true;
+    }
+  }
+  server.stop();
+  std::printf("recording written to %s\n", options.out_dir.c_str());
+  return 0;
+}
+
 int step_command(const std::string& state_path) {
   std::ifstream in(state_path);
   if (!in) throw io::ConfigError(state_path + ": cannot open the file");
@@ -119,6 +156,17 @@ int main(int argc, char** argv) {
   run->add_option("--out", out_dir, "output directory")->capture_default_str();
   run->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
 
+  serve::ServeOptions serve_options{.web_root = serve::default_web_root()};
+  std::string serve_out;
+  CLI::App* serve = app.add_subcommand("serve", "run a scenario live: the page and the operator's WebSocket on one port");
+  serve->add_option("config", config_path, "scenario YAML file")->required()->check(CLI::ExistingFile);
+  serve->add_option("--listen", serve_options.listen, "HOST:PORT to listen on")->capture_default_str();
+  serve->add_option("--speed", serve_options.speed, "mission seconds per wall second")->capture_default_str();
+  serve->add_option("--token", serve_options.token, "secret the page and WebSocket must give (?token=T)");
+  serve->add_option("--out", serve_out, "recording directory (default out/<scenario>-live)");
+  serve->add_option("--web-root", serve_options.web_root, "directory of the page's files")->capture_default_str();
+  serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
   step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
 
@@ -134,6 +182,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run) return run_command(config_path, out_dir, settings);
+    if (*serve) {
+      serve_options.out_dir = serve_out;
+      return serve_command(config_path, serve_options, settings);
+    }
     if (*step) return step_command(state_path);
     if (*bench) return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
   } catch (const std::exception& error) {

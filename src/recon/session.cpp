@@ -173,6 +173,11 @@ void ReconstructionSession::evaluate(double t) {
                       .metrics = evaluate_reconstruction(model_, scene_.mesh(), observable_gt_, metrics_config_)});
 }
 
+const LabelledMesh& ReconstructionSession::refresh_model() {
+  model_ = fusion_.extract_mesh();
+  return model_;
+}
+
 nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_dir) {
   if (history_.empty() || history_.back().frames != fusion_.frames_integrated()) evaluate(last_time_);
   std::filesystem::create_directories(out_dir);

@@ -70,6 +70,9 @@ class ReconstructionSession {
 
   // The mesh of the last evaluation (empty before the first) and every evaluation so far.
   const LabelledMesh& model() const { return model_; }
+  // Extracts the model from the volume now, without scoring it (a live display wants it more often
+  // than the metrics period); the next evaluation replaces it as usual.
+  const LabelledMesh& refresh_model();
   const std::vector<ReconstructionSample>& history() const { return history_; }
   // What an operator model may look at: the live volume, the scene and its observable part.
   const TsdfFusion& fusion() const { return fusion_; }

@@ -1,0 +1,57 @@
+#pragma once
+// The Foxglove WebSocket protocol (v1) as docs/live_protocol.md narrows it: the server's channels
+// and their schemas, the framing of binary messages, the choice of subprotocol and the token check.
+// No sockets here.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace stealthcov::serve {
+
+// The server's channels; the value is the advertised channel id.
+enum class Channel : std::uint32_t { State = 1, Scene = 2, Model = 3, Importance = 4 };
+inline constexpr std::array<Channel, 4> kChannels{Channel::State, Channel::Scene, Channel::Model, Channel::Importance};
+
+const char* topic(Channel channel);
+std::optional<Channel> channel_from_id(std::uint32_t id);
+
+// {"op":"advertise","channels":[…]} with every channel and its JSON schema.
+nlohmann::json advertise_message();
+// {"op":"status","level":…,"message":…,"id":…}.
+enum class StatusLevel { Info = 0, Warning = 1, Error = 2 };
+nlohmann::json status_message(StatusLevel level, const std::string& message, const std::string& id);
+
+// Server message data: 0x01, uint32 LE subscription id, uint64 LE timestamp (ns).
+inline constexpr std::size_t kMessageDataHeaderBytes = 13;
+std::array<std::uint8_t, kMessageDataHeaderBytes> message_data_header(std::uint32_t subscription_id,
+                                                                      std::uint64_t timestamp_ns);
+
+// Client message data: 0x01, uint32 LE client channel id, payload. Null when malformed.
+struct ClientMessage {
+  std::uint32_t channel_id = 0;
+  std::string_view payload;
+};
+std::optional<ClientMessage> parse_client_message(std::span<const std::uint8_t> bytes);
+
+// The client topics the server accepts publications on.
+inline constexpr std::string_view kCommandTopic = "/operator/command";
+inline constexpr std::string_view kControlTopic = "/operator/control";
+
+// The subprotocol answered to a client's Sec-WebSocket-Protocol header (comma-separated): the
+// first one offered that the server speaks; null when it speaks none of them.
+std::optional<std::string> choose_subprotocol(std::string_view offered);
+
+// Equality that takes the same time wherever the strings differ.
+bool constant_time_equal(std::string_view a, std::string_view b);
+
+// The value of `key` in the query of an HTTP target ("/ws?token=abc"), percent-decoded.
+std::optional<std::string> query_parameter(std::string_view target, std::string_view key);
+
+std::string base64_encode(std::span<const std::uint8_t> bytes);
+
+}  // namespace stealthcov::serve

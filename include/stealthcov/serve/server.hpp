@@ -1,0 +1,47 @@
+#pragma once
+// `stealthcov serve`: the live mission on its own thread and one port for HTTP (the page's files)
+// and WebSocket (the Foxglove protocol of docs/live_protocol.md) on an Asio thread.
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "stealthcov/io/config.hpp"
+
+namespace stealthcov::serve {
+
+struct ServeOptions {
+  std::string listen = "127.0.0.1:8080";  // host:port; port 0 picks a free one
+  double speed = 1.0;                     // mission seconds per wall second
+  std::string token;                      // required beyond loopback
+  std::filesystem::path out_dir;          // the recording
+  std::filesystem::path web_root;         // the page's files
+};
+
+// The page's files in the source tree.
+std::filesystem::path default_web_root();
+
+class LiveServer {
+ public:
+  // Validates the options (throws io::ConfigError naming the option), prepares the mission and
+  // binds the port. Nothing runs until start().
+  LiveServer(const io::ScenarioConfig& config, const ServeOptions& options);
+  ~LiveServer();  // stop()
+  LiveServer(const LiveServer&) = delete;
+  LiveServer& operator=(const LiveServer&) = delete;
+
+  unsigned short port() const;
+  std::string url() const;  // the page's address, with the token when there is one
+
+  void start();
+  // Ends the mission if it still runs, waits until its recording is written, then closes every
+  // connection. Idempotent. Rethrows an error of the mission thread.
+  void stop();
+  bool mission_finished() const;  // its recording is written
+  bool mission_failed() const;    // stop() rethrows the error
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace stealthcov::serve

@@ -1,0 +1,138 @@
+#include "stealthcov/serve/frames.hpp"
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include <Eigen/Geometry>
+
+#include "stealthcov/io/config.hpp"
+#include "stealthcov/serve/protocol.hpp"
+
+namespace stealthcov::serve {
+namespace {
+
+using nlohmann::json;
+
+json stamp(double time) {
+  const auto ns = static_cast<std::int64_t>(std::llround(std::max(time, 0.0) * 1e9));
+  return {{"sec", ns / 1'000'000'000}, {"nsec", ns % 1'000'000'000}};
+}
+
+// Rounded to 1 mm (and colours to 1/1000) so that the JSON stays short.
+double round_to(double value, double step) { return std::round(value / step) * step; }
+
+json point(const Eigen::Vector3d& p) {
+  return {{"x", round_to(p.x(), 1e-3)}, {"y", round_to(p.y(), 1e-3)}, {"z", round_to(p.z(), 1e-3)}};
+}
+
+json color(double r, double g, double b, double a = 1.0) {
+  return {{"r", round_to(r, 1e-3)}, {"g", round_to(g, 1e-3)}, {"b", round_to(b, 1e-3)}, {"a", a}};
+}
+
+json pose(const Eigen::Vector3d& position, const Eigen::Quaterniond& orientation) {
+  return {{"position", point(position)},
+          {"orientation", {{"x", orientation.x()}, {"y", orientation.y()}, {"z", orientation.z()}, {"w", orientation.w()}}}};
+}
+
+// The rotation taking +x to o(yaw, pitch) = [cos θv cos θh, cos θv sin θh, −sin θv], no roll.
+Eigen::Quaterniond heading(double yaw, double pitch) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Vector3::UnitZ()) * Eigen::AngleAxisd(pitch, Vector3::UnitY()));
+}
+
+json entity(double time, const std::string& id) {
+  return {{"timestamp", stamp(time)}, {"frame_id", "world"}, {"id", id},
+          {"lifetime", {{"sec", 0}, {"nsec", 0}}}, {"frame_locked", false},
+          {"metadata", json::array()}, {"arrows", json::array()}, {"cubes", json::array()},
+          {"spheres", json::array()}, {"cylinders", json::array()}, {"lines", json::array()},
+          {"triangles", json::array()}, {"texts", json::array()}, {"models", json::array()}};
+}
+
+json identity_pose() { return pose(Vector3::Zero(), Eigen::Quaterniond::Identity()); }
+
+json drone_entity(double time, Index i, const core::Swarm& swarm, const FrustumShape& frustum) {
+  const Vector3 position = swarm.position(i);
+  const Eigen::Quaterniond orientation = heading(swarm.yaw(i), swarm.pitch(i));
+  // Camera frame: x along the optical axis, the image's right −y, its up +z (no roll).
+  const double half_width = frustum.depth * std::tan(0.5 * frustum.hfov_rad);
+  const double half_height = half_width * frustum.aspect;
+  json points = json::array({point(position)});
+  for (const auto& [right, up] : {std::pair{1.0, 1.0}, {-1.0, 1.0}, {-1.0, -1.0}, {1.0, -1.0}}) {
+    const Vector3 corner(frustum.depth, -right * half_width, up * half_height);
+    points.push_back(point(position + orientation * corner));
+  }
+  // Apex to each corner, then the rectangle.
+  const json indices = {0, 1, 0, 2, 0, 3, 0, 4, 1, 2, 2, 3, 3, 4, 4, 1};
+  json e = entity(time, "drone/" + std::to_string(i));
+  e["lines"].push_back({{"type", 2}, {"pose", identity_pose()}, {"thickness", 0.02},
+                        {"scale_invariant", false}, {"points", points},
+                        {"color", color(0.1, 0.6, 1.0)}, {"colors", json::array()}, {"indices", indices}});
+  e["cubes"].push_back({{"pose", pose(position, Eigen::Quaterniond(Eigen::AngleAxisd(swarm.yaw(i), Vector3::UnitZ())))},
+                        {"size", {{"x", 0.3}, {"y", 0.3}, {"z", 0.08}}},
+                        {"color", color(0.2, 0.2, 0.25)}});
+  return e;
+}
+
+}  // namespace
+
+json state_json(const StateFrame& f) {
+  const Vector3& p = f.virtual_drone.position;
+  return {{"t", f.time},
+          {"J", f.cost},
+          {"f_score_5cm", f.f_score_5cm ? json(*f.f_score_5cm) : json(nullptr)},
+          {"stealth_mode", io::to_string(f.mode)},
+          {"outcome", core::to_string(f.outcome)},
+          {"deadman", f.deadman},
+          {"command", std::vector<double>(f.command.data(), f.command.data() + 5)},
+          {"virtual", {{"position", {p.x(), p.y(), p.z()}}, {"yaw", f.virtual_drone.yaw}, {"pitch", f.virtual_drone.pitch}}},
+          {"holder", f.lease.holder ? json(*f.lease.holder) : json(nullptr)},
+          {"last_seq", f.lease.last_seq},
+          {"speed", f.speed},
+          {"finished", f.finished}};
+}
+
+json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone& virtual_drone,
+                const FrustumShape& frustum) {
+  json entities = json::array();
+  for (Index i = 0; i < swarm.size(); ++i) entities.push_back(drone_entity(time, i, swarm, frustum));
+  json v = entity(time, "virtual");
+  v["arrows"].push_back({{"pose", pose(virtual_drone.position, heading(virtual_drone.yaw, virtual_drone.pitch))},
+                         {"shaft_length", 0.5}, {"shaft_diameter", 0.04},
+                         {"head_length", 0.15}, {"head_diameter", 0.1},
+                         {"color", color(1.0, 0.5, 0.0)}});
+  entities.push_back(std::move(v));
+  return {{"deletions", json::array()}, {"entities", std::move(entities)}};
+}
+
+json model_json(double time, const recon::LabelledMesh& mesh) {
+  json points = json::array(), colors = json::array(), indices = json::array();
+  for (const Eigen::Vector3f& v : mesh.vertices) points.push_back(point(v.cast<double>()));
+  for (const Eigen::Vector3f& c : mesh.vertex_colors) colors.push_back(color(c.x(), c.y(), c.z()));
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) indices.push_back(t[k]);
+  }
+  json e = entity(time, "model");
+  e["triangles"].push_back({{"pose", identity_pose()}, {"points", std::move(points)},
+                            {"color", color(0.8, 0.8, 0.8)}, {"colors", std::move(colors)},
+                            {"indices", std::move(indices)}});
+  return {{"deletions", json::array()}, {"entities", json::array({std::move(e)})}};
+}
+
+json importance_json(double time, const core::PlanarImportance& importance, double z) {
+  constexpr int kFloat32 = 7;
+  std::vector<std::uint8_t> bytes(importance.values.size() * sizeof(float));
+  static_assert(std::endian::native == std::endian::little, "the grid's data is little-endian");
+  std::memcpy(bytes.data(), importance.values.data(), bytes.size());
+  return {{"timestamp", stamp(time)},
+          {"frame_id", "world"},
+          {"pose", pose(Vector3(importance.origin.x(), importance.origin.y(), z), Eigen::Quaterniond::Identity())},
+          {"column_count", importance.nx},
+          {"cell_size", {{"x", importance.cell_size}, {"y", importance.cell_size}}},
+          {"row_stride", importance.nx * static_cast<int>(sizeof(float))},
+          {"cell_stride", static_cast<int>(sizeof(float))},
+          {"fields", json::array({{{"name", "phi"}, {"offset", 0}, {"type", kFloat32}}})},
+          {"data", base64_encode(bytes)}};
+}
+
+}  // namespace stealthcov::serve

@@ -1,0 +1,117 @@
+#include "stealthcov/serve/operator_link.hpp"
+
+#include <algorithm>
+
+namespace stealthcov::serve {
+
+Verdict OperatorLink::take(ConnectionId connection, const std::string& client) {
+  std::lock_guard lock(mutex_);
+  if (closed_) return {false, "the mission has finished"};
+  if (client.empty()) return {false, "a control request needs a non-empty \"client\""};
+  if (holder_connection_ == connection) return {true, "you already hold control"};
+  if (holder_connection_) return {false, "control is held by " + holder_client_};
+  holder_connection_ = connection;
+  holder_client_ = client;
+  last_seq_ = 0;
+  has_command_ = false;
+  return {true, "control taken by " + client};
+}
+
+Verdict OperatorLink::release(ConnectionId connection) {
+  std::lock_guard lock(mutex_);
+  if (holder_connection_ != connection) return {false, "you do not hold control"};
+  holder_connection_.reset();
+  has_command_ = false;
+  return {true, "control released by " + holder_client_};
+}
+
+void OperatorLink::disconnect(ConnectionId connection) {
+  std::lock_guard lock(mutex_);
+  if (holder_connection_ != connection) return;
+  holder_connection_.reset();
+  has_command_ = false;
+}
+
+Verdict OperatorLink::command(ConnectionId connection, const std::string& client, long long seq,
+                              const Vector5& value, WallClock::time_point received) {
+  std::lock_guard lock(mutex_);
+  if (closed_) return {false, "the mission has finished"};
+  if (!holder_connection_) return {false, "command refused: nobody holds control (take it first)"};
+  if (holder_connection_ != connection) return {false, "command refused: control is held by " + holder_client_};
+  if (client != holder_client_) {
+    return {false, "command refused: \"client\" is '" + client + "', the lease is '" + holder_client_ + "'"};
+  }
+  if (seq <= last_seq_) {
+    return {false, "command refused: seq " + std::to_string(seq) + " is not above the last accepted " +
+                       std::to_string(last_seq_)};
+  }
+  if (!value.allFinite()) return {false, "command refused: a value is not finite"};
+  last_seq_ = seq;
+  has_command_ = true;
+  raw_ = value;
+  for (int k = 0; k < 5; ++k) {
+    const double limit = k < 3 ? limits_.linear : limits_.angular;
+    saturated_[k] = std::clamp(value[k], -limit, limit);
+  }
+  received_ = received;
+  ++generation_;
+  return {true, saturated_ != raw_ ? "command accepted, saturated" : "command accepted"};
+}
+
+void OperatorLink::close() {
+  std::lock_guard lock(mutex_);
+  closed_ = true;
+  holder_connection_.reset();
+  has_command_ = false;
+}
+
+LeaseState OperatorLink::lease() const {
+  std::lock_guard lock(mutex_);
+  LeaseState state;
+  if (holder_connection_) {
+    state.holder = holder_client_;
+    state.last_seq = last_seq_;
+  }
+  return state;
+}
+
+std::optional<OperatorLink::FreshCommand> OperatorLink::fresh_command(WallClock::time_point now) const {
+  std::lock_guard lock(mutex_);
+  if (!holder_connection_ || !has_command_) return std::nullopt;
+  if (std::chrono::duration<double>(now - received_).count() > limits_.deadman_timeout) return std::nullopt;
+  return FreshCommand{raw_, saturated_, generation_};
+}
+
+LiveInput::LiveInput(const OperatorLink& link, std::ostream& commands) : link_(link), commands_(commands) {
+  commands_ << "t,vx,vy,vz,wh,wv\n";
+}
+
+std::optional<sim::HumanCommand> LiveInput::latest(double t, const core::VirtualDrone&) {
+  const std::optional<OperatorLink::FreshCommand> fresh = link_.fresh_command(WallClock::now());
+  if (!fresh) {
+    if (live_row_) {
+      write_row(t, Vector5::Zero());
+      live_row_ = false;
+    }
+    return std::nullopt;
+  }
+  // A row when a new command is first applied, and the held one again every half deadman timeout
+  // of simulation time, so that a replay's deadman (in simulation time) sees it as fresh as the
+  // live one (in wall time) did.
+  if (fresh->generation != applied_generation_ || !live_row_ ||
+      t - logged_time_ >= 0.5 * link_.limits().deadman_timeout) {
+    write_row(t, fresh->saturated);
+    applied_generation_ = fresh->generation;
+    live_row_ = true;
+  }
+  return sim::HumanCommand{t, fresh->raw};
+}
+
+void LiveInput::write_row(double t, const Vector5& value) {
+  commands_ << t;
+  for (int k = 0; k < 5; ++k) commands_ << ',' << value[k];
+  commands_ << '\n';
+  logged_time_ = t;
+}
+
+}  // namespace stealthcov::serve

@@ -1,0 +1,33 @@
+#include "stealthcov/serve/send_queue.hpp"
+
+#include <cassert>
+
+namespace stealthcov::serve {
+
+SendQueue::Push SendQueue::push(OutgoingMessage message) {
+  if (message.channel) {
+    for (std::size_t k = writing_ ? 1 : 0; k < queue_.size(); ++k) {
+      if (queue_[k].channel == message.channel) {
+        queue_[k] = std::move(message);
+        return Push::Replaced;
+      }
+    }
+  }
+  if (queue_.size() >= capacity_) return Push::Full;
+  queue_.push_back(std::move(message));
+  return Push::Queued;
+}
+
+const OutgoingMessage& SendQueue::begin_write() {
+  assert(!queue_.empty() && !writing_);
+  writing_ = true;
+  return queue_.front();
+}
+
+void SendQueue::end_write() {
+  assert(writing_);
+  queue_.pop_front();
+  writing_ = false;
+}
+
+}  // namespace stealthcov::serve

@@ -1,0 +1,3 @@
+stealthcov_add_test(test_serve_protocol SOURCES test_protocol.cpp LIBS stealthcov_serve)
+stealthcov_add_test(test_serve_live SOURCES test_live_server.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
+target_compile_definitions(test_serve_live PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

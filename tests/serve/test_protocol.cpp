@@ -1,0 +1,183 @@
+// The server's protocol pieces and the operator link, without sockets.
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "stealthcov/serve/frames.hpp"
+#include "stealthcov/serve/operator_link.hpp"
+#include "stealthcov/serve/protocol.hpp"
+#include "stealthcov/serve/send_queue.hpp"
+
+namespace stealthcov::serve {
+namespace {
+
+using namespace std::chrono_literals;
+
+TEST(Protocol, AnswersTheFirstSubprotocolItSpeaks) {
+  EXPECT_EQ(choose_subprotocol("foxglove.sdk.v1"), "foxglove.sdk.v1");
+  EXPECT_EQ(choose_subprotocol("foxglove.websocket.v1"), "foxglove.websocket.v1");
+  EXPECT_EQ(choose_subprotocol("chat, foxglove.websocket.v1 , foxglove.sdk.v1"), "foxglove.websocket.v1");
+  EXPECT_EQ(choose_subprotocol("chat, foxglove.websocket.v2"), std::nullopt);
+  EXPECT_EQ(choose_subprotocol(""), std::nullopt);
+}
+
+TEST(Protocol, FramesMessageDataLittleEndian) {
+  const auto header = message_data_header(0x04030201u, 0x0807060504030201ull);
+  EXPECT_EQ(header[0], 0x01);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(header[1 + k], k + 1);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(header[5 + k], k + 1);
+
+  const std::uint8_t client[] = {0x01, 0x07, 0x00, 0x00, 0x00, '{', '}'};
+  const auto message = parse_client_message(client);
+  ASSERT_TRUE(message);
+  EXPECT_EQ(message->channel_id, 7u);
+  EXPECT_EQ(message->payload, "{}");
+  const std::uint8_t wrong_opcode[] = {0x02, 0x07, 0x00, 0x00, 0x00};
+  EXPECT_FALSE(parse_client_message(wrong_opcode));
+  const std::uint8_t short_header[] = {0x01, 0x07, 0x00};
+  EXPECT_FALSE(parse_client_message(short_header));
+}
+
+TEST(Protocol, ComparesTokensAndReadsQueries) {
+  EXPECT_TRUE(constant_time_equal("s3cret", "s3cret"));
+  EXPECT_FALSE(constant_time_equal("s3cret", "s3cres"));
+  EXPECT_FALSE(constant_time_equal("s3cret", "s3cret2"));
+  EXPECT_FALSE(constant_time_equal("", "x"));
+  EXPECT_EQ(query_parameter("/ws?a=1&token=ab%2Dc", "token"), "ab-c");
+  EXPECT_EQ(query_parameter("/ws?tokens=1", "token"), std::nullopt);
+  EXPECT_EQ(query_parameter("/ws", "token"), std::nullopt);
+}
+
+TEST(Protocol, EncodesBase64) {
+  const auto encode = [](std::string_view text) {
+    return base64_encode({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()});
+  };
+  EXPECT_EQ(encode(""), "");
+  EXPECT_EQ(encode("f"), "Zg==");
+  EXPECT_EQ(encode("fo"), "Zm8=");
+  EXPECT_EQ(encode("foo"), "Zm9v");
+  EXPECT_EQ(encode("foobar"), "Zm9vYmFy");
+}
+
+TEST(Protocol, AdvertisesEveryChannelWithAParsableSchema) {
+  const nlohmann::json advertise = advertise_message();
+  ASSERT_EQ(advertise["channels"].size(), kChannels.size());
+  for (const nlohmann::json& channel : advertise["channels"]) {
+    EXPECT_EQ(channel["encoding"], "json");
+    EXPECT_EQ(channel["schemaEncoding"], "jsonschema");
+    const nlohmann::json schema = nlohmann::json::parse(channel["schema"].get<std::string>());
+    EXPECT_EQ(schema["title"], channel["schemaName"]);
+  }
+}
+
+TEST(SendQueue, LatestFrameOfAChannelWins) {
+  const auto frame = [](std::optional<Channel> channel, const std::string& text) {
+    return OutgoingMessage{.channel = channel, .payload = std::make_shared<const std::string>(text)};
+  };
+  SendQueue queue(3);
+  EXPECT_EQ(queue.push(frame(Channel::State, "s1")), SendQueue::Push::Queued);
+  EXPECT_EQ(*queue.begin_write().payload, "s1");  // being written: never replaced
+  EXPECT_EQ(queue.push(frame(Channel::State, "s2")), SendQueue::Push::Queued);
+  EXPECT_EQ(queue.push(frame(std::nullopt, "status")), SendQueue::Push::Queued);
+  EXPECT_EQ(queue.push(frame(Channel::State, "s3")), SendQueue::Push::Replaced);
+  EXPECT_EQ(queue.push(frame(Channel::Scene, "scene")), SendQueue::Push::Full);
+  EXPECT_EQ(queue.push(frame(std::nullopt, "status")), SendQueue::Push::Full);
+  queue.end_write();
+  EXPECT_EQ(*queue.begin_write().payload, "s3");
+  queue.end_write();
+  EXPECT_EQ(*queue.begin_write().payload, "status");
+  queue.end_write();
+  EXPECT_TRUE(queue.empty());
+}
+
+TEST(Frames, GridHoldsTheProjectedImportance) {
+  core::PlanarImportance planar{.nx = 2, .ny = 1, .cell_size = 0.5, .origin = Vector2(-1.0, 2.0), .values = {1.0f, 0.5f}};
+  const nlohmann::json grid = importance_json(1.5, planar, 0.4);
+  EXPECT_EQ(grid["column_count"], 2);
+  EXPECT_EQ(grid["row_stride"], 8);
+  EXPECT_EQ(grid["cell_stride"], 4);
+  EXPECT_EQ(grid["fields"][0]["type"], 7);
+  EXPECT_EQ(grid["pose"]["position"]["x"], -1.0);
+  EXPECT_EQ(grid["timestamp"]["sec"], 1);
+  EXPECT_EQ(grid["timestamp"]["nsec"], 500000000);
+  // 1.0f = 00 00 80 3F, 0.5f = 00 00 00 3F.
+  EXPECT_EQ(grid["data"], "AACAPwAAAD8=");
+}
+
+TEST(Frames, VirtualArrowPointsAlongTheAxis) {
+  core::VirtualDrone virtual_drone{.position = Vector3(1, 2, 2.2), .yaw = 0.5, .pitch = 0.3};
+  const nlohmann::json scene = scene_json(0.0, core::Swarm::from_poses({Vector5(0, 0, 2.2, 0, 1.2)}), virtual_drone, {});
+  ASSERT_EQ(scene["entities"].size(), 2u);
+  EXPECT_EQ(scene["entities"][0]["id"], "drone/0");
+  const nlohmann::json& q = scene["entities"][1]["arrows"][0]["pose"]["orientation"];
+  const Eigen::Quaterniond orientation(q["w"].get<double>(), q["x"].get<double>(), q["y"].get<double>(), q["z"].get<double>());
+  EXPECT_LT((orientation * Vector3::UnitX() - virtual_drone.axis()).norm(), 1e-9);
+}
+
+class OperatorLinkTest : public ::testing::Test {
+ protected:
+  sim::CommandLimits limits{.linear = 0.5, .angular = 0.15, .deadman_timeout = 0.3};
+  OperatorLink link{limits};
+  WallClock::time_point now = WallClock::now();
+  Vector5 command = (Vector5() << 0.3, -0.9, 0, 0.2, 0).finished();
+};
+
+TEST_F(OperatorLinkTest, OneHolderUntilReleaseOrDisconnect) {
+  EXPECT_TRUE(link.take(1, "a").accepted);
+  const Verdict refused = link.take(2, "b");
+  EXPECT_FALSE(refused.accepted);
+  EXPECT_NE(refused.reason.find("held by a"), std::string::npos);
+  EXPECT_FALSE(link.release(2).accepted);
+  EXPECT_TRUE(link.release(1).accepted);
+  EXPECT_TRUE(link.take(2, "b").accepted);
+  link.disconnect(2);
+  EXPECT_EQ(link.lease().holder, std::nullopt);
+}
+
+TEST_F(OperatorLinkTest, CommandsFromTheHolderInOrderAndFinite) {
+  EXPECT_FALSE(link.command(1, "a", 1, command, now).accepted);  // nobody holds control
+  ASSERT_TRUE(link.take(1, "a").accepted);
+  EXPECT_FALSE(link.command(2, "b", 1, command, now).accepted);  // a viewer
+  EXPECT_FALSE(link.command(1, "someone", 1, command, now).accepted);
+  EXPECT_TRUE(link.command(1, "a", 5, command, now).accepted);
+  EXPECT_FALSE(link.command(1, "a", 5, command, now).accepted);
+  EXPECT_FALSE(link.command(1, "a", 4, command, now).accepted);
+  Vector5 infinite = command;
+  infinite[1] = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(link.command(1, "a", 6, infinite, now).accepted);
+  EXPECT_EQ(link.lease().last_seq, 5);
+  const auto fresh = link.fresh_command(now);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->saturated, (Vector5() << 0.3, -0.5, 0, 0.15, 0).finished());
+  EXPECT_EQ(fresh->raw, command);
+}
+
+TEST_F(OperatorLinkTest, DeadmanInWallTime) {
+  ASSERT_TRUE(link.take(1, "a").accepted);
+  ASSERT_TRUE(link.command(1, "a", 1, command, now).accepted);
+  EXPECT_TRUE(link.fresh_command(now + 250ms));
+  EXPECT_FALSE(link.fresh_command(now + 350ms));
+  ASSERT_TRUE(link.command(1, "a", 2, command, now + 350ms).accepted);
+  EXPECT_TRUE(link.fresh_command(now + 400ms));
+  link.disconnect(1);
+  EXPECT_FALSE(link.fresh_command(now + 400ms));
+}
+
+TEST_F(OperatorLinkTest, LiveInputRecordsWhatItApplies) {
+  std::ostringstream csv;
+  LiveInput input(link, csv);
+  const core::VirtualDrone virtual_drone;
+  EXPECT_FALSE(input.latest(0.0, virtual_drone));  // nobody holds control: the gate's deadman
+  ASSERT_TRUE(link.take(1, "a").accepted);
+  ASSERT_TRUE(link.command(1, "a", 1, command, WallClock::now()).accepted);
+  const auto latest = input.latest(0.05, virtual_drone);
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->time, 0.05);  // stamped now, so the gate sees it fresh
+  EXPECT_EQ(latest->value, command);
+  ASSERT_TRUE(link.release(1).accepted);
+  EXPECT_FALSE(input.latest(0.1, virtual_drone));
+  EXPECT_EQ(csv.str(), "t,vx,vy,vz,wh,wv\n0.05,0.3,-0.5,0,0.15,0\n0.1,0,0,0,0,0\n");
+}
+
+}  // namespace
+}  // namespace stealthcov::serve

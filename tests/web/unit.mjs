@@ -1,0 +1,175 @@
+// web.unit: the page's protocol and command modules under Node's test runner (no browser, no server).
+//   node --test tests/web/unit.mjs
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import {
+  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, encodeClientMessage, parseServerBinary,
+} from '../../web/js/protocol.js';
+import {
+  CommandSender, LIMITS, ZERO, deadzone, gamepadCommand, keyboardCommand, saturate, xrCommand,
+} from '../../web/js/command.js';
+
+function serverFrame(subscriptionId, timestampNs, payload) {
+  const json = new TextEncoder().encode(JSON.stringify(payload));
+  const bytes = new Uint8Array(13 + json.length);
+  const view = new DataView(bytes.buffer);
+  view.setUint8(0, 1);
+  view.setUint32(1, subscriptionId, true);
+  view.setBigUint64(5, timestampNs, true);
+  bytes.set(json, 13);
+  return bytes.buffer;
+}
+
+test('server message data: little-endian header, JSON after 13 bytes', () => {
+  const m = parseServerBinary(serverFrame(0x01020304, 1234567890123n, { t: 1.5, holder: null }));
+  assert.equal(m.subscriptionId, 0x01020304);
+  assert.equal(m.timestampNs, 1234567890123n);
+  assert.deepEqual(m.payload, { t: 1.5, holder: null });
+});
+
+test('server binary: other opcodes are skipped, short or broken frames throw', () => {
+  assert.equal(parseServerBinary(new Uint8Array([2, 0, 0, 0, 0, 0, 0, 0, 0]).buffer), null);
+  assert.throws(() => parseServerBinary(new Uint8Array([1, 0, 0]).buffer), /shorter than its header/);
+  assert.throws(() => parseServerBinary(new Uint8Array(0).buffer), /empty/);
+  const broken = new Uint8Array(serverFrame(1, 0n, {}));
+  broken[13] = 0x7b; broken[14] = 0x7b;
+  assert.throws(() => parseServerBinary(broken.buffer), SyntaxError);
+});
+
+test('client message data: 0x01, uint32 LE channel id, JSON', () => {
+  const bytes = encodeClientMessage(0x0a0b0c0d, { action: 'take', client: 'c' });
+  assert.deepEqual([...bytes.subarray(0, 5)], [1, 0x0d, 0x0c, 0x0b, 0x0a]);
+  assert.deepEqual(JSON.parse(new TextDecoder().decode(bytes.subarray(5))), { action: 'take', client: 'c' });
+});
+
+test('grid: base64 float32 field, row-major with strides and offset', () => {
+  // 3 columns × 2 rows, each cell 8 bytes: [pad float32, phi float32]
+  const columns = 3, rows = 2, cellStride = 8, rowStride = 24;
+  const buffer = new ArrayBuffer(rows * rowStride);
+  const view = new DataView(buffer);
+  for (let r = 0; r < rows; ++r) for (let c = 0; c < columns; ++c) view.setFloat32(r * rowStride + c * cellStride + 4, 10 * r + c, true);
+  const grid = {
+    column_count: columns, cell_stride: cellStride, row_stride: rowStride,
+    fields: [{ name: 'pad', offset: 0, type: 7 }, { name: 'phi', offset: 4, type: 7 }],
+    data: Buffer.from(buffer).toString('base64'),
+  };
+  const { values } = decodeGridField(grid, 'phi');
+  assert.deepEqual([...values], [0, 1, 2, 10, 11, 12]);
+  assert.equal(decodeGridField({ ...grid, fields: [{ name: 'phi', offset: 4, type: 'FLOAT32' }] }, 'phi').rows, 2);
+  assert.throws(() => decodeGridField(grid, 'missing'), /no field "missing"/);
+  assert.throws(() => decodeGridField({ ...grid, row_stride: 25 }, 'phi'), /whole rows/);
+});
+
+// A fake socket that records what the client sends.
+class FakeSocket {
+  constructor(url, protocols) {
+    this.url = url; this.protocols = protocols; this.sent = []; this.readyState = 1; this.protocol = protocols[0];
+    FakeSocket.last = this;
+  }
+  send(data) { this.sent.push(data); }
+  close() {}
+}
+
+test('client: offers both subprotocols, advertises its channels, subscribes to known topics only', () => {
+  const got = [];
+  const statuses = [];
+  const errors = [];
+  const client = new FoxgloveClient('ws://h/ws', {
+    WebSocketImpl: FakeSocket,
+    handlers: { '/state': (p) => got.push(p) },
+    events: { status: (m) => statuses.push(m), error: (e) => errors.push(e) },
+  });
+  client.connect();
+  const socket = FakeSocket.last;
+  assert.deepEqual(socket.protocols, ['foxglove.sdk.v1', 'foxglove.websocket.v1']);
+  socket.onopen();
+  const advertise = JSON.parse(socket.sent[0]);
+  assert.equal(advertise.op, 'advertise');
+  assert.deepEqual(advertise.channels.map((c) => c.topic), ['/operator/command', '/operator/control']);
+  socket.onmessage({ data: JSON.stringify({ op: 'serverInfo', name: 'x', capabilities: ['clientPublish'] }) });
+  socket.onmessage({ data: JSON.stringify({ op: 'advertise', channels: [
+    { id: 7, topic: '/state', encoding: 'json', schemaName: 'stealthcov.State' },
+    { id: 8, topic: '/unknown', encoding: 'json', schemaName: 'x' },
+    { id: 9, topic: '/scene', encoding: 'json', schemaName: 'foxglove.SceneUpdate' },
+  ] }) });
+  const subscribe = JSON.parse(socket.sent[1]);
+  assert.equal(subscribe.op, 'subscribe');
+  assert.deepEqual(subscribe.subscriptions.map((s) => s.channelId), [7, 9]);
+  const stateSub = subscribe.subscriptions.find((s) => s.channelId === 7).id;
+  socket.onmessage({ data: serverFrame(stateSub, 5n, { t: 2 }) });
+  socket.onmessage({ data: serverFrame(999, 5n, { t: 3 }) });         // not ours: ignored
+  socket.onmessage({ data: new Uint8Array([1, 2]).buffer });          // broken: reported, not thrown
+  socket.onmessage({ data: JSON.stringify({ op: 'status', level: 2, message: 'refused: not the holder' }) });
+  socket.onmessage({ data: JSON.stringify({ op: 'somethingNew' }) }); // unknown op: ignored
+  assert.deepEqual(got, [{ t: 2 }]);
+  assert.equal(statuses[0].message, 'refused: not the holder');
+  assert.equal(errors.length, 1);
+  assert.ok(client.publish(COMMAND_CHANNEL, { seq: 1 }));
+  assert.equal(new Uint8Array(socket.sent.at(-1))[1], COMMAND_CHANNEL.id);
+  client.close();
+});
+
+test('saturate: limits per component, non-finite becomes 0', () => {
+  assert.deepEqual(saturate([1, -1, 0.2, 1, -1]), [0.5, -0.5, 0.2, 0.15, -0.15]);
+  assert.deepEqual(saturate([NaN, Infinity, -Infinity, undefined, 'x']), [0, 0, 0, 0, 0]);
+  assert.deepEqual(saturate(null), [0, 0, 0, 0, 0]);
+});
+
+test('keyboard: W is +x at the limit, opposite keys cancel, unbound keys are inactive', () => {
+  assert.deepEqual(keyboardCommand(new Set(['KeyW'])), [LIMITS.linear, 0, 0, 0, 0]);
+  assert.deepEqual(keyboardCommand(new Set(['KeyA', 'ArrowLeft', 'ArrowDown'])), [0, 0.5, 0, 0.15, 0.15]);
+  assert.deepEqual(keyboardCommand(new Set(['KeyW', 'KeyS'])), [0, 0, 0, 0, 0]);
+  assert.equal(keyboardCommand(new Set(['KeyQ'])), null);
+});
+
+test('gamepad: standard mapping with a deadzone; resting sticks are inactive', () => {
+  const pad = (axes, lt = 0, rt = 0) => ({
+    mapping: 'standard', connected: true, axes,
+    buttons: Array.from({ length: 17 }, (_, i) => ({ value: i === 6 ? lt : i === 7 ? rt : 0 })),
+  });
+  assert.equal(gamepadCommand(pad([0.1, -0.1, 0.05, 0])), null);
+  const u = gamepadCommand(pad([0, -1, 0, 0], 0, 1));  // left stick full up, right trigger
+  assert.deepEqual(u, [0.5, 0, 0.5, 0, 0]);
+  const turn = gamepadCommand(pad([0, 0, -1, 1]));     // right stick left and down
+  assert.ok(turn[3] > 0 && turn[4] > 0 && turn[3] <= 0.15 && turn[4] <= 0.15);
+  assert.equal(gamepadCommand({ ...pad([0, -1, 0, 0]), mapping: '' }), null);
+  assert.deepEqual(deadzone(NaN, 0.5), [0, (0.5 - 0.15) / 0.85]);
+});
+
+test('xr: displacement × gain, saturated; thumbstick turns', () => {
+  assert.deepEqual(xrCommand([0.3, 0, 0], [0, 0]), [0.3, 0, 0, 0, 0]);
+  assert.deepEqual(xrCommand([2, -2, NaN], [0, 0]), [0.5, -0.5, 0, 0, 0]);
+  const u = xrCommand([0, 0, 0], [-1, 0]);
+  assert.ok(Math.abs(u[3] - 0.15) < 1e-12);
+});
+
+test('sender: increasing seq while active, one zero on release, nothing while idle or suspended', () => {
+  const sent = [];
+  let input = null;
+  let holding = true;
+  const sender = new CommandSender({
+    clientId: 'me', sources: [() => input], allowed: () => holding, publish: (p) => { sent.push(p); return true; },
+  });
+  sender.tick();
+  assert.equal(sent.length, 0);
+  input = [0.5, 0, 0, 0, 0];
+  sender.tick(); sender.tick();
+  input = [NaN, 9, 0, 0, 0];
+  sender.tick();
+  input = null;
+  sender.tick(); sender.tick();
+  assert.deepEqual(sent.map((p) => p.seq), [1, 2, 3, 4]);
+  assert.deepEqual(sent[0], { seq: 1, client: 'me', v: [0.5, 0, 0], w: [0, 0] });
+  assert.deepEqual(sent[2].v, [0, 0.5, 0]);
+  assert.deepEqual([...sent[3].v, ...sent[3].w], ZERO);
+  input = [0, 0, 0.5, 0, 0];
+  sender.tick();
+  sender.suspend();           // blur: one zero, then silence
+  sender.tick();
+  assert.deepEqual(sent.slice(4).map((p) => p.v[2]), [0.5, 0]);
+  sender.resume();
+  holding = false;            // not the holder: nothing goes out
+  sender.tick();
+  assert.equal(sent.length, 6);
+  for (const p of sent) for (const x of [...p.v, ...p.w]) assert.ok(Number.isFinite(x));
+});

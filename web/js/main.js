@@ -1,0 +1,204 @@
+// The page: connects to the server, draws what it publishes, and sends the operator's commands.
+// window.stealthcov exposes the live state for the browser tests.
+import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient } from './protocol.js';
+import { CommandSender } from './command.js';
+import { Keyboard, gamepadInput } from './input.js';
+import { SceneView } from './scene.js';
+import { StripChart } from './chart.js';
+import { XrInput } from './xr.js';
+
+const STATE_LOG_LENGTH = 3000;  // 5 min of /state at 10 Hz
+
+const $ = (id) => document.getElementById(id);
+
+function randomClientId() {
+  const bytes = crypto.getRandomValues(new Uint8Array(6));  // works without a secure context
+  return 'web-' + Array.from(bytes, (b) => b.toString(16).padStart(2, '0')).join('');
+}
+
+function webSocketUrl() {
+  const url = new URL('/ws', location.href);
+  url.protocol = location.protocol === 'https:' ? 'wss:' : 'ws:';
+  url.search = '';
+  const token = new URLSearchParams(location.search).get('token');
+  if (token) url.searchParams.set('token', token);
+  return url.href;
+}
+
+const format = (u) => `[${u.map((x) => x.toFixed(2)).join(', ')}]`;
+
+const app = {
+  fps: 0,
+  frames: 0,
+  connected: false,
+  protocol: null,
+  state: null,
+  stateLog: [],      // {recv: performance.now() ms, t, x, y, z} per /state message
+  modelTimes: [],    // performance.now() ms of each /model message
+  holder: null,
+  clientId: randomClientId(),
+  lastStatus: null,  // the last status message from the server
+  errors: [],        // protocol and rendering errors (messages)
+  xr: 'unsupported',
+  counts: { '/state': 0, '/scene': 0, '/model': 0, '/importance': 0 },
+};
+window.stealthcov = app;
+
+const view = new SceneView($('view'));
+const chart = new StripChart($('chart'));
+const xr = new XrInput(view, {
+  onInput: () => sender.tick(),
+  onSession: () => { updateVrButton(); onFocusChange(); },
+});
+const keyboard = new Keyboard(() => sender.tick());
+
+const client = new FoxgloveClient(webSocketUrl(), {
+  handlers: {
+    '/state': onState,
+    '/scene': (update) => { app.counts['/scene'] += 1; view.applySceneUpdate(update); },
+    '/model': (update) => {
+      app.counts['/model'] += 1;
+      app.modelTimes.push(performance.now());
+      view.applySceneUpdate(update);
+    },
+    '/importance': (grid) => {
+      app.counts['/importance'] += 1;
+      const { min, max } = view.setImportance(grid);
+      $('phi-range').textContent = `φ: blue ${min.toPrecision(2)} … red ${max.toPrecision(2)}`;
+    },
+  },
+  events: {
+    connection: (up, detail) => {
+      app.connected = up;
+      app.protocol = up ? detail : null;
+      if (!up) app.holder = null;
+      showStatus();
+    },
+    status: (message) => { app.lastStatus = { ...message, at: new Date() }; showStatus(); },
+    error: (error) => {
+      app.errors.push(String(error?.message ?? error));
+      if (app.errors.length > 50) app.errors.shift();
+      console.error('stealthcov:', error);
+      showStatus();
+    },
+  },
+});
+
+const sender = new CommandSender({
+  clientId: app.clientId,
+  sources: [() => keyboard.command(), gamepadInput, () => xr.command()],
+  allowed: () => app.connected && app.holder === app.clientId,
+  publish: (payload) => client.publish(COMMAND_CHANNEL, payload),
+});
+Object.defineProperties(app, {
+  sentCommands: { get: () => sender.sent, enumerable: true },
+  lastCommand: { get: () => sender.last, enumerable: true },
+});
+
+function onState(state) {
+  app.counts['/state'] += 1;
+  app.state = state;
+  app.holder = state.holder ?? null;
+  const p = state.virtual?.position;
+  if (Array.isArray(p)) {
+    app.stateLog.push({ recv: performance.now(), t: state.t, x: p[0], y: p[1], z: p[2] });
+    if (app.stateLog.length > STATE_LOG_LENGTH) app.stateLog.shift();
+  }
+  chart.push(state.t, state.J);
+  showStatus();
+}
+
+function takeOrRelease() {
+  const holding = app.holder === app.clientId;
+  if (holding) sender.release();
+  client.publish(CONTROL_CHANNEL, { action: holding ? 'release' : 'take', client: app.clientId });
+}
+
+// Page hidden or unfocused: send zero and stop. In VR the page may lose focus and visibility to
+// the headset's compositor, so there the session's own visibility decides.
+function onFocusChange(event) {
+  let usable;
+  if (xr.state === 'active') usable = xr.visible();
+  else if (event?.type === 'blur') usable = false;
+  else usable = document.visibilityState === 'visible' && (event?.type === 'focus' || document.hasFocus());
+  if (usable) {
+    sender.resume();
+  } else {
+    keyboard.clear();
+    sender.suspend();
+  }
+  showStatus();
+}
+
+function showStatus() {
+  const s = app.state;
+  const connection = $('connection');
+  connection.textContent = app.connected ? `connected (${app.protocol})` : 'disconnected';
+  connection.className = app.connected ? 'ok' : 'bad';
+  const holding = app.holder === app.clientId;
+  $('holder').textContent = holding ? `you (${app.clientId})` : app.holder ? `${app.holder} (another client)` : 'nobody';
+  $('control-button').textContent = holding ? 'Release' : 'Take control';
+  $('control-button').disabled = !app.connected;
+  $('deadman').textContent = s ? (s.deadman ? 'on (u_h = 0)' : 'off') : '–';
+  $('deadman').className = s?.deadman ? 'warn' : '';
+  $('command').textContent = `${format(sender.current)}${sender.suspended ? ' (paused: page not focused)' : ''}`;
+  $('sent').textContent = `${sender.sent} sent, seq ${sender.seq}, last ${format(sender.last)}`;
+  if (s) {
+    const p = s.virtual?.position ?? [];
+    const speed = Number.isFinite(s.speed) ? `×${s.speed.toFixed(2)}` : '';
+    $('mission').textContent = `t = ${Number(s.t).toFixed(1)} s ${speed}, ${s.stealth_mode ?? '?'}, ${s.outcome ?? '?'}${s.finished ? ', finished' : ''}`;
+    $('virtual').textContent = `p̄v = [${p.map((x) => Number(x).toFixed(2)).join(', ')}], yaw ${Number(s.virtual?.yaw).toFixed(2)}, pitch ${Number(s.virtual?.pitch).toFixed(2)}`;
+    $('applied').textContent = Array.isArray(s.command) ? format(s.command) : '–';
+    $('fscore').textContent = s.f_score_5cm == null ? '–' : Number(s.f_score_5cm).toFixed(3);
+  }
+  const status = app.lastStatus;
+  const line = $('server-status');
+  line.textContent = status ? `${['info', 'warning', 'error'][status.level] ?? status.level}: ${status.message}` : '';
+  line.className = status?.level === 2 ? 'bad' : status?.level === 1 ? 'warn' : '';
+  $('errors').textContent = app.errors.length ? `${app.errors.length} protocol errors, last: ${app.errors[app.errors.length - 1]}` : '';
+}
+
+// One loop for the desktop (requestAnimationFrame) and VR (the session's frames). On the desktop a
+// frame that took d ms to draw is followed by at least d ms without drawing, so that a slow
+// (software) renderer cannot starve the 20 Hz command timer and the socket.
+let fpsWindowStart = performance.now(), fpsWindowFrames = 0, nextDrawAt = 0;
+view.renderer.setAnimationLoop((time, frame) => {
+  if (frame) xr.update(frame);
+  const start = performance.now();
+  if (!frame && start < nextDrawAt) return;
+  chart.draw();
+  view.render();
+  const end = performance.now();
+  nextDrawAt = end + (end - start);
+  app.frames += 1;
+  fpsWindowFrames += 1;
+  if (end - fpsWindowStart >= 1000) {
+    app.fps = (1000 * fpsWindowFrames) / (end - fpsWindowStart);
+    fpsWindowStart = end;
+    fpsWindowFrames = 0;
+    $('fps').textContent = app.fps.toFixed(0);
+  }
+});
+
+$('control-button').addEventListener('click', takeOrRelease);
+for (const layer of ['model', 'phi']) {
+  $(`show-${layer}`).addEventListener('change', (event) => view.show(layer, event.target.checked));
+}
+$('vr-button').addEventListener('click', () => {
+  if (xr.state === 'active') { xr.exit(); return; }
+  xr.enter().catch((error) => { app.errors.push(`VR: ${error.message}`); showStatus(); });
+});
+function updateVrButton() {
+  app.xr = xr.state;
+  $('vr-button').hidden = xr.state === 'unsupported';
+  $('vr-button').textContent = xr.state === 'active' ? 'Exit VR' : 'Enter VR';
+}
+window.addEventListener('resize', () => view.resize());
+window.addEventListener('blur', onFocusChange);
+window.addEventListener('focus', onFocusChange);
+document.addEventListener('visibilitychange', onFocusChange);
+
+xr.probe().then(updateVrButton);
+client.connect();
+sender.start();
+showStatus();

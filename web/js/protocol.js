@@ -1,0 +1,221 @@
+// The Foxglove WebSocket protocol (v1) as docs/live_protocol.md narrows it: a client that subscribes
+// to the server's topics and publishes on two client channels. No DOM and no three.js here, so the
+// parsing runs under Node's test runner too.
+
+export const SUBPROTOCOLS = ['foxglove.sdk.v1', 'foxglove.websocket.v1'];
+export const TOPICS = ['/state', '/scene', '/model', '/importance'];
+
+// Our client channels (ids are ours to choose).
+export const COMMAND_CHANNEL = {
+  id: 1, topic: '/operator/command', encoding: 'json', schemaName: 'stealthcov.OperatorCommand',
+};
+export const CONTROL_CHANNEL = {
+  id: 2, topic: '/operator/control', encoding: 'json', schemaName: 'stealthcov.ControlRequest',
+};
+
+const OP_MESSAGE_DATA = 0x01;
+const SERVER_HEADER_BYTES = 1 + 4 + 8;
+const CLIENT_HEADER_BYTES = 1 + 4;
+
+const decoder = new TextDecoder();
+const encoder = new TextEncoder();
+
+// A binary server frame: {subscriptionId, timestampNs, payload} for message data, or null for an
+// opcode this client does not use (time, service responses, ...). Throws on a malformed frame.
+export function parseServerBinary(buffer) {
+  const bytes = buffer instanceof ArrayBuffer ? new Uint8Array(buffer) : buffer;
+  if (bytes.byteLength < 1) throw new Error('empty binary frame');
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  if (view.getUint8(0) !== OP_MESSAGE_DATA) return null;
+  if (bytes.byteLength < SERVER_HEADER_BYTES) {
+    throw new Error(`message data frame of ${bytes.byteLength} bytes, shorter than its header`);
+  }
+  const subscriptionId = view.getUint32(1, true);
+  const timestampNs = view.getBigUint64(5, true);
+  const text = decoder.decode(bytes.subarray(SERVER_HEADER_BYTES));
+  return { subscriptionId, timestampNs, payload: JSON.parse(text) };
+}
+
+// A binary client frame: 0x01, uint32 LE channel id, the JSON payload.
+export function encodeClientMessage(channelId, payload) {
+  const json = encoder.encode(JSON.stringify(payload));
+  const bytes = new Uint8Array(CLIENT_HEADER_BYTES + json.byteLength);
+  const view = new DataView(bytes.buffer);
+  view.setUint8(0, OP_MESSAGE_DATA);
+  view.setUint32(1, channelId, true);
+  bytes.set(json, CLIENT_HEADER_BYTES);
+  return bytes;
+}
+
+// foxglove.NumericType → [byte size, DataView getter]
+const NUMERIC_TYPES = {
+  1: [1, 'getUint8'], 2: [1, 'getInt8'], 3: [2, 'getUint16'], 4: [2, 'getInt16'],
+  5: [4, 'getUint32'], 6: [4, 'getInt32'], 7: [4, 'getFloat32'], 8: [8, 'getFloat64'],
+};
+const NUMERIC_TYPE_NAMES = {
+  UINT8: 1, INT8: 2, UINT16: 3, INT16: 4, UINT32: 5, INT32: 6, FLOAT32: 7, FLOAT64: 8,
+};
+
+function base64Bytes(text) {
+  const binary = atob(text);
+  const bytes = new Uint8Array(binary.length);
+  for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
+  return bytes;
+}
+
+// One field of a foxglove.Grid: {columns, rows, values: Float32Array (row-major, row 0 at the
+// grid's origin)}. Throws when the field is missing or the grid is inconsistent.
+export function decodeGridField(grid, name) {
+  const field = (grid.fields ?? []).find((f) => f.name === name);
+  if (!field) throw new Error(`grid has no field "${name}"`);
+  const typeId = typeof field.type === 'string' ? NUMERIC_TYPE_NAMES[field.type] : field.type;
+  const type = NUMERIC_TYPES[typeId];
+  if (!type) throw new Error(`grid field "${name}" has unsupported type ${field.type}`);
+  const [size, getter] = type;
+  const bytes = typeof grid.data === 'string' ? base64Bytes(grid.data) : Uint8Array.from(grid.data ?? []);
+  const columns = grid.column_count;
+  const cellStride = grid.cell_stride;
+  const rowStride = grid.row_stride;
+  if (!(columns > 0 && cellStride > 0 && rowStride >= columns * cellStride)) {
+    throw new Error(`grid layout column_count=${columns} cell_stride=${cellStride} row_stride=${rowStride}`);
+  }
+  const rows = Math.floor(bytes.byteLength / rowStride);
+  if (rows * rowStride !== bytes.byteLength) {
+    throw new Error(`grid data of ${bytes.byteLength} bytes is not whole rows of ${rowStride}`);
+  }
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const values = new Float32Array(rows * columns);
+  for (let r = 0; r < rows; ++r) {
+    for (let c = 0; c < columns; ++c) {
+      values[r * columns + c] = view[getter](r * rowStride + c * cellStride + field.offset, true);
+    }
+  }
+  return { columns, rows, values };
+}
+
+// The connection: opens the socket, subscribes to TOPICS as the server advertises them, advertises
+// our client channels, and hands each message to `handlers[topic](payload, timestampNs)`.
+// `events` receives connection changes, status messages and protocol errors.
+export class FoxgloveClient {
+  constructor(url, { handlers = {}, events = {}, WebSocketImpl = globalThis.WebSocket } = {}) {
+    this.url = url;
+    this.handlers = handlers;
+    this.events = events;
+    this.WebSocketImpl = WebSocketImpl;
+    this.socket = null;
+    this.connected = false;
+    this.serverInfo = null;
+    this.channelsByTopic = new Map();   // topic → advertised channel
+    this.subscriptions = new Map();     // subscription id → topic
+    this.nextSubscriptionId = 1;
+    this.errors = 0;
+    this.retryMs = 500;
+    this.closedByUs = false;
+  }
+
+  connect() {
+    this.closedByUs = false;
+    const socket = new this.WebSocketImpl(this.url, SUBPROTOCOLS);
+    socket.binaryType = 'arraybuffer';
+    socket.onopen = () => {
+      this.retryMs = 500;
+      this.connected = true;
+      socket.send(JSON.stringify({ op: 'advertise', channels: [COMMAND_CHANNEL, CONTROL_CHANNEL] }));
+      this.events.connection?.(true, socket.protocol);
+    };
+    socket.onclose = (event) => {
+      const wasConnected = this.connected;
+      this.connected = false;
+      this.channelsByTopic.clear();
+      this.subscriptions.clear();
+      this.events.connection?.(false, wasConnected ? `closed (${event.code})` : 'no connection');
+      if (!this.closedByUs) {
+        setTimeout(() => this.connect(), this.retryMs);
+        this.retryMs = Math.min(this.retryMs * 2, 5000);
+      }
+    };
+    socket.onmessage = (event) => {
+      try {
+        if (typeof event.data === 'string') this.onText(JSON.parse(event.data));
+        else this.onBinary(event.data);
+      } catch (error) {
+        this.reportError(error);
+      }
+    };
+    this.socket = socket;
+  }
+
+  close() {
+    this.closedByUs = true;
+    this.socket?.close();
+  }
+
+  // Publishes a JSON payload on one of our client channels; false when not connected.
+  publish(channel, payload) {
+    if (!this.connected || this.socket.readyState !== 1) return false;
+    this.socket.send(encodeClientMessage(channel.id, payload));
+    return true;
+  }
+
+  onText(message) {
+    switch (message.op) {
+      case 'serverInfo':
+        this.serverInfo = message;
+        if (!(message.capabilities ?? []).includes('clientPublish')) {
+          this.reportError(new Error(`server ${message.name} does not accept client messages (no clientPublish)`));
+        }
+        this.events.serverInfo?.(message);
+        break;
+      case 'advertise':
+        this.onAdvertise(message.channels ?? []);
+        break;
+      case 'unadvertise':
+        this.onUnadvertise(message.channelIds ?? []);
+        break;
+      case 'status':
+        this.events.status?.(message);
+        break;
+      default:
+        break;  // removeStatus, time, parameter and service messages: not used here
+    }
+  }
+
+  onAdvertise(channels) {
+    const subscriptions = [];
+    for (const channel of channels) {
+      if (!TOPICS.includes(channel.topic)) continue;
+      if (channel.encoding !== undefined && channel.encoding !== 'json') {
+        this.reportError(new Error(`topic ${channel.topic} has encoding ${channel.encoding}, not json`));
+        continue;
+      }
+      const previous = this.channelsByTopic.get(channel.topic);
+      if (previous?.id === channel.id) continue;
+      this.channelsByTopic.set(channel.topic, channel);
+      const id = this.nextSubscriptionId++;
+      this.subscriptions.set(id, channel.topic);
+      subscriptions.push({ id, channelId: channel.id });
+    }
+    if (subscriptions.length > 0) this.socket.send(JSON.stringify({ op: 'subscribe', subscriptions }));
+  }
+
+  onUnadvertise(channelIds) {
+    for (const [topic, channel] of this.channelsByTopic) {
+      if (!channelIds.includes(channel.id)) continue;
+      this.channelsByTopic.delete(topic);
+      for (const [id, subscribed] of this.subscriptions) if (subscribed === topic) this.subscriptions.delete(id);
+    }
+  }
+
+  onBinary(data) {
+    const message = parseServerBinary(data);
+    if (message === null) return;
+    const topic = this.subscriptions.get(message.subscriptionId);
+    if (topic === undefined) return;  // unsubscribed meanwhile, or not ours
+    this.handlers[topic]?.(message.payload, message.timestampNs);
+  }
+
+  reportError(error) {
+    this.errors += 1;
+    this.events.error?.(error);
+  }
+}
