@@ -7,7 +7,6 @@ find_package(Open3D REQUIRED GLOBAL)
 add_library(stealthcov_recon STATIC
   camera.cpp
   depth_noise.cpp
-  display_mesh.cpp
   fusion.cpp
   mesh_io.cpp
   metrics.cpp

@@ -1,20 +1,28 @@
-// Mesh file input and output through Open3D.
+// Meshes through Open3D: file input and output, and the simplified copy for display.
 #include <stdexcept>
 #include <utility>
 
 #include <open3d/geometry/TriangleMesh.h>
 #include <open3d/io/TriangleMeshIO.h>
 
+#include "stealthcov/recon/display_mesh.hpp"
 #include "stealthcov/recon/scene.hpp"
 
 namespace stealthcov::recon {
+namespace {
 
-Scene Scene::from_mesh_file(const std::filesystem::path& path) {
-  if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path.string() + ": no such mesh file");
+open3d::geometry::TriangleMesh to_open3d(const LabelledMesh& mesh) {
   open3d::geometry::TriangleMesh o3d_mesh;
-  if (!open3d::io::ReadTriangleMesh(path.string(), o3d_mesh) || o3d_mesh.triangles_.empty()) {
-    throw std::runtime_error(path.string() + ": cannot read a triangle mesh from this file");
-  }
+  o3d_mesh.vertices_.reserve(mesh.vertices.size());
+  for (const Eigen::Vector3f& v : mesh.vertices) o3d_mesh.vertices_.push_back(v.cast<double>());
+  o3d_mesh.vertex_colors_.reserve(mesh.vertex_colors.size());
+  for (const Eigen::Vector3f& c : mesh.vertex_colors) o3d_mesh.vertex_colors_.push_back(c.cast<double>());
+  o3d_mesh.triangles_ = mesh.triangles;
+  return o3d_mesh;
+}
+
+// Every triangle in object 0; colours only where the mesh has them.
+LabelledMesh from_open3d(const open3d::geometry::TriangleMesh& o3d_mesh, std::vector<std::string> object_names) {
   LabelledMesh mesh;
   mesh.vertices.reserve(o3d_mesh.vertices_.size());
   for (const Eigen::Vector3d& v : o3d_mesh.vertices_) mesh.vertices.push_back(v.cast<float>());
@@ -24,22 +32,35 @@ Scene Scene::from_mesh_file(const std::filesystem::path& path) {
   }
   mesh.triangles = o3d_mesh.triangles_;
   mesh.triangle_object.assign(mesh.triangles.size(), 0);
-  mesh.object_names = {path.stem().string()};
-  return from_mesh(std::move(mesh));
+  mesh.object_names = std::move(object_names);
+  return mesh;
+}
+
+}  // namespace
+
+Scene Scene::from_mesh_file(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path.string() + ": no such mesh file");
+  open3d::geometry::TriangleMesh o3d_mesh;
+  if (!open3d::io::ReadTriangleMesh(path.string(), o3d_mesh) || o3d_mesh.triangles_.empty()) {
+    throw std::runtime_error(path.string() + ": cannot read a triangle mesh from this file");
+  }
+  return from_mesh(from_open3d(o3d_mesh, {path.stem().string()}));
 }
 
 void write_ply(const LabelledMesh& mesh, const std::filesystem::path& path) {
-  open3d::geometry::TriangleMesh o3d_mesh;
-  o3d_mesh.vertices_.reserve(mesh.vertices.size());
-  for (const Eigen::Vector3f& v : mesh.vertices) o3d_mesh.vertices_.push_back(v.cast<double>());
-  o3d_mesh.vertex_colors_.reserve(mesh.vertex_colors.size());
-  for (const Eigen::Vector3f& c : mesh.vertex_colors) o3d_mesh.vertex_colors_.push_back(c.cast<double>());
-  o3d_mesh.triangles_ = mesh.triangles;
-  if (!open3d::io::WriteTriangleMeshToPLY(path.string(), o3d_mesh, /*write_ascii=*/false, /*compressed=*/false,
+  if (!open3d::io::WriteTriangleMeshToPLY(path.string(), to_open3d(mesh), /*write_ascii=*/false, /*compressed=*/false,
                                           /*write_vertex_normals=*/false, /*write_vertex_colors=*/true,
                                           /*write_triangle_uvs=*/false, /*print_progress=*/false)) {
     throw std::runtime_error(path.string() + ": cannot write the PLY file");
   }
+}
+
+LabelledMesh simplify_for_display(const LabelledMesh& mesh, double voxel) {
+  if (!(voxel > 0)) throw std::invalid_argument("simplify_for_display: voxel must be positive");
+  if (mesh.triangles.empty()) return {.object_names = mesh.object_names};
+  const auto simplified = to_open3d(mesh).SimplifyVertexClustering(
+      voxel, open3d::geometry::MeshBase::SimplificationContraction::Average);
+  return from_open3d(*simplified, mesh.object_names);
 }
 
 }  // namespace stealthcov::recon

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "stealthcov/recon/depth_noise.hpp"
+#include "stealthcov/recon/display_mesh.hpp"
 #include "stealthcov/recon/renderer.hpp"
 #include "stealthcov/recon/scene.hpp"
 #include "stealthcov/recon/types.hpp"
@@ -652,6 +653,32 @@ TEST(Room, TexturedPlyRoundTripThroughOpen3d) {
     ASSERT_LT((loaded.mesh().vertex_colors[i] - textured.vertex_colors[i]).cwiseAbs().maxCoeff(), 1.0f / 255 + 1e-6f);
   }
   std::filesystem::remove_all(path.parent_path());
+}
+
+// The display copy is coarser but stays on the surface, with a colour per vertex.
+TEST(Room, DisplayMeshIsCoarserAndStaysOnTheSurface) {
+  const sr::Scene scene = sr::Scene::from_yaml(kRoomYaml);
+  const sr::LabelledMesh fine = scene.textured_mesh(0.05);
+  const sr::LabelledMesh coarse = sr::simplify_for_display(fine, 0.15);
+  ASSERT_FALSE(coarse.triangles.empty());
+  EXPECT_LT(coarse.triangles.size(), fine.triangles.size() / 4);
+  ASSERT_EQ(coarse.vertex_colors.size(), coarse.vertices.size());
+  EXPECT_EQ(coarse.triangle_object, std::vector<int>(coarse.triangles.size(), 0));
+  EXPECT_EQ(coarse.object_names, fine.object_names);
+  // Vertex clustering moves a vertex at most to its cell's mean: within a cell diagonal of the surface.
+  const sr::RayTracer tracer(scene);
+  for (std::size_t i = 0; i < coarse.vertices.size(); i += 53) {
+    std::vector<Eigen::Vector3f> origins, directions;
+    for (const Eigen::Vector3f& d : {Eigen::Vector3f::UnitX(), Eigen::Vector3f::UnitY(), Eigen::Vector3f::UnitZ()}) {
+      origins.push_back(coarse.vertices[i] - 0.2f * d);
+      directions.push_back(d);
+    }
+    std::vector<sr::RayHit> hits(3);
+    tracer.intersect(origins, directions, hits, 0.0f, 0.4f);
+    EXPECT_TRUE(hits[0].hit() || hits[1].hit() || hits[2].hit()) << "vertex " << i << " far from every surface";
+  }
+  EXPECT_THROW(sr::simplify_for_display(fine, 0.0), std::invalid_argument);
+  EXPECT_TRUE(sr::simplify_for_display(sr::LabelledMesh{}, 0.1).triangles.empty());
 }
 
 TEST(Room, ObjMeshLoadsAsOneObject) {
