@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdint>
 #include <fstream>
-#include <iomanip>
 
 namespace stealthcov::io {
 namespace {
@@ -32,8 +31,7 @@ std::string run_name(const ScenarioConfig& config, InputKind kind, int seed) {
 
 // One row per patch the operator chose: when, where, how bad, and how it was left.
 void write_visits_csv(const std::filesystem::path& path, const std::vector<operators::PatchVisit>& visits) {
-  std::ofstream csv(path);
-  if (!csv) throw std::runtime_error(path.string() + ": cannot open for writing");
+  std::ofstream csv = open_output(path);
   csv << "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
          "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch\n";
   for (const operators::PatchVisit& v : visits) {
@@ -80,9 +78,7 @@ std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const st
       const std::filesystem::path run_dir = out_dir / name;
       std::filesystem::create_directories(run_dir);
       const std::filesystem::path csv_path = run_dir / "timeseries.csv";
-      std::ofstream csv(csv_path);
-      if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
-      csv << std::setprecision(17);
+      std::ofstream csv = open_output(csv_path);
       RunRecorder::write_header(csv, static_cast<Index>(run_config.simulation.initial_poses.size()));
 
       Mission mission(run_config, run_config.variants.front());

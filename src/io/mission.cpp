@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <iomanip>
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/statistics.hpp"
@@ -171,6 +172,13 @@ RunFigures RunRecorder::finish(const sim::Simulation& simulation, double wall_s)
   figures.inside_flight_field = figures.inside_flight_field && inside_flight_field(simulation.swarm().state(), safety_);
   figures.final_J = simulation.importance().mean();
   return figures;
+}
+
+std::ofstream open_output(const std::filesystem::path& path) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path.string() + ": cannot open for writing");
+  out << std::setprecision(17);
+  return out;
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& json) {

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <iomanip>
 #include <optional>
 
 #include "stealthcov/core/geometry.hpp"
@@ -205,9 +204,7 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
                                      const ProgressCallback& progress) {
   std::filesystem::create_directories(out_dir);
   const std::filesystem::path csv_path = out_dir / "timeseries.csv";
-  std::ofstream csv(csv_path);
-  if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
-  csv << std::setprecision(17);
+  std::ofstream csv = open_output(csv_path);
   RunRecorder::write_header(csv, static_cast<Index>(config.simulation.initial_poses.size()));
 
   std::vector<RunFigures> runs;

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
-#include <iomanip>
 #include <mutex>
 #include <numbers>
 #include <optional>
@@ -27,13 +26,6 @@ constexpr milliseconds kModelPeriod{5000};       // re-extraction of the model b
 // catch up (after a stall, e.g. a slow evaluation).
 constexpr milliseconds kMaxLag{1000};
 constexpr milliseconds kSpeedWindow{1000};
-
-std::ofstream open_output(const std::filesystem::path& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot open for writing");
-  out << std::setprecision(17);
-  return out;
-}
 
 }  // namespace
 
@@ -91,9 +83,9 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       speed_(speed),
       out_dir_(out_dir) {
   std::filesystem::create_directories(out_dir_);
-  timeseries_ = open_output(out_dir_ / "timeseries.csv");
-  commands_ = open_output(out_dir_ / "commands.csv");
-  states_ = open_output(out_dir_ / "state.jsonl");
+  timeseries_ = io::open_output(out_dir_ / "timeseries.csv");
+  commands_ = io::open_output(out_dir_ / "commands.csv");
+  states_ = io::open_output(out_dir_ / "state.jsonl");
   auto input = std::make_unique<LiveInput>(link_, commands_);
   input_ = input.get();
   mission_ = std::make_unique<io::Mission>(config_, mode_, std::move(input));

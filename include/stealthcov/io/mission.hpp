@@ -3,6 +3,7 @@
 // `stealthcov run`, the experiment mode and the live server.
 #include <array>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -105,6 +106,9 @@ class RunRecorder {
 
 // Whether every drone of a 5n state is inside P with its pitch within limits (to rounding).
 bool inside_flight_field(const Vector& state, const core::SafetyParams& safety);
+
+// Opens path for writing, numbers at full double precision; throws std::runtime_error naming it.
+std::ofstream open_output(const std::filesystem::path& path);
 
 // Writes json (indented) to path; throws std::runtime_error naming the file on failure.
 void write_json(const std::filesystem::path& path, const nlohmann::json& json);
