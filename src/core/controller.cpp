@@ -9,6 +9,9 @@ namespace stealthcov::core {
 namespace {
 
 constexpr double kMinRowNorm = 1e-12;  // performance rows with ‖β_i‖ below this are dropped
+// m/s, rad/s: misses of the box or the stealth rows beyond this are not the solver's rounding (that
+// reaches ~1e-7 when a slack of 1e8 sets the QP's scale) but a wrong answer.
+constexpr double kInputTolerance = 1e-6;
 constexpr Index kPositionDofs = 3;
 constexpr Index kAngleDofs = 2;
 
@@ -176,6 +179,18 @@ bool StealthController::solve_joint(const Box& box, std::span<const DroneCoverag
   decision.kkt_residual = qp::kkt_residuals(problem, solution).max();
   if (!relaxed) {
     polish_equalities(box, eq_matrix, eq_vector, solution.active_inequalities, decision.autonomous_input);
+  }
+  // The solver's tolerance is relative to its largest variable, which a huge slack can make far
+  // larger than the inputs (seen with the operator driving the swarm into a wall: "optimal" inputs
+  // 0.2 m/s outside their box). An answer that misses the box, or for the hard problem the
+  // stealth rows, by more than rounding of the inputs is no answer.
+  const Vector& u = decision.autonomous_input;
+  const double box_miss = std::max((box.lower - u).maxCoeff(), (u - box.upper).maxCoeff());
+  const double stealth_miss =
+      relaxed || eq_matrix.rows() == 0 ? 0.0 : (eq_matrix * u - eq_vector).cwiseAbs().maxCoeff();
+  if (box_miss > kInputTolerance || stealth_miss > kInputTolerance) {
+    warm.clear();
+    return false;
   }
   return true;
 }

@@ -149,6 +149,46 @@ TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
   }
 }
 
+// The operator drives the swarm into a wall (the leading drones' human part clipped, their boxes
+// pinned) while some performance rows have a tiny ‖β‖ and so a huge normalised right-hand side:
+// the slacks set the QP's scale far above the inputs'. Whatever the solver makes of it, an input
+// called optimal keeps stealth to rounding of the inputs, and anything else is flagged.
+TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
+  const CellGrid grid(small_grid());
+  ControllerParams params;
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> y(-1.0, 1.0), near_wall(0.0, 0.06), yaw(-3.1, 3.1), pitch(0.7, 1.4);
+  long flagged = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<Vector5> poses;
+    for (int i = 0; i < 3; ++i) {
+      const double x = params.safety.flight_hi.x() - (i == 2 ? 1.0 : near_wall(rng));
+      poses.push_back((Vector5() << x, y(rng), 2.2, yaw(rng), pitch(rng)).finished());
+    }
+    const Swarm swarm = Swarm::from_poses(poses);
+    const AveragePose average = average_pose(swarm);
+    CoverageEvaluator evaluator(grid, CoverageParams{});
+    ImportanceField phi(grid.num_cells(), 1.0);
+    CoverageEvaluation coverage;
+    evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+    for (DroneCoverage& drone : coverage.drones) {
+      drone.beta *= 1e-10;
+      drone.c = 1.0;
+    }
+    const Vector5 command = (Vector5() << 0.5, 0.3 * y(rng), 0, 0, 0).finished();
+    StealthController controller(params);
+    for (int step = 0; step < 3; ++step) {  // warm starts too
+      const ControlDecision d =
+          controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, StealthMode::Exact);
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", step " + std::to_string(step));
+      EXPECT_TRUE(d.human_clipped);
+      flagged += d.outcome != ControlOutcome::Optimal;
+      expect_decision_valid(d, swarm, average, command, params, StealthMode::Exact);
+    }
+  }
+  EXPECT_GT(flagged, 0) << "a drone pinned at the wall cannot follow: some steps give up stealth";
+}
+
 // A QP that cannot reach optimality (here: non-finite rows) is never applied: the controller
 // falls back to the least safe autonomous input and says so.
 TEST(Controller, UnsolvableProblemFallsBackSafely) {
