@@ -15,7 +15,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-nlohmann::json guidance_json(const GuidanceSpec& g);
+nlohmann::json guidance_json(const GuidanceSpec& g) {
+  const operators::PatchOperatorParams& p = g.patrol;
+  return {{"start", p.start_time}, {"view_distance", p.view_distance}, {"rescore_period", p.rescore_period},
+          {"dwell_timeout", p.dwell_timeout}, {"travel_timeout", p.travel_timeout},
+          {"improvement", p.improvement}, {"min_badness", p.min_badness},
+          {"revisit_cooldown", p.revisit_cooldown}, {"arrive_distance", p.arrive_distance},
+          {"arrive_angle", p.arrive_angle}, {"command_period", p.command_period},
+          {"position_gain", p.pilot.position_gain}, {"angle_gain", p.pilot.angle_gain},
+          {"patch_size", g.oracle.patch_size}, {"threshold", g.oracle.threshold},
+          {"saturation_weight", g.confidence.saturation_weight}};
+}
 
 }  // namespace
 
@@ -59,21 +69,6 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
   write_svg(out_dir / "cost.svg", cost_figure);
 }
 
-namespace {
-
-nlohmann::json guidance_json(const GuidanceSpec& g) {
-  const operators::PatchOperatorParams& p = g.patrol;
-  return {{"start", p.start_time}, {"view_distance", p.view_distance}, {"rescore_period", p.rescore_period},
-          {"dwell_timeout", p.dwell_timeout}, {"travel_timeout", p.travel_timeout},
-          {"improvement", p.improvement}, {"min_badness", p.min_badness},
-          {"revisit_cooldown", p.revisit_cooldown}, {"arrive_distance", p.arrive_distance},
-          {"arrive_angle", p.arrive_angle}, {"command_period", p.command_period},
-          {"position_gain", p.pilot.position_gain}, {"angle_gain", p.pilot.angle_gain},
-          {"patch_size", g.oracle.patch_size}, {"threshold", g.oracle.threshold},
-          {"saturation_weight", g.confidence.saturation_weight}};
-}
-
-}  // namespace
 
 nlohmann::json to_json(const ScenarioConfig& config) {
   const sim::SimulationConfig& sim = config.simulation;

@@ -37,6 +37,15 @@ Case random_case(std::mt19937_64& rng, const CellGrid& grid, int n) {
   return c;
 }
 
+// The coverage rows of a swarm over a field not yet observed anywhere (φ = 1).
+CoverageEvaluation unobserved_field_coverage(const CellGrid& grid, const Swarm& swarm, const AveragePose& average) {
+  CoverageEvaluator evaluator(grid, CoverageParams{});
+  ImportanceField phi(grid.num_cells(), 1.0);  // evaluate updates φ over dt = 0: unchanged
+  CoverageEvaluation coverage;
+  evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+  return coverage;
+}
+
 TEST(Controller, PaperFormAndEqualityFormGiveTheSameInput) {
   const CellGrid grid(small_grid());
   std::mt19937_64 rng(21);
@@ -133,10 +142,7 @@ TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
                                 (Vector5() << 0.0, 1.0, 2.2, -2.0, params.safety.pitch_min + 0.03).finished()};
   const Swarm swarm = Swarm::from_poses(poses);
   const AveragePose average = average_pose(swarm);
-  CoverageEvaluator evaluator(grid, CoverageParams{});
-  ImportanceField phi(grid.num_cells(), 1.0);
-  CoverageEvaluation coverage;
-  evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+  const CoverageEvaluation coverage = unobserved_field_coverage(grid, swarm, average);
   const Vector5 command = (Vector5() << 0, 0, 0, 0, -0.15).finished();
   for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
     StealthController controller(params);
@@ -167,10 +173,7 @@ TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
     }
     const Swarm swarm = Swarm::from_poses(poses);
     const AveragePose average = average_pose(swarm);
-    CoverageEvaluator evaluator(grid, CoverageParams{});
-    ImportanceField phi(grid.num_cells(), 1.0);
-    CoverageEvaluation coverage;
-    evaluator.evaluate(swarm, average, phi, 0.0, coverage);
+    CoverageEvaluation coverage = unobserved_field_coverage(grid, swarm, average);
     for (DroneCoverage& drone : coverage.drones) {
       drone.beta *= 1e-10;
       drone.c = 1.0;
