@@ -237,10 +237,13 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
   Figure fscore_figure{.title = config.name + ": F-score at 5 cm over time"};
   Panel fscore_panel{.title = "", .x_label = "t [s]", .y_label = "F@5cm"};
-  const char* palette[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"};
+  // One colour per operator model in every figure.
+  const auto color_of = [&operator_names](const std::string& op) {
+    const char* palette[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"};
+    return std::string(palette[(std::find(operator_names.begin(), operator_names.end(), op) - operator_names.begin()) % 6]);
+  };
   for (const ExperimentRun& run : runs) {
-    const auto op_index = std::find(operator_names.begin(), operator_names.end(), run.operator_name) - operator_names.begin();
-    const std::string color = palette[op_index % 6];
+    const std::string color = color_of(run.operator_name);
     cost_panel.series.push_back({.label = run.name, .x = run.result.trace.t, .y = run.result.trace.J, .color = color});
     Series fscore{.label = run.name, .color = color, .markers = true};
     for (const recon::ReconstructionSample& s : run.result.reconstruction_history) {
@@ -292,9 +295,8 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
                                .y = {flight.flight_lo.y(), flight.flight_lo.y(), flight.flight_hi.y(), flight.flight_hi.y(), flight.flight_lo.y()},
                                .color = "#999999", .dashed = true});
   for (const ExperimentRun* run : shown) {
-    const auto op_index = std::find(operator_names.begin(), operator_names.end(), run->operator_name) - operator_names.begin();
     path_panel.series.push_back({.label = run->name, .x = run->result.trace.pv_x, .y = run->result.trace.pv_y,
-                                 .color = palette[op_index % 6]});
+                                 .color = color_of(run->operator_name)});
   }
   path_figure.panels.push_back(std::move(path_panel));
   write_svg(out_dir / "virtual_path.svg", path_figure);
