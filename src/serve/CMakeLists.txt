@@ -1,5 +1,8 @@
 add_library(stealthcov_serve STATIC
+  client_messages.cpp
   frames.cpp
+  http_access.cpp
+  http_path.cpp
   live_mission.cpp
   operator_link.cpp
   protocol.cpp

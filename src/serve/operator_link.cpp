@@ -8,7 +8,10 @@ Verdict OperatorLink::take(ConnectionId connection, const std::string& client) {
   std::lock_guard lock(mutex_);
   if (closed_) return {false, "the mission has finished"};
   if (client.empty()) return {false, "a control request needs a non-empty \"client\""};
-  if (holder_connection_ == connection) return {true, "you already hold control"};
+  if (holder_connection_ == connection) {
+    if (client != holder_client_) return {false, "you already hold control as " + holder_client_};
+    return {true, "you already hold control"};
+  }
   if (holder_connection_) return {false, "control is held by " + holder_client_};
   holder_connection_ = connection;
   holder_client_ = client;
@@ -17,9 +20,12 @@ Verdict OperatorLink::take(ConnectionId connection, const std::string& client) {
   return {true, "control taken by " + client};
 }
 
-Verdict OperatorLink::release(ConnectionId connection) {
+Verdict OperatorLink::release(ConnectionId connection, const std::string& client) {
   std::lock_guard lock(mutex_);
   if (holder_connection_ != connection) return {false, "you do not hold control"};
+  if (client != holder_client_) {
+    return {false, "release refused: \"client\" is '" + client + "', the lease is '" + holder_client_ + "'"};
+  }
   holder_connection_.reset();
   has_command_ = false;
   return {true, "control released by " + holder_client_};

@@ -194,8 +194,12 @@ json advertise_message() {
   return {{"op", "advertise"}, {"channels", channels}};
 }
 
-json status_message(StatusLevel level, const std::string& message, const std::string& id) {
-  return {{"op", "status"}, {"level", static_cast<int>(level)}, {"message", message}, {"id", id}};
+json status_message(StatusLevel level, const std::string& message, std::uint64_t id, std::string_view category) {
+  return {{"op", "status"},
+          {"level", static_cast<int>(level)},
+          {"message", message},
+          {"id", std::to_string(id)},
+          {"category", category}};
 }
 
 std::array<std::uint8_t, kMessageDataHeaderBytes> message_data_header(std::uint32_t subscription_id,

@@ -6,11 +6,14 @@
 #include <cmath>
 #include <exception>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
+#include <variant>
 #include <utility>  // before Asio: Boost 1.74's awaitable.hpp uses std::exchange without it
 
 #include <boost/asio.hpp>
@@ -18,6 +21,9 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "stealthcov/serve/client_messages.hpp"
+#include "stealthcov/serve/http_access.hpp"
+#include "stealthcov/serve/http_path.hpp"
 #include "stealthcov/serve/live_mission.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
@@ -39,6 +45,8 @@ constexpr std::size_t kMaxClientMessage = 64 * 1024;  // larger ones are refused
 constexpr std::size_t kMaxFrame = 1024 * 1024;        // larger ones close the connection
 constexpr std::size_t kMaxQueued = 256;               // a client this far behind is dropped
 constexpr double kMessagesPerSecond = 100.0;          // per connection, in a bucket as deep
+constexpr std::size_t kMaxLoggedOrigins = 16;         // refused origins reported on stderr, once each
+constexpr auto kAcceptRetry = std::chrono::milliseconds(100);  // after a failed accept (out of descriptors)
 constexpr std::string_view kTokenCookie = "stealthcov_token";
 
 // Beast 1.74 has its own string_view.
@@ -99,34 +107,6 @@ const char* content_type(const std::filesystem::path& path) {
   return "application/octet-stream";
 }
 
-// The path of a request target under the web root, percent-decoded; null when it leaves the root
-// or is malformed.
-std::optional<std::filesystem::path> path_under_root(std::string_view target) {
-  target = target.substr(0, target.find('?'));
-  if (target.empty() || target.front() != '/') return std::nullopt;
-  std::string decoded;
-  for (std::size_t k = 0; k < target.size(); ++k) {
-    if (target[k] == '%') {
-      if (k + 2 >= target.size()) return std::nullopt;
-      const std::string hex(target.substr(k + 1, 2));
-      if (!std::isxdigit(static_cast<unsigned char>(hex[0])) || !std::isxdigit(static_cast<unsigned char>(hex[1]))) {
-        return std::nullopt;
-      }
-      decoded.push_back(static_cast<char>(std::stoi(hex, nullptr, 16)));
-      k += 2;
-    } else {
-      decoded.push_back(target[k]);
-    }
-  }
-  if (decoded.find('\0') != std::string::npos || decoded.find('\\') != std::string::npos) return std::nullopt;
-  if (decoded.back() == '/') decoded += "index.html";
-  const std::filesystem::path relative(decoded.substr(1));
-  for (const std::filesystem::path& part : relative) {
-    if (part == ".." || part == ".") return std::nullopt;
-  }
-  return relative;
-}
-
 std::optional<std::string> cookie_value(std::string_view header, std::string_view name) {
   while (!header.empty()) {
     const std::size_t semicolon = header.find(';');
@@ -140,14 +120,28 @@ std::optional<std::string> cookie_value(std::string_view header, std::string_vie
   return std::nullopt;
 }
 
-Response text_response(const Request& request, http::status status, const std::string& body) {
-  Response response{status, request.version()};
+Response text_response(unsigned version, bool keep_alive, http::status status, std::string_view body) {
+  Response response{status, version};
   response.set(http::field::server, "stealthcov");
   response.set(http::field::content_type, "text/plain; charset=utf-8");
-  response.keep_alive(request.keep_alive());
-  response.body() = body + "\n";
+  response.keep_alive(keep_alive);
+  response.body() = std::string(body) + "\n";
   response.prepare_payload();
   return response;
+}
+
+Response text_response(const Request& request, http::status status, std::string_view body) {
+  return text_response(request.version(), request.keep_alive(), status, body);
+}
+
+// An HTTP parser's error as the status that answers it; null when the client is gone (end of
+// stream, reset, timeout), so there is nobody to answer.
+std::optional<http::status> status_of_read_error(beast::error_code ec) {
+  if (ec == http::error::end_of_stream || ec == http::error::partial_message) return std::nullopt;
+  if (ec.category() != beast::error_code(http::error::bad_target).category()) return std::nullopt;
+  if (ec == http::error::header_limit) return http::status::request_header_fields_too_large;
+  if (ec == http::error::body_limit) return http::status::payload_too_large;
+  return http::status::bad_request;
 }
 
 class WebSocketSession;
@@ -157,6 +151,7 @@ struct Hub {
   OperatorLink& link;
   std::string server_info;
   std::string advertise;
+  AccessPolicy access;
   std::map<ConnectionId, std::weak_ptr<WebSocketSession>> sessions;
   struct Frame {
     std::uint64_t timestamp_ns = 0;
@@ -164,9 +159,30 @@ struct Hub {
   };
   std::map<Channel, Frame> latest;  // sent to each new subscriber
   ConnectionId next_id = 1;
+  std::uint64_t next_status_id = 1;
+  std::set<std::string> logged_origins;  // refused origins already reported on stderr
 
   void broadcast(Channel channel, const Frame& frame);
 };
+
+// Runs a handler of one connection; what it throws (a bug, memory) ends that connection only.
+template <class Handler>
+void guarded(Handler&& handler, const std::function<void()>& on_failure) noexcept {
+  try {
+    handler();
+  } catch (const std::exception& error) {
+    std::cerr << "stealthcov serve: a connection was closed after an error: " << error.what() << '\n';
+    try {
+      on_failure();
+    } catch (...) {
+    }
+  } catch (...) {
+    try {
+      on_failure();
+    } catch (...) {
+    }
+  }
+}
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
@@ -180,23 +196,34 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       response.set(http::field::sec_websocket_protocol, subprotocol);
     }));
     ws_.read_message_max(kMaxFrame);
-    ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) { self->on_accept(ec); });
+    ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
+      self->guard([&] { self->on_accept(ec); });
+    });
   }
 
   // Closes with "going away" after the frame being written; frames still queued are dropped.
-  void close_going_away() {
-    if (closed_) return;
-    on_closed();
-    ws_.async_close(websocket::close_code::going_away, [self = shared_from_this()](beast::error_code) {});
-  }
+  void close_going_away() { close(websocket::close_code::going_away); }
 
   void send_frame(Channel channel, const Hub::Frame& frame) {
-    const auto subscription = subscription_of_channel_.find(channel);
-    if (subscription == subscription_of_channel_.end()) return;
-    enqueue({channel, message_data_header(subscription->second, frame.timestamp_ns), frame.payload});
+    guard([&] {
+      const auto subscription = subscription_of_channel_.find(channel);
+      if (subscription == subscription_of_channel_.end()) return;
+      enqueue({channel, message_data_header(subscription->second, frame.timestamp_ns), frame.payload});
+    });
   }
 
  private:
+  template <class Handler>
+  void guard(Handler&& handler) {
+    guarded(handler, [this] { close(websocket::close_code::internal_error); });
+  }
+
+  void close(websocket::close_code code) {
+    if (closed_) return;
+    on_closed();
+    ws_.async_close(code, [self = shared_from_this()](beast::error_code) {});
+  }
+
   void on_accept(beast::error_code ec) {
     if (ec) return;
     hub_.sessions[id_] = weak_from_this();
@@ -208,7 +235,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   void read() {
     ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t bytes) {
-      self->on_read(ec, bytes);
+      self->guard([&] { self->on_read(ec, bytes); });
     });
   }
 
@@ -217,22 +244,20 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       on_closed();
       return;
     }
-    try {
-      if (bytes > kMaxClientMessage) {
-        status(StatusLevel::Error, "message of " + std::to_string(bytes) + " bytes refused: the limit is " +
-                                       std::to_string(kMaxClientMessage), "protocol");
-      } else if (!take_rate_token()) {
-        status(StatusLevel::Error, "message refused: more than 100 messages per second", "rate");
+    if (bytes > kMaxClientMessage) {
+      status(StatusLevel::Error, "message of " + std::to_string(bytes) + " bytes refused: the limit is " +
+                                     std::to_string(kMaxClientMessage), "protocol");
+    } else if (!take_rate_token()) {
+      status(StatusLevel::Error, "message refused: more than 100 messages per second", "rate");
+    } else {
+      const auto data = static_cast<const std::uint8_t*>(buffer_.cdata().data());
+      if (ws_.got_text()) {
+        std::visit([this](const auto& message) { apply(message); },
+                   decode_text_message(std::string_view(reinterpret_cast<const char*>(data), buffer_.size())));
       } else {
-        const auto data = static_cast<const std::uint8_t*>(buffer_.cdata().data());
-        if (ws_.got_text()) {
-          handle_text(std::string_view(reinterpret_cast<const char*>(data), buffer_.size()));
-        } else {
-          handle_binary(std::span<const std::uint8_t>(data, buffer_.size()));
-        }
+        std::visit([this](const auto& message) { apply(message); },
+                   decode_binary_message(std::span<const std::uint8_t>(data, buffer_.size()), client_topics_));
       }
-    } catch (const std::exception& error) {
-      status(StatusLevel::Error, std::string("message refused: ") + error.what(), "protocol");
     }
     buffer_.consume(buffer_.size());
     read();
@@ -255,60 +280,36 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     return true;
   }
 
-  void handle_text(std::string_view text) {
-    const json message = json::parse(text, nullptr, /*allow_exceptions=*/false);
-    if (message.is_discarded()) return status(StatusLevel::Error, "malformed JSON: ignored", "protocol");
-    if (!message.is_object() || !message.contains("op") || !message["op"].is_string()) {
-      return status(StatusLevel::Error, "a control message needs a string \"op\"", "protocol");
-    }
-    const std::string op = message["op"];
-    if (op == "subscribe") return subscribe(message);
-    if (op == "unsubscribe") return unsubscribe(message);
-    if (op == "advertise") return advertise(message);
-    if (op == "unadvertise") return unadvertise(message);
-    status(StatusLevel::Error, "unknown op '" + op + "': ignored", "protocol");
+  void refuse_each(const std::vector<std::string>& refusals) {
+    for (const std::string& refusal : refusals) status(StatusLevel::Error, refusal, "protocol");
   }
 
-  static const json* array_member(const json& message, const char* key) {
-    const auto it = message.find(key);
-    return it != message.end() && it->is_array() ? &*it : nullptr;
-  }
+  void apply(const DecodeError& error) { status(StatusLevel::Error, error.message, error.category); }
 
-  static std::optional<std::uint32_t> id_member(const json& object, const char* key) {
-    if (!object.is_object()) return std::nullopt;
-    const auto it = object.find(key);
-    if (it == object.end() || !it->is_number_unsigned() || it->get<std::uint64_t>() > 0xFFFFFFFFu) return std::nullopt;
-    return it->get<std::uint32_t>();
-  }
-
-  void subscribe(const json& message) {
-    const json* subscriptions = array_member(message, "subscriptions");
-    if (!subscriptions) return status(StatusLevel::Error, "subscribe needs \"subscriptions\"", "protocol");
-    for (const json& entry : *subscriptions) {
-      const std::optional<std::uint32_t> id = id_member(entry, "id"), channel_id = id_member(entry, "channelId");
-      const std::optional<Channel> channel = channel_id ? channel_from_id(*channel_id) : std::nullopt;
-      if (!id || !channel) {
-        status(StatusLevel::Error, "subscribe: " + entry.dump() + " names no advertised channel", "protocol");
-      } else if (channel_of_subscription_.contains(*id)) {
-        status(StatusLevel::Error, "subscribe: subscription id " + std::to_string(*id) + " is in use", "protocol");
+  void apply(const Subscribe& message) {
+    refuse_each(message.refused);
+    for (const Subscription& entry : message.subscriptions) {
+      const std::optional<Channel> channel = channel_from_id(entry.channel_id);
+      if (!channel) {
+        status(StatusLevel::Error, "subscribe: no advertised channel " + std::to_string(entry.channel_id), "protocol");
+      } else if (channel_of_subscription_.contains(entry.id)) {
+        status(StatusLevel::Error, "subscribe: subscription id " + std::to_string(entry.id) + " is in use", "protocol");
       } else if (subscription_of_channel_.contains(*channel)) {
         status(StatusLevel::Error, std::string("subscribe: already subscribed to ") + topic(*channel), "protocol");
       } else {
-        channel_of_subscription_[*id] = *channel;
-        subscription_of_channel_[*channel] = *id;
+        channel_of_subscription_[entry.id] = *channel;
+        subscription_of_channel_[*channel] = entry.id;
         if (const auto latest = hub_.latest.find(*channel); latest != hub_.latest.end()) send_frame(*channel, latest->second);
       }
     }
   }
 
-  void unsubscribe(const json& message) {
-    const json* ids = array_member(message, "subscriptionIds");
-    if (!ids) return status(StatusLevel::Error, "unsubscribe needs \"subscriptionIds\"", "protocol");
-    for (const json& entry : *ids) {
-      const auto it = entry.is_number_unsigned() ? channel_of_subscription_.find(entry.get<std::uint32_t>())
-                                                 : channel_of_subscription_.end();
+  void apply(const Unsubscribe& message) {
+    refuse_each(message.refused);
+    for (const std::uint32_t id : message.subscription_ids) {
+      const auto it = channel_of_subscription_.find(id);
       if (it == channel_of_subscription_.end()) {
-        status(StatusLevel::Error, "unsubscribe: no subscription " + entry.dump(), "protocol");
+        status(StatusLevel::Error, "unsubscribe: no subscription " + std::to_string(id), "protocol");
         continue;
       }
       subscription_of_channel_.erase(it->second);
@@ -316,106 +317,58 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     }
   }
 
-  void advertise(const json& message) {
-    const json* channels = array_member(message, "channels");
-    if (!channels) return status(StatusLevel::Error, "advertise needs \"channels\"", "protocol");
-    for (const json& entry : *channels) {
-      const std::optional<std::uint32_t> id = id_member(entry, "id");
-      const std::string topic_name = entry.is_object() ? entry.value("topic", "") : "";
-      const std::string encoding = entry.is_object() ? entry.value("encoding", "") : "";
-      if (!id || (topic_name != kCommandTopic && topic_name != kControlTopic)) {
-        status(StatusLevel::Error, "advertise: " + entry.dump() + " is not " + std::string(kCommandTopic) +
-                                       " or " + std::string(kControlTopic) + " with an id", "protocol");
-      } else if (encoding != "json") {
-        status(StatusLevel::Error, "advertise: " + topic_name + " must have encoding json", "protocol");
+  void apply(const Advertise& message) {
+    refuse_each(message.refused);
+    for (const ClientChannel& channel : message.channels) {
+      if (const auto existing = client_topics_.find(channel.id); existing != client_topics_.end()) {
+        // As the reference Foxglove server: an id in use is refused, never replaced.
+        status(StatusLevel::Error, "advertise: client channel " + std::to_string(channel.id) + " is already " +
+                                       std::string(client_topic_name(existing->second)) + " (unadvertise it first)",
+               "protocol");
       } else {
-        client_topics_[*id] = topic_name;
+        client_topics_[channel.id] = channel.topic;
       }
     }
   }
 
-  void unadvertise(const json& message) {
-    const json* ids = array_member(message, "channelIds");
-    if (!ids) return status(StatusLevel::Error, "unadvertise needs \"channelIds\"", "protocol");
-    for (const json& entry : *ids) {
-      if (!entry.is_number_unsigned() || client_topics_.erase(entry.get<std::uint32_t>()) == 0) {
-        status(StatusLevel::Error, "unadvertise: no client channel " + entry.dump(), "protocol");
+  void apply(const Unadvertise& message) {
+    refuse_each(message.refused);
+    for (const std::uint32_t id : message.channel_ids) {
+      if (client_topics_.erase(id) == 0) {
+        status(StatusLevel::Error, "unadvertise: no client channel " + std::to_string(id), "protocol");
       }
     }
   }
 
-  void handle_binary(std::span<const std::uint8_t> bytes) {
-    const std::optional<ClientMessage> message = parse_client_message(bytes);
-    if (!message) {
-      return status(StatusLevel::Error, "malformed binary message (want 0x01, uint32 channel id, JSON)", "protocol");
-    }
-    const auto topic_it = client_topics_.find(message->channel_id);
-    if (topic_it == client_topics_.end()) {
-      return status(StatusLevel::Error, "unknown client channel " + std::to_string(message->channel_id) +
-                                            " (advertise it first)", "protocol");
-    }
-    const json payload = json::parse(message->payload, nullptr, /*allow_exceptions=*/false);
-    if (payload.is_discarded() || !payload.is_object()) {
-      return status(StatusLevel::Error, "malformed JSON on " + topic_it->second + ": ignored", "protocol");
-    }
-    if (topic_it->second == kControlTopic) return control(payload);
-    command(payload);
-  }
-
-  void control(const json& request) {
-    const std::string action = request.value("action", json()).is_string() ? request["action"].get<std::string>() : "";
-    const std::string client = request.value("client", json()).is_string() ? request["client"].get<std::string>() : "";
-    Verdict verdict;
-    if (action == "take") {
-      verdict = hub_.link.take(id_, client);
-    } else if (action == "release") {
-      verdict = hub_.link.release(id_);
-    } else {
-      verdict = {false, "control request refused: \"action\" must be \"take\" or \"release\""};
-    }
+  void apply(const ControlRequest& request) {
+    const Verdict verdict = request.action == ControlRequest::Action::Take ? hub_.link.take(id_, request.client)
+                                                                           : hub_.link.release(id_, request.client);
     status(verdict.accepted ? StatusLevel::Info : StatusLevel::Error, verdict.reason, "control");
   }
 
-  void command(const json& request) {
-    const auto refuse = [this](const std::string& why) { status(StatusLevel::Error, "command refused: " + why, "command"); };
-    const json& seq = request.value("seq", json());
-    if (!seq.is_number_integer()) return refuse("\"seq\" must be an integer");
-    if (!request.value("client", json()).is_string()) return refuse("\"client\" must be a string");
-    const json& v = request.value("v", json());
-    const json& w = request.value("w", json());
-    if (!v.is_array() || v.size() != 3 || !w.is_array() || w.size() != 2) {
-      return refuse("\"v\" must hold 3 numbers and \"w\" 2");
-    }
-    Vector5 value;
-    for (int k = 0; k < 5; ++k) {
-      const json& component = k < 3 ? v[k] : w[k - 3];
-      if (!component.is_number()) return refuse("\"v\" and \"w\" must hold numbers");
-      value[k] = component.get<double>();
-    }
-    const Verdict verdict = hub_.link.command(id_, request["client"].get<std::string>(), seq.get<long long>(),
-                                              value, WallClock::now());
+  void apply(const OperatorCommand& command) {
+    const Verdict verdict = hub_.link.command(id_, command.client, command.seq, command.value, WallClock::now());
     if (!verdict.accepted) status(StatusLevel::Error, verdict.reason, "command");
   }
 
-  void status(StatusLevel level, const std::string& message, const std::string& id) {
-    send_text(status_message(level, message, id).dump());
+  void status(StatusLevel level, const std::string& message, std::string_view category) {
+    send_text(status_message(level, message, hub_.next_status_id++, category)
+                  .dump(-1, ' ', false, json::error_handler_t::replace));
   }
 
   void send_text(const std::string& text) { enqueue({std::nullopt, {}, std::make_shared<const std::string>(text)}); }
 
   void enqueue(OutgoingMessage message) {
     if (closed_) return;
-    if (queue_.push(std::move(message)) == SendQueue::Push::Full) {
-      on_closed();
-      ws_.async_close(websocket::close_code::policy_error, [self = shared_from_this()](beast::error_code) {});
-      return;
-    }
+    if (queue_.push(std::move(message)) == SendQueue::Push::Full) return close(websocket::close_code::policy_error);
     if (!queue_.writing()) write_next();
   }
 
   void write_next() {
     const OutgoingMessage& front = queue_.begin_write();
-    auto on_write = [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_write(ec); };
+    auto on_write = [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      self->guard([&] { self->on_write(ec); });
+    };
     if (front.channel) {
       ws_.binary(true);
       ws_.async_write(std::array<asio::const_buffer, 2>{asio::buffer(front.header), asio::buffer(*front.payload)},
@@ -440,7 +393,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool closed_ = false;
   std::map<std::uint32_t, Channel> channel_of_subscription_;
   std::map<Channel, std::uint32_t> subscription_of_channel_;
-  std::map<std::uint32_t, std::string> client_topics_;
+  std::map<std::uint32_t, ClientTopic> client_topics_;
   double tokens_ = kMessagesPerSecond;
   WallClock::time_point last_refill_;
 };
@@ -462,32 +415,50 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     parser_.emplace();
     parser_->body_limit(kMaxClientMessage);
     stream_.expires_after(std::chrono::seconds(30));
-    http::async_read(stream_, buffer_, *parser_,
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
+    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      guarded([&] { self->on_read(ec); }, [&] { self->shut_down(); });
+    });
   }
 
  private:
   void on_read(beast::error_code ec) {
     if (ec) {
-      stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
-      return;
+      const std::optional<http::status> answer = status_of_read_error(ec);
+      if (!answer) return shut_down();
+      return respond(text_response(11, false, *answer, "malformed HTTP request: " + ec.message()));
     }
     Request request = parser_->release();
+    const std::string_view host = view(request[http::field::host]);
+    if (!host_allowed(hub_.access, host)) {
+      return respond(text_response(request, http::status::misdirected_request,
+                                   "Host '" + std::string(host) + "' is not this server's address " +
+                                       "(add --allow-host NAME to serve it under that name)"));
+    }
     if (!authorised(request)) {
       return respond(text_response(request, http::status::unauthorized, "missing or wrong token (add ?token=...)"));
     }
-    if (websocket::is_upgrade(request)) {
-      const std::optional<std::string> subprotocol =
-          choose_subprotocol(view(request[http::field::sec_websocket_protocol]));
-      if (!subprotocol) {
-        return respond(text_response(request, http::status::bad_request,
-                                     "offer the subprotocol foxglove.sdk.v1 or foxglove.websocket.v1"));
-      }
-      stream_.expires_never();
-      std::make_shared<WebSocketSession>(stream_.release_socket(), hub_)->start(request, *subprotocol);
-      return;
-    }
+    if (websocket::is_upgrade(request)) return upgrade(request, host);
     respond(serve_file(request));
+  }
+
+  void upgrade(const Request& request, std::string_view host) {
+    const std::string_view origin = view(request[http::field::origin]);
+    if (!origin_allowed(hub_.access, origin, host)) {
+      const std::string why = "a WebSocket from Origin '" + std::string(origin) +
+                              "' is refused: only the server's own page may connect "
+                              "(add --allow-origin " + std::string(origin) + " to allow that site)";
+      if (hub_.logged_origins.size() < kMaxLoggedOrigins && hub_.logged_origins.insert(std::string(origin)).second) {
+        std::cerr << "stealthcov serve: " << why << '\n';
+      }
+      return respond(text_response(request, http::status::forbidden, why));
+    }
+    const std::optional<std::string> subprotocol = choose_subprotocol(view(request[http::field::sec_websocket_protocol]));
+    if (!subprotocol) {
+      return respond(text_response(request, http::status::bad_request,
+                                   "offer the subprotocol foxglove.sdk.v1 or foxglove.websocket.v1"));
+    }
+    stream_.expires_never();
+    std::make_shared<WebSocketSession>(stream_.release_socket(), hub_)->start(request, *subprotocol);
   }
 
   bool authorised(const Request& request) const {
@@ -502,18 +473,19 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (request.method() != http::verb::get && request.method() != http::verb::head) {
       return text_response(request, http::status::method_not_allowed, "only GET and HEAD");
     }
-    const std::optional<std::filesystem::path> relative = path_under_root(view(request.target()));
-    if (!relative) return text_response(request, http::status::forbidden, "path outside the web root");
-    const std::filesystem::path path = options_.web_root / *relative;
-    std::ifstream file(path, std::ios::binary);
-    if (!std::filesystem::is_regular_file(path) || !file) {
-      return text_response(request, http::status::not_found, std::string(view(request.target())) + ": not found");
+    const ResolvedPath resolved = resolve_web_path(options_.web_root, view(request.target()));
+    std::ifstream file;
+    if (resolved.status == 200) file.open(resolved.file, std::ios::binary);
+    if (resolved.status != 200 || !file) {
+      const int status = resolved.status == 200 ? 404 : resolved.status;
+      return text_response(request, static_cast<http::status>(status),
+                           resolved.status == 200 ? std::string_view("not found") : resolved.reason);
     }
     std::ostringstream body;
     body << file.rdbuf();
     Response response{http::status::ok, request.version()};
     response.set(http::field::server, "stealthcov");
-    response.set(http::field::content_type, content_type(path));
+    response.set(http::field::content_type, content_type(resolved.file));
     response.set(http::field::cache_control, "no-cache");
     response.set("X-Content-Type-Options", "nosniff");
     // The page's own requests (scripts, modules) carry the token as a cookie.
@@ -531,12 +503,18 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void respond(Response response) {
     auto message = std::make_shared<Response>(std::move(response));
     http::async_write(stream_, *message, [self = shared_from_this(), message](beast::error_code ec, std::size_t) {
-      if (ec || message->need_eof()) {
-        self->stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
-        return;
-      }
-      self->read();
+      guarded(
+          [&] {
+            if (ec || message->need_eof()) return self->shut_down();
+            self->read();
+          },
+          [&] { self->shut_down(); });
     });
+  }
+
+  void shut_down() noexcept {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
   }
 
   beast::tcp_stream stream_;
@@ -561,6 +539,24 @@ json server_info(const io::ScenarioConfig& config, double speed) {
                         {"max_angular", std::to_string(limits.angular)},
                         {"deadman_timeout", std::to_string(limits.deadman_timeout)}}},
           {"sessionId", random_hex(8)}};
+}
+
+AccessPolicy access_policy(const ServeOptions& options, const std::string& listen_ip, unsigned short port) {
+  AccessPolicy policy{.listen_ip = listen_ip, .port = port};
+  for (const std::string& host : options.allowed_hosts) {
+    const std::optional<std::string> name = allowed_host_name(host);
+    if (!name) throw io::ConfigError("--allow-host '" + host + "': not a host name or IP address");
+    policy.allowed_hosts.push_back(*name);
+  }
+  for (const std::string& origin : options.allowed_origins) {
+    const std::optional<std::string> allowed = allowed_origin(origin);
+    if (!allowed) {
+      throw io::ConfigError("--allow-origin '" + origin +
+                            "': not an origin (want scheme://host[:port] without a path, null or *)");
+    }
+    policy.allowed_origins.push_back(*allowed);
+  }
+  return policy;
 }
 
 }  // namespace
@@ -598,6 +594,7 @@ struct LiveServer::Impl {
     if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
     if (ec) throw io::ConfigError("--listen " + options.listen + ": cannot listen: " + ec.message());
     host = address.address.is_v6() ? "[" + address.address.to_string() + "]" : address.address.to_string();
+    hub.access = access_policy(options, address.address.to_string(), acceptor.local_endpoint().port());
     mission = std::make_unique<LiveMission>(
         config, link,
         [this](Channel channel, double time, std::string payload) {
@@ -610,10 +607,32 @@ struct LiveServer::Impl {
 
   void accept() {
     acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
-      if (ec) return;  // the acceptor was closed
-      std::make_shared<HttpSession>(std::move(socket), hub, options)->read();
+      if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;  // stop()
+      if (ec) {  // out of file descriptors, say: the server keeps serving those it has
+        accept_retry.expires_after(kAcceptRetry);
+        accept_retry.async_wait([this](beast::error_code wait_error) {
+          if (!wait_error) accept();
+        });
+        return;
+      }
+      guarded([&] { std::make_shared<HttpSession>(std::move(socket), hub, options)->read(); }, [] {});
       accept();
     });
+  }
+
+  // Runs the network loop until it is stopped; an exception that escaped a handler (none should)
+  // is reported, and the loop goes on serving the other connections.
+  void run_network() {
+    for (;;) {
+      try {
+        ioc.run();
+        return;
+      } catch (const std::exception& error) {
+        std::cerr << "stealthcov serve: " << error.what() << '\n';
+      } catch (...) {
+        std::cerr << "stealthcov serve: unknown error in a connection\n";
+      }
+    }
   }
 
   ServeOptions options;
@@ -621,6 +640,7 @@ struct LiveServer::Impl {
   asio::io_context ioc;
   Hub hub;
   tcp::acceptor acceptor;
+  asio::steady_timer accept_retry{ioc};
   std::string host;
   std::unique_ptr<LiveMission> mission;
   std::atomic<bool> stop_mission{false};
@@ -653,7 +673,7 @@ std::string LiveServer::url() const {
 void LiveServer::start() {
   Impl& impl = *impl_;
   impl.accept();
-  impl.network_thread = std::thread([&impl] { impl.ioc.run(); });
+  impl.network_thread = std::thread([&impl] { impl.run_network(); });
   impl.mission_thread = std::thread([&impl] {
     try {
       impl.mission->run(impl.stop_mission);
@@ -679,6 +699,7 @@ void LiveServer::stop() {
     for (const auto& [id, weak] : std::map(impl.hub.sessions)) {
       if (const std::shared_ptr<WebSocketSession> session = weak.lock()) session->close_going_away();
     }
+    impl.accept_retry.cancel();
     grace.async_wait([&impl](beast::error_code) { impl.ioc.stop(); });
   });
   if (impl.network_thread.joinable()) impl.network_thread.join();

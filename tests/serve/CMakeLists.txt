@@ -1,3 +1,5 @@
 stealthcov_add_test(test_serve_protocol SOURCES test_protocol.cpp LIBS stealthcov_serve)
 stealthcov_add_test(test_serve_live SOURCES test_live_server.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
 target_compile_definitions(test_serve_live PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+stealthcov_add_test(test_serve_http_security SOURCES test_http_security.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
+target_compile_definitions(test_serve_http_security PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -125,9 +125,10 @@ class Client {
     return message ? std::optional<json>(message->body) : std::nullopt;
   }
 
-  // The next status message with `id`.
-  std::optional<json> wait_status(const std::string& id) {
-    const auto message = wait_for([&](const Message& m) { return m.text && m.body["op"] == "status" && m.body["id"] == id; });
+  // The next status message of `category`.
+  std::optional<json> wait_status(const std::string& category) {
+    const auto message =
+        wait_for([&](const Message& m) { return m.text && m.body["op"] == "status" && m.body["category"] == category; });
     return message ? std::optional<json>(message->body) : std::nullopt;
   }
 

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "stealthcov/serve/client_messages.hpp"
 #include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
@@ -70,6 +71,133 @@ TEST(Protocol, AdvertisesEveryChannelWithAParsableSchema) {
   }
 }
 
+// The decoded message of type T, failing the test with the decoder's error otherwise.
+template <class T, class Decoded>
+T expect_decoded(const Decoded& decoded) {
+  if (const DecodeError* error = std::get_if<DecodeError>(&decoded)) {
+    ADD_FAILURE() << "decode error: " << error->message;
+    return {};
+  }
+  const T* message = std::get_if<T>(&decoded);
+  if (!message) ADD_FAILURE() << "decoded another message type";
+  return message ? *message : T{};
+}
+
+template <class Decoded>
+DecodeError expect_error(const Decoded& decoded) {
+  const DecodeError* error = std::get_if<DecodeError>(&decoded);
+  if (!error) ADD_FAILURE() << "decoded a message";
+  return error ? *error : DecodeError{};
+}
+
+TEST(ClientMessages, DecodesTheFourControlOps) {
+  const Subscribe subscribe = expect_decoded<Subscribe>(decode_text_message(
+      R"({"op":"subscribe","subscriptions":[{"id":7,"channelId":1},{"id":-1,"channelId":2},{"id":8,"channelId":4294967296},{"id":9,"channelId":4}]})"));
+  ASSERT_EQ(subscribe.subscriptions.size(), 2u);
+  EXPECT_EQ(subscribe.subscriptions[0].id, 7u);
+  EXPECT_EQ(subscribe.subscriptions[0].channel_id, 1u);
+  EXPECT_EQ(subscribe.subscriptions[1].channel_id, 4u);
+  EXPECT_EQ(subscribe.refused.size(), 2u);  // a negative id and one beyond uint32
+
+  const Unsubscribe unsubscribe =
+      expect_decoded<Unsubscribe>(decode_text_message(R"({"op":"unsubscribe","subscriptionIds":[7,"8",9]})"));
+  EXPECT_EQ(unsubscribe.subscription_ids, (std::vector<std::uint32_t>{7, 9}));
+  EXPECT_EQ(unsubscribe.refused.size(), 1u);
+
+  const Advertise advertise = expect_decoded<Advertise>(decode_text_message(
+      R"({"op":"advertise","channels":[{"id":1,"topic":"/operator/command","encoding":"json"},)"
+      R"({"id":2,"topic":"/operator/control","encoding":"json"},{"id":3,"topic":"/cmd_vel","encoding":"json"},)"
+      R"({"id":4,"topic":"/operator/command","encoding":"cdr"}]})"));
+  ASSERT_EQ(advertise.channels.size(), 2u);
+  EXPECT_EQ(advertise.channels[0].topic, ClientTopic::Command);
+  EXPECT_EQ(advertise.channels[1].topic, ClientTopic::Control);
+  EXPECT_EQ(advertise.refused.size(), 2u);
+
+  const Unadvertise unadvertise =
+      expect_decoded<Unadvertise>(decode_text_message(R"({"op":"unadvertise","channelIds":[2]})"));
+  EXPECT_EQ(unadvertise.channel_ids, (std::vector<std::uint32_t>{2}));
+}
+
+TEST(ClientMessages, MalformedTextIsAProtocolError) {
+  for (const std::string text : {"", "{", "[]", "null", R"({"op":1})", R"({"op":"getParameters"})",
+                                 R"({"op":"subscribe"})", R"({"op":"subscribe","subscriptions":{}})",
+                                 R"({"op":"unsubscribe"})", R"({"op":"advertise","channels":"x"})",
+                                 R"({"op":"unadvertise","channelIds":7})", "{\"op\":\"subscribe\"\xff}"}) {
+    const DecodeError error = expect_error(decode_text_message(text));
+    EXPECT_EQ(error.category, "protocol") << text;
+    EXPECT_FALSE(error.message.empty()) << text;
+  }
+}
+
+TEST(ClientMessages, DeeplyNestedJsonIsRefusedNotRecursedInto) {
+  // 30 000 levels: quoting it back in a refusal would recurse that deep.
+  const std::string deep = R"({"op":"subscribe","subscriptions":[)" + std::string(30000, '[') +
+                           std::string(30000, ']') + "]}";
+  EXPECT_EQ(expect_error(decode_text_message(deep)).category, "protocol");
+  const Subscribe shallow = expect_decoded<Subscribe>(
+      decode_text_message(R"({"op":"subscribe","subscriptions":[[[[1]]]]})"));
+  EXPECT_EQ(shallow.refused.size(), 1u);
+}
+
+std::vector<std::uint8_t> client_frame(std::uint32_t channel, std::string_view payload) {
+  std::vector<std::uint8_t> bytes{0x01};
+  for (int k = 0; k < 4; ++k) bytes.push_back(static_cast<std::uint8_t>(channel >> (8 * k)));
+  bytes.insert(bytes.end(), payload.begin(), payload.end());
+  return bytes;
+}
+
+TEST(ClientMessages, DecodesControlAndCommandOnAdvertisedChannels) {
+  const std::map<std::uint32_t, ClientTopic> advertised{{5, ClientTopic::Command}, {6, ClientTopic::Control}};
+  const ControlRequest take =
+      expect_decoded<ControlRequest>(decode_binary_message(client_frame(6, R"({"action":"take","client":"a"})"), advertised));
+  EXPECT_EQ(take.action, ControlRequest::Action::Take);
+  EXPECT_EQ(take.client, "a");
+  EXPECT_EQ(expect_decoded<ControlRequest>(
+                decode_binary_message(client_frame(6, R"({"action":"release","client":"a"})"), advertised))
+                .action,
+            ControlRequest::Action::Release);
+
+  const OperatorCommand command = expect_decoded<OperatorCommand>(decode_binary_message(
+      client_frame(5, R"({"seq":12,"client":"a","v":[0.1,-0.2,3],"w":[4,-5e-3]})"), advertised));
+  EXPECT_EQ(command.seq, 12);
+  EXPECT_EQ(command.client, "a");
+  EXPECT_EQ(command.value, (Vector5() << 0.1, -0.2, 3, 4, -5e-3).finished());
+}
+
+TEST(ClientMessages, RefusesMalformedBinaryWithItsCategory) {
+  const std::map<std::uint32_t, ClientTopic> advertised{{5, ClientTopic::Command}, {6, ClientTopic::Control}};
+  const auto category = [&](const std::vector<std::uint8_t>& bytes) {
+    return expect_error(decode_binary_message(bytes, advertised)).category;
+  };
+  EXPECT_EQ(category({}), "protocol");
+  EXPECT_EQ(category({0x02, 5, 0, 0, 0, '{', '}'}), "protocol");
+  EXPECT_EQ(category({0x01, 5, 0}), "protocol");
+  EXPECT_EQ(category(client_frame(7, "{}")), "protocol");  // not advertised
+  EXPECT_EQ(category(client_frame(5, "[1]")), "protocol");
+  EXPECT_EQ(category(client_frame(5, R"({"seq":1,"client":"a","v":[NaN,0,0],"w":[0,0]})")), "protocol");
+  EXPECT_EQ(category(client_frame(5, R"({"seq":1,"client":"a","v":[1e999,0,0],"w":[0,0]})")), "protocol");
+  for (const std::string payload :
+       {R"({"client":"a","v":[0,0,0],"w":[0,0]})", R"({"seq":1.5,"client":"a","v":[0,0,0],"w":[0,0]})",
+        R"({"seq":18446744073709551615,"client":"a","v":[0,0,0],"w":[0,0]})",
+        R"({"seq":1,"client":7,"v":[0,0,0],"w":[0,0]})", R"({"seq":1,"client":"a","v":[0,0],"w":[0,0]})",
+        R"({"seq":1,"client":"a","v":[0,0,0],"w":[0,"0"]})", R"({"seq":1,"client":"a","v":[0,0,0]})"}) {
+    EXPECT_EQ(category(client_frame(5, payload)), "command") << payload;
+  }
+  for (const std::string& payload : std::vector<std::string>{R"({"action":"steal","client":"a"})", R"({"action":"take"})",
+                                    R"({"action":"take","client":""})",
+                                    R"({"action":"take","client":")" + std::string(129, 'x') + "\"}"}) {
+    EXPECT_EQ(category(client_frame(6, payload)), "control") << payload;
+  }
+}
+
+TEST(Protocol, StatusIdsAreTheCallersAndTheCategoryIsKept) {
+  const nlohmann::json status = status_message(StatusLevel::Error, "no", 41, "command");
+  EXPECT_EQ(status["op"], "status");
+  EXPECT_EQ(status["level"], 2);
+  EXPECT_EQ(status["id"], "41");
+  EXPECT_EQ(status["category"], "command");
+}
+
 TEST(SendQueue, LatestFrameOfAChannelWins) {
   const auto frame = [](std::optional<Channel> channel, const std::string& text) {
     return OutgoingMessage{.channel = channel, .payload = std::make_shared<const std::string>(text)};
@@ -127,11 +255,27 @@ TEST_F(OperatorLinkTest, OneHolderUntilReleaseOrDisconnect) {
   const Verdict refused = link.take(2, "b");
   EXPECT_FALSE(refused.accepted);
   EXPECT_NE(refused.reason.find("held by a"), std::string::npos);
-  EXPECT_FALSE(link.release(2).accepted);
-  EXPECT_TRUE(link.release(1).accepted);
+  EXPECT_FALSE(link.release(2, "b").accepted);
+  EXPECT_FALSE(link.release(2, "a").accepted);  // the lease's id on another connection
+  EXPECT_TRUE(link.release(1, "a").accepted);
   EXPECT_TRUE(link.take(2, "b").accepted);
   link.disconnect(2);
   EXPECT_EQ(link.lease().holder, std::nullopt);
+}
+
+TEST_F(OperatorLinkTest, ReleaseNeedsTheLeasesOwnClientId) {
+  ASSERT_TRUE(link.take(1, "a").accepted);
+  ASSERT_TRUE(link.command(1, "a", 1, command, now).accepted);
+  const Verdict refused = link.release(1, "mallory");
+  EXPECT_FALSE(refused.accepted);
+  EXPECT_NE(refused.reason.find("'a'"), std::string::npos) << refused.reason;
+  EXPECT_EQ(link.lease().holder, "a");  // nothing changed: still held, the command still fresh
+  EXPECT_TRUE(link.fresh_command(now));
+  EXPECT_FALSE(link.take(1, "b").accepted);  // the holder cannot rename its lease either
+  EXPECT_TRUE(link.take(1, "a").accepted);
+  EXPECT_TRUE(link.release(1, "a").accepted);
+  EXPECT_EQ(link.lease().holder, std::nullopt);
+  EXPECT_FALSE(link.fresh_command(now));
 }
 
 TEST_F(OperatorLinkTest, CommandsFromTheHolderInOrderAndFinite) {
@@ -174,7 +318,7 @@ TEST_F(OperatorLinkTest, LiveInputRecordsWhatItApplies) {
   ASSERT_TRUE(latest);
   EXPECT_EQ(latest->time, 0.05);  // stamped now, so the gate sees it fresh
   EXPECT_EQ(latest->value, command);
-  ASSERT_TRUE(link.release(1).accepted);
+  ASSERT_TRUE(link.release(1, "a").accepted);
   EXPECT_FALSE(input.latest(0.1, virtual_drone));
   EXPECT_EQ(csv.str(), "t,vx,vy,vz,wh,wv\n0.05,0.3,-0.5,0,0.15,0\n0.1,0,0,0,0,0\n");
 }

@@ -31,8 +31,10 @@ class OperatorLink {
  public:
   explicit OperatorLink(const sim::CommandLimits& limits) : limits_(limits) {}
 
+  // Control is taken by a connection under the client id it chose, and released only by that
+  // connection with that id.
   Verdict take(ConnectionId connection, const std::string& client);
-  Verdict release(ConnectionId connection);
+  Verdict release(ConnectionId connection, const std::string& client);
   void disconnect(ConnectionId connection);  // frees control if this connection holds it
   // A command (v, w) with sequence number seq, received at `received`. Accepted only from the
   // holder, with seq above the lease's last and finite values; stored saturated and raw.

@@ -22,9 +22,12 @@ std::optional<Channel> channel_from_id(std::uint32_t id);
 
 // {"op":"advertise","channels":[…]} with every channel and its JSON schema.
 nlohmann::json advertise_message();
-// {"op":"status","level":…,"message":…,"id":…}.
+// {"op":"status","level":…,"message":…,"id":"<id>","category":…}: `id` is unique per message (the
+// protocol's handle of a status), `category` says what it answers ("control", "command",
+// "protocol", "rate").
 enum class StatusLevel { Info = 0, Warning = 1, Error = 2 };
-nlohmann::json status_message(StatusLevel level, const std::string& message, const std::string& id);
+nlohmann::json status_message(StatusLevel level, const std::string& message, std::uint64_t id,
+                              std::string_view category);
 
 // Server message data: 0x01, uint32 LE subscription id, uint64 LE timestamp (ns).
 inline constexpr std::size_t kMessageDataHeaderBytes = 13;
@@ -37,10 +40,6 @@ struct ClientMessage {
   std::string_view payload;
 };
 std::optional<ClientMessage> parse_client_message(std::span<const std::uint8_t> bytes);
-
-// The client topics the server accepts publications on.
-inline constexpr std::string_view kCommandTopic = "/operator/command";
-inline constexpr std::string_view kControlTopic = "/operator/control";
 
 // The subprotocol answered to a client's Sec-WebSocket-Protocol header (comma-separated): the
 // first one offered that the server speaks; null when it speaks none of them.

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "stealthcov/io/config.hpp"
 
@@ -15,6 +16,11 @@ struct ServeOptions {
   std::string token;                      // required beyond loopback
   std::filesystem::path out_dir;          // the recording
   std::filesystem::path web_root;         // the page's files
+  // Besides the listen address and localhost, Host names the server answers to (--allow-host).
+  std::vector<std::string> allowed_hosts;
+  // Besides the server's own page, the origins whose pages may open a WebSocket (--allow-origin):
+  // scheme://host[:port], null (file:// pages, some desktop apps) or * (any).
+  std::vector<std::string> allowed_origins;
 };
 
 // The page's files in the source tree.
