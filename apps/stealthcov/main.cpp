@@ -165,6 +165,10 @@ int main(int argc, char** argv) {
   serve->add_option("--token", serve_options.token, "secret the page and WebSocket must give (?token=T)");
   serve->add_option("--out", serve_out, "recording directory (default out/<scenario>-live)");
   serve->add_option("--web-root", serve_options.web_root, "directory of the page's files")->capture_default_str();
+  serve->add_option("--allow-origin", serve_options.allowed_origins,
+                    "also accept WebSockets from pages of this origin (scheme://host[:port], null or *; repeatable)");
+  serve->add_option("--allow-host", serve_options.allowed_hosts,
+                    "also answer requests for this host name (repeatable)");
   serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
 
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");

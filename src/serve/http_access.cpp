@@ -65,9 +65,9 @@ std::optional<std::string> allowed_host_name(std::string_view name) {
 std::optional<std::string> allowed_origin(std::string_view origin) {
   if (origin == "*" || origin == "null") return std::string(origin);
   std::string text = lower(origin);
-  if (text.ends_with('/')) text.pop_back();
   const std::size_t scheme_end = text.find("://");
   if (scheme_end == std::string::npos || scheme_end == 0) return std::nullopt;
+  if (text.size() > scheme_end + 3 && text.ends_with('/')) text.pop_back();
   const std::string_view scheme = std::string_view(text).substr(0, scheme_end);
   if (!std::all_of(scheme.begin(), scheme.end(),
                    [](unsigned char c) { return std::isalnum(c) || c == '+' || c == '-' || c == '.'; })) {
