@@ -8,6 +8,7 @@ import {
 import {
   CommandSender, LIMITS, ZERO, deadzone, gamepadCommand, keyboardCommand, saturate, xrCommand,
 } from '../../web/js/command.js';
+import { STALE_MS, XrInput } from '../../web/js/xr.js';
 
 function serverFrame(subscriptionId, timestampNs, payload) {
   const json = new TextEncoder().encode(JSON.stringify(payload));
@@ -172,4 +173,86 @@ test('sender: increasing seq while active, one zero on release, nothing while id
   sender.tick();
   assert.equal(sent.length, 6);
   for (const p of sent) for (const x of [...p.v, ...p.w]) assert.ok(Number.isFinite(x));
+});
+
+// An XR session stand-in: one controller whose grip and tracked pose the test sets, frames on demand.
+function xrRig() {
+  const rig = { clock: 0, sent: [], pose: { x: 0, y: 1, z: 0 }, squeezed: false };
+  const space = {};
+  const controller = {
+    gripSpace: {},
+    gamepad: { buttons: [{ pressed: false }, { get pressed() { return rig.squeezed; } }], axes: [0, 0, 0, 0] },
+  };
+  const view = { renderer: { xr: { getReferenceSpace: () => space } } };
+  let sender = null;
+  rig.xr = new XrInput(view, { onInput: () => sender.tick(), now: () => rig.clock });
+  rig.xr.session = { inputSources: [controller] };
+  sender = new CommandSender({
+    clientId: 'me', sources: [() => rig.xr.command()], allowed: () => true,
+    publish: (p) => { rig.sent.push([...p.v, ...p.w]); return true; },
+  });
+  rig.sender = sender;
+  rig.frame = (ms = 10) => {
+    rig.clock += ms;
+    rig.xr.update({ getPose: () => (rig.pose ? { transform: { position: { ...rig.pose } } } : null) });
+  };
+  return rig;
+}
+
+test('xr: lost tracking sends one zero at once and stops re-sending the stale command', () => {
+  const rig = xrRig();
+  rig.squeezed = true;
+  rig.frame();                      // grip pressed: the anchor
+  rig.pose = { x: 0.3, y: 1, z: 0 };
+  rig.frame();
+  rig.sender.tick();
+  assert.deepEqual(rig.sent.at(-1), [0.3, 0, 0, 0, 0]);
+  const before = rig.sent.length;
+  rig.pose = null;                  // tracking lost, grip still held
+  rig.frame();
+  assert.equal(rig.sent.length, before + 1, 'a zero command at once, from the frame itself');
+  assert.deepEqual(rig.sent.at(-1), ZERO);
+  assert.equal(rig.xr.command(), null);
+  for (let k = 0; k < 5; ++k) { rig.frame(); rig.sender.tick(); }
+  assert.equal(rig.sent.length, before + 1, 'nothing more while tracking is lost');
+  rig.pose = { x: 0.2, y: 1, z: 0 };  // tracking back, grip still held: the drag goes on
+  rig.frame();
+  rig.sender.tick();
+  assert.ok(Math.abs(rig.sent.at(-1)[0] - 0.2) < 1e-12);
+});
+
+test('xr: a released grip sends one zero at once', () => {
+  const rig = xrRig();
+  rig.squeezed = true;
+  rig.frame();
+  rig.pose = { x: 0.1, y: 1, z: -0.1 };
+  rig.frame();
+  rig.sender.tick();
+  assert.deepEqual(rig.sent.at(-1), [0.1, 0.1, 0, 0, 0]);
+  const before = rig.sent.length;
+  rig.squeezed = false;
+  rig.frame();
+  assert.equal(rig.sent.length, before + 1);
+  assert.deepEqual(rig.sent.at(-1), ZERO);
+  rig.frame();
+  rig.sender.tick();
+  assert.equal(rig.sent.length, before + 1);
+});
+
+test('xr: when XR frames stop coming the command goes stale and the sender releases', () => {
+  const rig = xrRig();
+  rig.squeezed = true;
+  rig.frame();
+  rig.pose = { x: 0.3, y: 1, z: 0 };
+  rig.frame();
+  rig.sender.tick();
+  rig.clock += STALE_MS - 1;
+  assert.deepEqual(rig.xr.command(), [0.3, 0, 0, 0, 0]);
+  rig.clock += 2;                   // no frame for longer than STALE_MS
+  assert.equal(rig.xr.command(), null);
+  const before = rig.sent.length;
+  rig.sender.tick();
+  rig.sender.tick();
+  assert.equal(rig.sent.length, before + 1);
+  assert.deepEqual(rig.sent.at(-1), ZERO);
 });

@@ -1,9 +1,11 @@
 // WebXR immersive-vr: the session, and the grip-drag input. While a controller's grip (squeeze) is
 // held, its displacement from where the grip was pressed, times GAIN, is the velocity; its
-// thumbstick turns (ωh) and tilts (ωv). Releasing the grip stops.
+// thumbstick turns (ωh) and tilts (ωv). Releasing the grip stops at once; so does losing the
+// controller's tracking, or XR frames that stop coming: a stale hand pose never steers.
 import { xrCommand } from './command.js';
 
 export const GAIN = 1;  // (m/s) per m of hand displacement
+export const STALE_MS = 200;  // a command from an older pose is no command (the server's deadman is 300 ms)
 const SQUEEZE = 1;      // xr-standard gamepad: buttons[1] is the squeeze, axes[2], axes[3] the thumbstick
 
 // WebXR's local-floor space is y up, −z forward; the world is z up. World (x, y, z) is shown at
@@ -15,15 +17,18 @@ export function xrToWorld(d) {
 export class XrInput {
   // onInput: the grip was pressed or released; onSession: the session started, ended or was
   // hidden or shown.
-  constructor(sceneView, { onInput = () => {}, onSession = () => {} } = {}) {
+  // now: the clock, in ms (performance.now by default).
+  constructor(sceneView, { onInput = () => {}, onSession = () => {}, now = () => performance.now() } = {}) {
     this.view = sceneView;
     this.onInput = onInput;
     this.onSession = onSession;
+    this.now = now;
     this.session = null;
     this.state = 'unsupported';  // 'unsupported' | 'available' | 'starting' | 'active'
     this.hand = null;            // the input source whose grip is held
     this.anchor = null;          // where its grip was when pressed (local-floor)
-    this.output = null;          // the command, or null when no grip is held
+    this.output = null;          // the command, or null when no grip is held or its pose is lost
+    this.posedAt = -Infinity;    // when `output` was computed from a tracked pose
   }
 
   async probe() {
@@ -89,8 +94,14 @@ export class XrInput {
       return;
     }
     const pose = frame.getPose(held.gripSpace, space);
-    if (!pose) return;  // tracking lost this frame: keep the last command
+    if (!pose) {
+      // Tracking lost: no command (the sender sends one zero now) until the pose is back; the
+      // grip and its anchor stay, so the drag goes on from where it was pressed.
+      this.stopOutput();
+      return;
+    }
     const p = pose.transform.position;
+    this.posedAt = this.now();
     if (held !== this.hand) {
       this.hand = held;
       this.anchor = { x: p.x, y: p.y, z: p.z };
@@ -103,6 +114,12 @@ export class XrInput {
     this.output = xrCommand(d, [axes[2] ?? 0, axes[3] ?? 0], GAIN);
   }
 
+  stopOutput() {
+    if (this.output === null) return;
+    this.output = null;
+    this.onInput();
+  }
+
   releaseGrip() {
     const was = this.hand !== null;
     this.hand = null;
@@ -111,7 +128,8 @@ export class XrInput {
     if (was) this.onInput();
   }
 
+  // The command, or null: no grip held, tracking lost, or no XR frame for STALE_MS.
   command() {
-    return this.output;
+    return this.now() - this.posedAt <= STALE_MS ? this.output : null;
   }
 }
