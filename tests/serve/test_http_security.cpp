@@ -2,12 +2,16 @@
 // rules as pure functions, then the same against a running server on 127.0.0.1, and a server that
 // survives every kind of hostile client.
 #include <chrono>
+#include <functional>
 #include <fstream>
 #include <optional>
 #include <random>
 #include <string>
 #include <utility>  // before Asio: Boost 1.74's awaitable.hpp uses std::exchange without it
+#include <thread>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -258,20 +262,56 @@ std::string upgrade_request(const std::string& host, const std::string& origin) 
   return request + "\r\n";
 }
 
-// A Foxglove client subscribed to /state, to see that the server keeps streaming to it.
-class StateWatcher {
+// A masked client frame (mask 0, so the payload goes as it is) with the first byte `first`.
+std::string masked_frame(std::uint8_t first, const std::string& payload) {
+  std::string frame(1, static_cast<char>(first));
+  if (payload.size() < 126) {
+    frame += static_cast<char>(0x80 | payload.size());
+  } else if (payload.size() < 65536) {
+    frame += static_cast<char>(0x80 | 126);
+    frame += static_cast<char>(payload.size() >> 8);
+    frame += static_cast<char>(payload.size() & 0xFF);
+  } else {
+    frame += static_cast<char>(0x80 | 127);
+    for (int k = 7; k >= 0; --k) frame += static_cast<char>((payload.size() >> (8 * k)) & 0xFF);
+  }
+  return frame + std::string(4, '\0') + payload;
+}
+
+// A Foxglove client: it joins (subscribes to /state, advertises the two client channels) and
+// reads the server's messages with a timeout.
+class FoxgloveConnection {
  public:
-  explicit StateWatcher(unsigned short port) : ws_(ioc_) {
+  static constexpr std::uint32_t kCommand = 1, kControl = 2;
+
+  explicit FoxgloveConnection(unsigned short port) : ws_(ioc_) {
     beast::get_lowest_layer(ws_).connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
     ws_.set_option(websocket::stream_base::decorator([](websocket::request_type& request) {
       request.set(http::field::sec_websocket_protocol, "foxglove.websocket.v1");
     }));
     ws_.handshake("127.0.0.1:" + std::to_string(port), "/ws");
-    ws_.text(true);
-    ws_.write(asio::buffer(json({{"op", "subscribe"}, {"subscriptions", {{{"id", 1}, {"channelId", 1}}}}}).dump()));
+    send_text({{"op", "subscribe"}, {"subscriptions", {{{"id", 1}, {"channelId", 1}}}}});
+    send_text({{"op", "advertise"},
+               {"channels", {{{"id", kCommand}, {"topic", "/operator/command"}, {"encoding", "json"}},
+                             {{"id", kControl}, {"topic", "/operator/control"}, {"encoding", "json"}}}}});
   }
-  // The mission time of the next /state frame; null when none comes within 5 s.
-  std::optional<double> next_state_time() {
+
+  void send_text(const json& message) {
+    ws_.text(true);
+    ws_.write(asio::buffer(message.dump()));
+  }
+  void publish(std::uint32_t channel, const json& payload) { publish_raw(channel, payload.dump()); }
+  void publish_raw(std::uint32_t channel, const std::string& payload) {
+    std::string frame(5, '\0');
+    frame[0] = 0x01;
+    for (int k = 0; k < 4; ++k) frame[1 + k] = static_cast<char>((channel >> (8 * k)) & 0xFF);
+    ws_.binary(true);
+    ws_.write(asio::buffer(frame + payload));
+  }
+
+  // The next text message for which `accept` holds, or the next /state payload when `state`;
+  // null when none comes within 5 s.
+  std::optional<json> next(bool state, const std::function<bool(const json&)>& accept = {}) {
     const auto deadline = std::chrono::steady_clock::now() + 5s;
     while (std::chrono::steady_clock::now() < deadline) {
       buffer_.clear();
@@ -280,11 +320,20 @@ class StateWatcher {
       ioc_.restart();
       ioc_.run_for(5s);
       if (!result || *result) return std::nullopt;
-      if (ws_.got_text()) continue;
       const std::string data = beast::buffers_to_string(buffer_.data());
-      return json::parse(data.substr(13))["t"].get<double>();
+      if (ws_.got_text() == state) continue;
+      const json message = json::parse(state ? data.substr(13) : data);
+      if (!accept || accept(message)) return message;
     }
     return std::nullopt;
+  }
+  std::optional<json> next_state(const std::function<bool(const json&)>& accept = {}) { return next(true, accept); }
+  std::optional<double> next_state_time() {
+    const std::optional<json> state = next_state();
+    return state ? std::optional((*state)["t"].get<double>()) : std::nullopt;
+  }
+  std::optional<json> next_status(const std::string& category) {
+    return next(false, [&](const json& m) { return m["op"] == "status" && m["category"] == category; });
   }
 
  private:
@@ -335,7 +384,7 @@ class ServerSecurity : public ::testing::Test {
   int upgrade(const std::string& host, const std::string& origin) { return status_of(upgrade_answer(host, origin)); }
 
   // The server still serves the page, and `watcher` still gets /state with increasing time.
-  void expect_still_serving(StateWatcher& watcher, const std::string& after) {
+  void expect_still_serving(FoxgloveConnection& watcher, const std::string& after) {
     EXPECT_EQ(get("/"), 200) << "after " << after;
     const std::optional<double> t0 = watcher.next_state_time();
     const std::optional<double> t1 = watcher.next_state_time();
@@ -350,7 +399,7 @@ class ServerSecurity : public ::testing::Test {
 
 TEST_F(ServerSecurity, RefusesHostilePathsAndKeepsServing) {
   start();
-  StateWatcher watcher(server_->port());
+  FoxgloveConnection watcher(server_->port());
   const std::string secret = "/../" + web_root_.filename().string() + "-secret.txt";
   const std::vector<std::pair<std::string, int>> hostile{
       {"//etc/passwd", 400},         {"/%2fetc%2fpasswd", 403},       {"//proc/self/cmdline", 400},
@@ -406,88 +455,180 @@ TEST_F(ServerSecurity, AllowListsAreCheckedAtStart) {
   server_.reset();
 }
 
-// Every class of broken client in turn; the process, the mission and another client's stream
-// survive each.
-TEST_F(ServerSecurity, NoBadClientEndsTheServerOrAnotherStream) {
-  start();
-  StateWatcher watcher(server_->port());
+// One test per class of broken client; in each, the page is still served and another client's
+// /state stream goes on (and TearDown checks the mission did not fail).
 
+TEST_F(ServerSecurity, MalformedHttpIsAnsweredAndClosed) {
+  start();
+  FoxgloveConnection watcher(server_->port());
   EXPECT_EQ(status_of(exchange("GARBAGE\r\n\r\n")), 400);
   EXPECT_EQ(status_of(exchange("GET / HTTP/9.9\r\nHost: " + host_ + "\r\n\r\n")), 400);
+  EXPECT_EQ(status_of(exchange("GET / HTTP/1.1\r\nHost: " + host_ + "\r\nContent-Length: x\r\n\r\n")), 400);
   EXPECT_EQ(status_of(exchange("GET / HTTP/1.1\r\nHost: " + host_ + "\r\nX: " + std::string(20000, 'x') + "\r\n\r\n")),
             431);
   // A body announced over the limit is refused before it is sent.
   EXPECT_EQ(status_of(exchange("POST / HTTP/1.1\r\nHost: " + host_ + "\r\nContent-Length: 100000\r\n\r\n")), 413);
   EXPECT_EQ(status_of(exchange("DELETE / HTTP/1.1\r\nHost: " + host_ + "\r\nConnection: close\r\n\r\n")), 405);
+  // An upgrade without its WebSocket headers.
+  EXPECT_EQ(status_of(exchange("GET /ws HTTP/1.1\r\nHost: " + host_ + "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                               "Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n")),
+            400);
   expect_still_serving(watcher, "malformed HTTP");
+}
 
-  {  // cut off in the middle of an HTTP request
+TEST_F(ServerSecurity, AbruptDisconnectsMidRequestAndMidFrame) {
+  start();
+  FoxgloveConnection watcher(server_->port());
+  {
     RawConnection cut(server_->port());
     cut.send("GET /index.html HTTP/1.1\r\nHo");
     cut.close();
   }
-  {  // an upgrade without its WebSocket headers
-    EXPECT_EQ(status_of(exchange("GET /ws HTTP/1.1\r\nHost: " + host_ + "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                                 "Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n")),
-              400);
+  {
+    RawConnection cut(server_->port());
+    cut.send(upgrade_request(host_, ""));
+    cut.receive(200ms);
+    cut.send(masked_frame(0x81, std::string(1000, ' ')).substr(0, 100));
+    cut.close();
   }
-  expect_still_serving(watcher, "cut-off requests");
+  {  // the holder vanishes mid-frame: its lease is freed
+    FoxgloveConnection holder(server_->port());
+    holder.publish(FoxgloveConnection::kControl, {{"action", "take"}, {"client", "alice"}});
+    ASSERT_TRUE(holder.next_status("control"));
+  }
+  EXPECT_TRUE(watcher.next_state([](const json& s) { return s["holder"].is_null(); }));
+  expect_still_serving(watcher, "abrupt disconnects");
+}
 
-  const auto websocket = [&](const std::string& frames) {
+TEST_F(ServerSecurity, MalformedWebSocketFramesCloseOnlyTheirConnection) {
+  start();
+  FoxgloveConnection watcher(server_->port());
+  const auto closes = [&](const std::string& frames) {
     RawConnection connection(server_->port());
     connection.send(upgrade_request(host_, ""));
-    EXPECT_EQ(status_of(connection.receive(300ms)), 101);
+    EXPECT_EQ(status_of(connection.receive(200ms)), 101);
     connection.send(frames);
-    return connection.receive(300ms);
+    connection.receive(500ms);
+    return connection.closed();
   };
-  const auto masked = [](std::uint8_t first, const std::string& payload) {
-    std::string frame(1, static_cast<char>(first));
-    if (payload.size() < 126) {
-      frame += static_cast<char>(0x80 | payload.size());
-    } else {
-      frame += static_cast<char>(0x80 | 126);
-      frame += static_cast<char>(payload.size() >> 8);
-      frame += static_cast<char>(payload.size() & 0xFF);
-    }
-    frame += std::string(4, '\0');  // mask 0: the payload goes as it is
-    return frame + payload;
-  };
-  websocket("\x81\x05hello");                        // unmasked client frame: a protocol error
-  websocket(masked(0x83, "x"));                      // reserved opcode
-  websocket(masked(0xF1, "x"));                      // reserved bits
-  websocket(masked(0x89, std::string(200, 'p')));    // a ping over 125 bytes
-  websocket(masked(0x81, "\xff\xfe{\"op\""));       // text that is not UTF-8
-  websocket(masked(0x81, "{\"op\": \"subscribe\", ")); // malformed JSON: a status, connection kept
-  websocket(masked(0x81, std::string(20000, '[')));   // deeply nested JSON
-  websocket(masked(0x82, std::string(3, '\x01')));    // a short binary message
-  {  // a frame that announces 2^63 bytes
+  EXPECT_TRUE(closes("\x81\x05hello")) << "an unmasked client frame";
+  EXPECT_TRUE(closes(masked_frame(0x83, "x"))) << "a reserved opcode";
+  EXPECT_TRUE(closes(masked_frame(0xF1, "x"))) << "reserved bits";
+  EXPECT_TRUE(closes(masked_frame(0x89, std::string(200, 'p')))) << "a ping over 125 bytes";
+  EXPECT_TRUE(closes(masked_frame(0x81, "\xff\xfe{\"op\""))) << "text that is not UTF-8";
+  EXPECT_TRUE(closes(masked_frame(0x00, "x"))) << "a continuation with nothing to continue";
+  expect_still_serving(watcher, "malformed WebSocket frames");
+}
+
+TEST_F(ServerSecurity, OversizedMessagesAreRefusedOrCloseTheirConnection) {
+  start();
+  FoxgloveConnection watcher(server_->port());
+  {  // over 64 KiB: refused with a status, the connection kept
+    FoxgloveConnection client(server_->port());
+    client.send_text({{"op", "subscribe"}, {"pad", std::string(100 * 1024, ' ')}});
+    const std::optional<json> status = client.next_status("protocol");
+    ASSERT_TRUE(status);
+    EXPECT_NE((*status)["message"].get<std::string>().find("limit"), std::string::npos) << *status;
+    EXPECT_TRUE(client.next_state());
+  }
+  {  // a frame announcing 2^63 bytes
     RawConnection connection(server_->port());
     connection.send(upgrade_request(host_, ""));
-    connection.receive(300ms);
+    connection.receive(200ms);
     connection.send(std::string("\x82\xFF\x7F\xFF\xFF\xFF\xFF\xFF\xFF\xFF", 10) + std::string(4, '\0'));
-    connection.receive(300ms);
-    EXPECT_TRUE(connection.closed()) << "a frame over the size limit must close its connection";
-  }
-  {  // cut off in the middle of a frame
-    RawConnection connection(server_->port());
-    connection.send(upgrade_request(host_, ""));
-    connection.receive(300ms);
-    connection.send(masked(0x81, std::string(1000, ' ')).substr(0, 100));
-    connection.close();
-  }
-  {  // a message over 1 MiB, in fragments
-    RawConnection connection(server_->port());
-    connection.send(upgrade_request(host_, ""));
-    connection.receive(300ms);
-    const std::string fragment(60000, ' ');
-    std::string frames = masked(0x01, fragment);
-    for (int k = 0; k < 20; ++k) frames += masked(0x00, fragment);
-    frames += masked(0x80, fragment);
-    connection.send(frames);
-    connection.receive(300ms);
+    connection.receive(500ms);
     EXPECT_TRUE(connection.closed());
   }
-  expect_still_serving(watcher, "malformed WebSocket frames");
+  {  // over 1 MiB in fragments
+    RawConnection connection(server_->port());
+    connection.send(upgrade_request(host_, ""));
+    connection.receive(200ms);
+    const std::string fragment(60000, ' ');
+    std::string frames = masked_frame(0x01, fragment);
+    for (int k = 0; k < 20; ++k) frames += masked_frame(0x00, fragment);
+    connection.send(frames + masked_frame(0x80, fragment));
+    connection.receive(500ms);
+    EXPECT_TRUE(connection.closed());
+  }
+  expect_still_serving(watcher, "oversized messages");
+}
+
+TEST_F(ServerSecurity, MalformedJsonGetsAStatusAndTheConnectionStays) {
+  start();
+  FoxgloveConnection client(server_->port());
+  for (const std::string text : {std::string("{\"op\": \"subscribe\", "), std::string(20000, '['), std::string("[]"),
+                                 std::string("{\"op\":\"subscribe\",\"subscriptions\":[") + std::string(5000, '[') +
+                                     std::string(5000, ']') + "]}"}) {
+    RawConnection raw(server_->port());
+    raw.send(upgrade_request(host_, ""));
+    raw.receive(200ms);
+    raw.send(masked_frame(0x81, text));
+    EXPECT_NE(raw.receive(300ms).find("\"category\":\"protocol\""), std::string::npos) << text.substr(0, 40);
+    EXPECT_FALSE(raw.closed()) << text.substr(0, 40);
+  }
+  client.publish_raw(FoxgloveConnection::kCommand, "{\"seq\": " + std::string(20, '[') + "1" + std::string(20, ']') + "}");
+  EXPECT_TRUE(client.next_status("protocol"));
+  expect_still_serving(client, "malformed JSON");
+}
+
+// A process-wide descriptor limit reached: the server refuses nothing for good, it accepts again
+// once descriptors are free.
+TEST_F(ServerSecurity, AcceptsAgainAfterRunningOutOfDescriptors) {
+  start();
+  FoxgloveConnection watcher(server_->port());
+  rlimit limit{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &limit), 0);
+  const auto open_descriptors = std::distance(std::filesystem::directory_iterator("/proc/self/fd"), {});
+  rlimit tight = limit;
+  tight.rlim_cur = static_cast<rlim_t>(open_descriptors + 24);
+  {
+    asio::io_context ioc;  // made before the limit is tightened: it needs a descriptor of its own
+    std::vector<tcp::socket> flood;
+    ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &tight), 0);
+    for (int k = 0; k < 40; ++k) {  // until this process (and so the server) has no descriptor left
+      tcp::socket socket(ioc);
+      beast::error_code ec;
+      socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), server_->port()), ec);
+      if (!ec) flood.push_back(std::move(socket));
+    }
+    std::this_thread::sleep_for(300ms);  // the server's accepts fail meanwhile
+    ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &limit), 0);
+  }
+  std::this_thread::sleep_for(300ms);
+  expect_still_serving(watcher, "running out of descriptors");
+}
+
+TEST_F(ServerSecurity, LeaseRulesOverTheSocket) {
+  start();
+  FoxgloveConnection holder(server_->port());
+  holder.publish(FoxgloveConnection::kControl, {{"action", "take"}, {"client", "alice"}});
+  const std::optional<json> taken = holder.next_status("control");
+  ASSERT_TRUE(taken);
+  EXPECT_EQ((*taken)["level"], 0);
+
+  holder.publish(FoxgloveConnection::kControl, {{"action", "release"}, {"client", "mallory"}});
+  const std::optional<json> refused = holder.next_status("control");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ((*refused)["level"], 2) << *refused;
+  EXPECT_TRUE(holder.next_state([](const json& s) { return s["holder"] == "alice"; }));
+
+  // Re-advertising a client channel id in use is refused; the channel keeps its topic.
+  holder.send_text({{"op", "advertise"},
+                    {"channels", {{{"id", FoxgloveConnection::kControl}, {"topic", "/operator/command"},
+                                   {"encoding", "json"}}}}});
+  const std::optional<json> duplicate = holder.next_status("protocol");
+  ASSERT_TRUE(duplicate);
+  EXPECT_NE((*duplicate)["message"].get<std::string>().find("already"), std::string::npos) << *duplicate;
+  holder.publish(FoxgloveConnection::kControl, {{"action", "release"}, {"client", "alice"}});
+  const std::optional<json> released = holder.next_status("control");
+  ASSERT_TRUE(released);
+  EXPECT_EQ((*released)["level"], 0) << *released;
+  EXPECT_TRUE(holder.next_state([](const json& s) { return s["holder"].is_null(); }));
+
+  // Every status carries its own id.
+  EXPECT_NE((*taken)["id"], (*refused)["id"]);
+  EXPECT_NE((*refused)["id"], (*duplicate)["id"]);
+  EXPECT_NE((*duplicate)["id"], (*released)["id"]);
 }
 
 }  // namespace
