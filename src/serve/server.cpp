@@ -6,7 +6,6 @@
 #include <cmath>
 #include <exception>
 #include <fstream>
-#include <functional>
 #include <iostream>
 #include <map>
 #include <random>
@@ -166,21 +165,19 @@ struct Hub {
 };
 
 // Runs a handler of one connection; what it throws (a bug, memory) ends that connection only.
-template <class Handler>
-void guarded(Handler&& handler, const std::function<void()>& on_failure) noexcept {
+template <class Handler, class OnFailure>
+void guarded(Handler&& handler, OnFailure&& on_failure) noexcept {
   try {
     handler();
+    return;
   } catch (const std::exception& error) {
     std::cerr << "stealthcov serve: a connection was closed after an error: " << error.what() << '\n';
-    try {
-      on_failure();
-    } catch (...) {
-    }
   } catch (...) {
-    try {
-      on_failure();
-    } catch (...) {
-    }
+    std::cerr << "stealthcov serve: a connection was closed after an unknown error\n";
+  }
+  try {
+    on_failure();
+  } catch (...) {  // the connection is dropped with its handlers either way
   }
 }
 
