@@ -76,21 +76,24 @@ TextMessage decode_subscribe(const json& message) {
   return subscribe;
 }
 
-// unsubscribe and unadvertise: a list of ids.
-std::optional<std::pair<std::vector<std::uint32_t>, std::vector<std::string>>> decode_ids(const json& message,
-                                                                                          const char* key,
-                                                                                          const std::string& op) {
+// The ids of unsubscribe and unadvertise, and the entries that are none.
+struct IdList {
+  std::vector<std::uint32_t> ids;
+  std::vector<std::string> refused;
+};
+
+std::optional<IdList> decode_ids(const json& message, const char* key, const std::string& op) {
   const json* entries = array_member(message, key);
   if (!entries) return std::nullopt;
-  std::pair<std::vector<std::uint32_t>, std::vector<std::string>> ids;
+  IdList list;
   for (const json& entry : *entries) {
     if (const std::optional<std::uint32_t> id = as_id(entry)) {
-      ids.first.push_back(*id);
+      list.ids.push_back(*id);
     } else {
-      ids.second.push_back(op + ": " + quote(entry) + " is not an id");
+      list.refused.push_back(op + ": " + quote(entry) + " is not an id");
     }
   }
-  return ids;
+  return list;
 }
 
 TextMessage decode_advertise(const json& message) {
@@ -127,12 +130,12 @@ TextMessage decode_text(std::string_view text) {
   if (op == "unsubscribe") {
     auto ids = decode_ids(message, "subscriptionIds", op);
     if (!ids) return protocol_error("unsubscribe needs \"subscriptionIds\"");
-    return Unsubscribe{std::move(ids->first), std::move(ids->second)};
+    return Unsubscribe{std::move(ids->ids), std::move(ids->refused)};
   }
   if (op == "unadvertise") {
     auto ids = decode_ids(message, "channelIds", op);
     if (!ids) return protocol_error("unadvertise needs \"channelIds\"");
-    return Unadvertise{std::move(ids->first), std::move(ids->second)};
+    return Unadvertise{std::move(ids->ids), std::move(ids->refused)};
   }
   return protocol_error("unknown op " + quote(op) + ": ignored");
 }
