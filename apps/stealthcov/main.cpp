@@ -1,5 +1,5 @@
-// stealthcov: the command-line program (run a scenario, serve it live, evaluate one step,
-// benchmark the step).
+// stealthcov: the command-line program (run a scenario, serve it live, rebuild a run's summary,
+// evaluate one step, benchmark the step).
 #include <signal.h>
 #include <unistd.h>
 
@@ -15,6 +15,7 @@
 #include "stealthcov/io/scenario_runner.hpp"
 #include "stealthcov/io/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
+#include "stealthcov/io/summarize.hpp"
 #include "stealthcov/serve/server.hpp"
 
 namespace {
@@ -106,6 +107,19 @@ int serve_command(const std::string& config_path, serve::ServeOptions options,
   return 0;
 }
 
+int summarize_command(const std::filesystem::path& run_dir) {
+  const io::RebuiltSummary rebuilt = io::rebuild_summary(run_dir);
+  io::write_json(run_dir / "summary.json", rebuilt.summary);
+  std::printf("%s: summary.json rebuilt from %s\n", run_dir.c_str(), rebuilt.summary["rebuilt"]["from"].dump().c_str());
+  for (const std::string& note : rebuilt.notes) std::printf("note: %s\n", note.c_str());
+  if (!rebuilt.missing.empty()) {
+    std::printf("missing (null in summary.json):");
+    for (const std::string& key : rebuilt.missing) std::printf(" %s", key.c_str());
+    std::printf("\n");
+  }
+  return 0;
+}
+
 int step_command(const std::string& state_path) {
   std::ifstream in(state_path);
   if (!in) throw io::ConfigError(state_path + ": cannot open the file");
@@ -167,6 +181,10 @@ int main(int argc, char** argv) {
   serve->add_option("--web-root", serve_options.web_root, "directory of the page's files")->capture_default_str();
   serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
 
+  std::string summarize_dir;
+  CLI::App* summarize = app.add_subcommand("summarize", "rebuild a run directory's summary.json from its files (a killed run's too)");
+  summarize->add_option("dir", summarize_dir, "run directory (holds timeseries.csv)")->required();
+
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
   step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
 
@@ -186,6 +204,7 @@ int main(int argc, char** argv) {
       serve_options.out_dir = serve_out;
       return serve_command(config_path, serve_options, settings);
     }
+    if (*summarize) return summarize_command(summarize_dir);
     if (*step) return step_command(state_path);
     if (*bench) return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
   } catch (const std::exception& error) {

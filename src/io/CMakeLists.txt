@@ -3,9 +3,11 @@ add_library(stealthcov_io STATIC
   experiment.cpp
   report.cpp
   mission.cpp
+  record_file.cpp
   scenario_runner.cpp
   step_benchmark.cpp
   step_io.cpp
+  summarize.cpp
   svg_plot.cpp
 )
 target_include_directories(stealthcov_io PUBLIC ${PROJECT_SOURCE_DIR}/include)

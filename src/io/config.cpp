@@ -4,11 +4,14 @@
 #include <cstdint>
 #include <fstream>
 #include <functional>
+#include <iostream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <variant>
 
 #include <yaml-cpp/yaml.h>
 
@@ -591,44 +594,59 @@ ScenarioConfig load_scenario(const std::filesystem::path& path,
   return parse_scenario(root, path.string(), path.parent_path(), overrides);
 }
 
+namespace {
+
+// One row t,vx,vy,vz,wh,wv of a command file; the reason when it is not one.
+std::variant<sim::HumanCommand, std::string> parse_command_row(const std::string& line) {
+  std::stringstream fields(line);
+  std::vector<double> values;
+  for (std::string field; std::getline(fields, field, ',');) {
+    try {
+      std::size_t used = 0;
+      values.push_back(std::stod(field, &used));
+      if (field.find_first_not_of(" \t\r", used) != std::string::npos) throw std::invalid_argument(field);
+    } catch (const std::exception&) {
+      return "'" + field + "' is not a number";
+    }
+  }
+  if (values.size() != 6) return "expected 6 columns t,vx,vy,vz,wh,wv, found " + std::to_string(values.size());
+  for (double v : values) {
+    if (!std::isfinite(v)) return std::string("non-finite value");
+  }
+  sim::HumanCommand command;
+  command.time = values[0];
+  for (int k = 0; k < 5; ++k) command.value[k] = values[static_cast<std::size_t>(k) + 1];
+  return command;
+}
+
+}  // namespace
+
 std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path.string() + ": cannot open the command file");
-  std::string line;
+  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   std::vector<sim::HumanCommand> commands;
-  int line_number = 0;
-  while (std::getline(in, line)) {
-    ++line_number;
+  std::size_t line_start = 0;
+  for (int line_number = 1; line_start < text.size(); ++line_number) {
+    const std::size_t line_end = std::min(text.find('\n', line_start), text.size());
+    const std::string line = text.substr(line_start, line_end - line_start);
+    const bool unterminated = line_end == text.size();
+    line_start = line_end + 1;
     if (line.empty() || line[0] == '#') continue;
     if (line_number == 1 && line.rfind("t,", 0) == 0) continue;  // header
-    std::stringstream fields(line);
-    std::vector<double> values;
-    for (std::string field; std::getline(fields, field, ',');) {
-      try {
-        std::size_t used = 0;
-        values.push_back(std::stod(field, &used));
-        if (field.find_first_not_of(" \t\r", used) != std::string::npos) throw std::invalid_argument(field);
-      } catch (const std::exception&) {
-        throw ConfigError(path.string() + ":" + std::to_string(line_number) + ": '" + field +
-                          "' is not a number");
+    const std::string where = path.string() + ":" + std::to_string(line_number);
+    std::variant<sim::HumanCommand, std::string> row = parse_command_row(line);
+    if (const std::string* reason = std::get_if<std::string>(&row)) {
+      // A recording killed mid-write ends in part of a row: what came before it replays.
+      if (unterminated) {
+        std::cerr << "stealthcov: warning: " << where << ": the last line is cut (" << *reason
+                  << "), as a killed recording leaves it; ignored\n";
+        break;
       }
+      throw ConfigError(where + ": " + *reason);
     }
-    if (values.size() != 6) {
-      throw ConfigError(path.string() + ":" + std::to_string(line_number) +
-                        ": expected 6 columns t,vx,vy,vz,wh,wv, found " + std::to_string(values.size()));
-    }
-    for (double v : values) {
-      if (!std::isfinite(v)) {
-        throw ConfigError(path.string() + ":" + std::to_string(line_number) + ": non-finite value");
-      }
-    }
-    if (!commands.empty() && values[0] < commands.back().time) {
-      throw ConfigError(path.string() + ":" + std::to_string(line_number) +
-                        ": time goes backwards");
-    }
-    sim::HumanCommand command;
-    command.time = values[0];
-    for (int k = 0; k < 5; ++k) command.value[k] = values[static_cast<std::size_t>(k) + 1];
+    const sim::HumanCommand& command = std::get<sim::HumanCommand>(row);
+    if (!commands.empty() && command.time < commands.back().time) throw ConfigError(where + ": time goes backwards");
     commands.push_back(command);
   }
   return commands;

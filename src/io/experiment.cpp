@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <fstream>
 
 namespace stealthcov::io {
 namespace {
@@ -31,19 +30,20 @@ std::string run_name(const ScenarioConfig& config, InputKind kind, int seed) {
 
 // One row per patch the operator chose: when, where, how bad, and how it was left.
 void write_visits_csv(const std::filesystem::path& path, const std::vector<operators::PatchVisit>& visits) {
-  std::ofstream csv = open_output(path);
-  csv << "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
-         "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch\n";
+  RecordFile csv(path,
+                 "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
+                 "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch");
   for (const operators::PatchVisit& v : visits) {
     const operators::ScoredPatch& p = v.patch;
-    csv << v.chosen_at << ',' << v.arrived_at << ',' << v.left_at << ',' << p.key.object << ',' << p.centre.x()
+    std::ostringstream row = record_stream();
+    row << v.chosen_at << ',' << v.arrived_at << ',' << v.left_at << ',' << p.key.object << ',' << p.centre.x()
         << ',' << p.centre.y() << ',' << p.centre.z() << ',' << p.normal.x() << ',' << p.normal.y() << ','
         << p.normal.z() << ',' << p.area << ',' << p.badness << ',' << v.badness_when_left << ','
         << v.pose.position.x() << ',' << v.pose.position.y() << ',' << v.pose.position.z() << ',' << v.pose.yaw
-        << ',' << v.pose.pitch << '\n';
+        << ',' << v.pose.pitch;
+    csv.append(row.view());
   }
   csv.close();
-  if (!csv) throw std::runtime_error(path.string() + ": write failed");
 }
 
 }  // namespace
@@ -77,23 +77,22 @@ std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const st
       const std::string name = run_name(config, kind, seed);
       const std::filesystem::path run_dir = out_dir / name;
       std::filesystem::create_directories(run_dir);
-      const std::filesystem::path csv_path = run_dir / "timeseries.csv";
-      std::ofstream csv = open_output(csv_path);
-      RunRecorder::write_header(csv, static_cast<Index>(run_config.simulation.initial_poses.size()));
+      write_summary(run_dir, summary_header(run_config), false);
+      RecordFile csv(run_dir / "timeseries.csv",
+                     RunRecorder::header(static_cast<Index>(run_config.simulation.initial_poses.size())));
 
       Mission mission(run_config, run_config.variants.front());
       RunRecorder recorder(csv, name, mission.simulation(), run_config.record_every);
       RunResult result = run_mission(mission, recorder, run_dir, config.experiment.snapshot_times,
                                      [&](double fraction) { if (progress) progress(name, fraction); });
       csv.close();
-      if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
 
       nlohmann::json summary = summary_header(run_config);
       summary["runs"][name] = to_json(result.figures);
       if (!result.reconstruction.is_null()) summary["reconstruction"] = result.reconstruction;
       summary["operator_visits"] = result.visits.size();
       if (!result.visits.empty()) write_visits_csv(run_dir / "operator_visits.csv", result.visits);
-      write_json(run_dir / "summary.json", summary);
+      write_summary(run_dir, summary, true);
       if (run_config.plots) write_run_plots(run_dir, name, {name}, {result.trace});
       runs.push_back({.name = name, .operator_name = to_string(kind), .seed = seed, .result = std::move(result)});
     }

@@ -1,8 +1,11 @@
 #include "stealthcov/io/mission.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <iomanip>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/statistics.hpp"
@@ -19,6 +22,13 @@ std::unique_ptr<recon::ReconstructionSession> make_reconstruction(const Scenario
   if (!config.reconstruction.enabled) return nullptr;
   return std::make_unique<recon::ReconstructionSession>(
       config.reconstruction, config.simulation.controller.safety, config.simulation.grid);
+}
+
+// The reconstruction work due after a step that ended at time t with the drones at swarm.
+void reconstruct_after_step(recon::ReconstructionSession& session, double t, const core::Swarm& swarm) {
+  // The poses after the step, at its end time (SPEC section 8).
+  session.maybe_capture(t, swarm);
+  session.maybe_evaluate(t);
 }
 
 void write_row(std::ostream& out, const std::string& run_name, const sim::StepRecord& r) {
@@ -40,28 +50,121 @@ void write_row(std::ostream& out, const std::string& run_name, const sim::StepRe
   out << ',' << core::to_string(r.decision.outcome) << ',' << qp::to_string(r.decision.qp_status)
       << ',' << r.decision.qp_iterations << ',' << r.decision.kkt_residual << ','
       << r.decision.orientation_rank << ',' << r.deadman << ',' << r.command_saturated << ','
-      << r.decision.human_clipped << ',' << r.decision.degenerate_axis << '\n';
+      << r.decision.human_clipped << ',' << r.decision.degenerate_axis;
 }
 
 }  // namespace
 
+// The reconstruction's work for each step, in order, on a thread of its own. The queue is not
+// bounded: a job is one state vector, and a worker that falls behind only delays the model.
+class ReconstructionWorker {
+ public:
+  ReconstructionWorker(recon::ReconstructionSession& session, const Mission::ReconstructionObserver& observer)
+      : session_(session), observer_(observer), thread_([this] { work(); }) {}
+  // Abandons the work that waits (a mission destroyed without finishing).
+  ~ReconstructionWorker() {
+    if (!thread_.joinable()) return;  // drained
+    {
+      std::lock_guard lock(mutex_);
+      abandon_ = draining_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+
+  // Rethrows the error that stopped the worker, if any.
+  void submit(double t, const core::Swarm& swarm) {
+    {
+      std::lock_guard lock(mutex_);
+      if (error_) std::rethrow_exception(error_);
+      jobs_.emplace_back(t, swarm);
+    }
+    wake_.notify_one();
+  }
+
+  // Does every job that waits, then ends; rethrows the error that stopped the worker, if any.
+  void drain() {
+    {
+      std::lock_guard lock(mutex_);
+      draining_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  void work() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [this] { return !jobs_.empty() || draining_; });
+      if (abandon_ || error_ || jobs_.empty()) return;
+      const auto [t, swarm] = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      try {
+        reconstruct_after_step(session_, t, swarm);
+        if (observer_) observer_(session_, t);
+      } catch (...) {
+        lock.lock();
+        error_ = std::current_exception();
+        return;
+      }
+      lock.lock();
+    }
+  }
+
+  recon::ReconstructionSession& session_;
+  const Mission::ReconstructionObserver& observer_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::pair<double, core::Swarm>> jobs_;
+  bool draining_ = false, abandon_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
 Mission::Mission(const ScenarioConfig& config, core::StealthMode mode,
-                 std::unique_ptr<sim::OperatorInput> input)
+                 std::unique_ptr<sim::OperatorInput> input, ReconstructionThread thread,
+                 ReconstructionObserver observer)
     : config_(config),
       reconstruction_(make_reconstruction(config)),
       simulation_(with_mode(config.simulation, mode),
                   input ? std::move(input)
                         : make_operator_input(config.input, reconstruction_.get())),
-      total_steps_(std::lround(config.duration / config.simulation.dt)) {}
+      total_steps_(std::lround(config.duration / config.simulation.dt)),
+      observer_(std::move(observer)) {
+  if (reconstruction_ && thread == ReconstructionThread::Background) {
+    worker_ = std::make_unique<ReconstructionWorker>(*reconstruction_, observer_);
+  }
+}
+
+Mission::~Mission() = default;
 
 const sim::StepRecord& Mission::step() {
   const sim::StepRecord& record = simulation_.step();
-  if (reconstruction_) {
-    // The poses after the step, at its end time (SPEC section 8).
-    reconstruction_->maybe_capture(simulation_.time(), simulation_.swarm());
-    reconstruction_->maybe_evaluate(simulation_.time());
+  if (worker_) {
+    worker_->submit(simulation_.time(), simulation_.swarm());
+  } else if (reconstruction_) {
+    reconstruct_after_step(*reconstruction_, simulation_.time(), simulation_.swarm());
+    if (observer_) observer_(*reconstruction_, simulation_.time());
   }
   return record;
+}
+
+nlohmann::json Mission::finish_reconstruction(const std::filesystem::path& out_dir) {
+  if (!reconstruction_) return nullptr;
+  if (worker_) {
+    worker_->drain();
+    worker_.reset();
+  }
+  // Written beside out_dir's files and moved into place at the end: a crash leaves each of them
+  // whole or absent (Open3D writes to a path, not to a RecordFile).
+  const std::filesystem::path staging = out_dir / ".reconstruction.partial";
+  std::filesystem::remove_all(staging);
+  nlohmann::json summary = reconstruction_->finish(staging);
+  publish_directory(staging, out_dir);
+  return summary;
 }
 
 nlohmann::json to_json(const RunFigures& f) {
@@ -99,31 +202,11 @@ bool inside_flight_field(const Vector& state, const core::SafetyParams& safety) 
   return state.allFinite();
 }
 
-RunRecorder::RunRecorder(std::ostream& csv, std::string run_name, const sim::Simulation& simulation,
-                         int record_every)
-    : csv_(csv),
-      safety_(simulation.config().controller.safety),
-      initial_axis_(simulation.initial_axis()),
-      record_every_(record_every) {
+RunFigureCounter::RunFigureCounter(std::string run_name, const core::SafetyParams& safety) : safety_(safety) {
   figures_.name = std::move(run_name);
 }
 
-// The columns of timeseries.csv (README documents them).
-void RunRecorder::write_header(std::ostream& out, Index num_drones) {
-  out << "variant,t,J,Jdot,pbar_x,pbar_y,pbar_z,obar_x,obar_y,obar_z,"
-         "pv_x,pv_y,pv_z,ov_x,ov_y,ov_z,pos_dev,axis_dev,axis_drift,"
-         "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv";
-  for (Index i = 0; i < num_drones; ++i) {
-    for (const char* field : {"x", "y", "z", "yaw", "pitch", "ua_x", "ua_y", "ua_z", "ua_yaw",
-                              "ua_pitch", "u_x", "u_y", "u_z", "u_yaw", "u_pitch", "slack"}) {
-      out << ",d" << i << "_" << field;
-    }
-  }
-  out << ",outcome,qp_status,qp_iterations,kkt_residual,orientation_rank,deadman,"
-         "command_saturated,human_clipped,degenerate_axis\n";
-}
-
-void RunRecorder::record(const sim::StepRecord& r, double step_ms) {
+void RunFigureCounter::add(const sim::StepRecord& r, double step_ms) {
   RunFigures& figures = figures_;
   if (steps_ == 0) figures.initial_J = r.cost;
   step_ms_.push_back(step_ms);
@@ -141,9 +224,46 @@ void RunRecorder::record(const sim::StepRecord& r, double step_ms) {
   figures.max_kkt_residual = std::max(figures.max_kkt_residual, r.decision.kkt_residual);
   qp_iterations_ += r.decision.qp_iterations;
   figures.inside_flight_field = figures.inside_flight_field && inside_flight_field(r.state, safety_);
+  figures.final_J = r.cost;
+  ++steps_;
+}
 
-  if (steps_ % record_every_ == 0) {
-    write_row(csv_, figures.name, r);
+RunFigures RunFigureCounter::figures() const {
+  RunFigures figures = figures_;
+  figures.steps = steps_;
+  figures.step_ms_median = median(step_ms_);
+  figures.mean_qp_iterations = steps_ > 0 ? qp_iterations_ / static_cast<double>(steps_) : 0.0;
+  return figures;
+}
+
+RunRecorder::RunRecorder(RecordFile& csv, std::string run_name, const sim::Simulation& simulation,
+                         int record_every)
+    : csv_(csv),
+      initial_axis_(simulation.initial_axis()),
+      record_every_(record_every),
+      counter_(std::move(run_name), simulation.config().controller.safety) {}
+
+// The columns of timeseries.csv (README documents them).
+std::string RunRecorder::header(Index num_drones) {
+  std::string out =
+      "variant,t,J,Jdot,pbar_x,pbar_y,pbar_z,obar_x,obar_y,obar_z,"
+      "pv_x,pv_y,pv_z,ov_x,ov_y,ov_z,pos_dev,axis_dev,axis_drift,"
+      "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv";
+  for (Index i = 0; i < num_drones; ++i) {
+    for (const char* field : {"x", "y", "z", "yaw", "pitch", "ua_x", "ua_y", "ua_z", "ua_yaw",
+                              "ua_pitch", "u_x", "u_y", "u_z", "u_yaw", "u_pitch", "slack"}) {
+      out += ",d" + std::to_string(i) + "_" + field;
+    }
+  }
+  return out + ",outcome,qp_status,qp_iterations,kkt_residual,orientation_rank,deadman,"
+               "command_saturated,human_clipped,degenerate_axis";
+}
+
+void RunRecorder::record(const sim::StepRecord& r, double step_ms) {
+  if (counter_.steps() % record_every_ == 0) {
+    row_.str("");
+    write_row(row_, counter_.name(), r);
+    csv_.append(row_.view());
     trace_.t.push_back(r.time);
     trace_.J.push_back(r.cost);
     trace_.pbar_x.push_back(r.average.position.x());
@@ -156,37 +276,20 @@ void RunRecorder::record(const sim::StepRecord& r, double step_ms) {
     trace_.axis_drift.push_back(r.axis_drift);
     for (int c = 0; c < 3; ++c) trace_.axis_change[c].push_back(r.average.axis[c] - initial_axis_[c]);
   }
-  ++steps_;
+  counter_.add(r, step_ms);
 }
 
 RunFigures RunRecorder::finish(const sim::Simulation& simulation, double wall_s) {
-  RunFigures figures = figures_;
+  RunFigures figures = counter_.figures();
   figures.wall_s = wall_s;
-  figures.steps = steps_;
-  figures.step_ms_median = median(step_ms_);
-  figures.mean_qp_iterations = steps_ > 0 ? qp_iterations_ / static_cast<double>(steps_) : 0.0;
   const sim::Deviations last = simulation.current_deviations();
   figures.max_pos_dev_m = std::max(figures.max_pos_dev_m, last.position);
   figures.max_axis_dev_rad = std::max(figures.max_axis_dev_rad, last.axis);
   figures.max_axis_drift_rad = std::max(figures.max_axis_drift_rad, last.drift);
-  figures.inside_flight_field = figures.inside_flight_field && inside_flight_field(simulation.swarm().state(), safety_);
+  figures.inside_flight_field =
+      figures.inside_flight_field && inside_flight_field(simulation.swarm().state(), counter_.safety());
   figures.final_J = simulation.importance().mean();
   return figures;
-}
-
-std::ofstream open_output(const std::filesystem::path& path) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path.string() + ": cannot open for writing");
-  out << std::setprecision(17);
-  return out;
-}
-
-void write_json(const std::filesystem::path& path, const nlohmann::json& json) {
-  std::ofstream file(path);
-  if (!file) throw std::runtime_error(path.string() + ": cannot open for writing");
-  file << json.dump(2) << '\n';
-  file.close();
-  if (!file) throw std::runtime_error(path.string() + ": write failed");
 }
 
 }  // namespace stealthcov::io

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <optional>
 
 #include "stealthcov/core/geometry.hpp"
@@ -146,6 +145,11 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                           {"sample_density", rc.sample_density}}}};
 }
 
+void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
+  summary["finished"] = finished;
+  write_json(out_dir / "summary.json", summary);
+}
+
 nlohmann::json summary_header(const ScenarioConfig& config) {
   return {{"scenario", config.name},
           {"parameters", to_json(config)},
@@ -184,8 +188,8 @@ RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesy
   }
   result.figures = recorder.finish(simulation, std::chrono::duration<double>(Clock::now() - run_start).count());
   result.trace = recorder.trace();
-  if (recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
-    result.reconstruction = reconstruction->finish(recon_dir);
+  result.reconstruction = mission.finish_reconstruction(recon_dir);
+  if (const recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
     result.reconstruction_history = reconstruction->history();
   }
   if (const auto* patrol = dynamic_cast<const operators::PatchOperator*>(&simulation.input())) {
@@ -198,9 +202,8 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress) {
   std::filesystem::create_directories(out_dir);
-  const std::filesystem::path csv_path = out_dir / "timeseries.csv";
-  std::ofstream csv = open_output(csv_path);
-  RunRecorder::write_header(csv, static_cast<Index>(config.simulation.initial_poses.size()));
+  write_summary(out_dir, summary_header(config), false);
+  RecordFile csv(out_dir / "timeseries.csv", RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size())));
 
   std::vector<RunFigures> runs;
   std::vector<std::string> names;
@@ -218,7 +221,6 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
     traces.push_back(std::move(result.trace));
   }
   csv.close();
-  if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
 
   nlohmann::json summary = summary_header(config);
   for (const RunFigures& figures : runs) summary["runs"][figures.name] = to_json(figures);
@@ -229,7 +231,7 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
       summary["runs"][runs[v].name]["reconstruction"] = reconstructions[v];
     }
   }
-  write_json(out_dir / "summary.json", summary);
+  write_summary(out_dir, summary, true);
 
   if (config.plots) write_run_plots(out_dir, config.name, names, traces);
   return runs;

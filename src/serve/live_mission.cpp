@@ -1,11 +1,10 @@
 #include "stealthcov/serve/live_mission.hpp"
 
 #include <chrono>
-#include <condition_variable>
+#include <cmath>
 #include <deque>
-#include <mutex>
+#include <limits>
 #include <numbers>
-#include <optional>
 #include <thread>
 
 #include "stealthcov/core/importance_map.hpp"
@@ -23,56 +22,19 @@ constexpr milliseconds kStatePeriod{100};        // /state and /scene
 constexpr milliseconds kImportancePeriod{1000};  // /importance
 constexpr milliseconds kModelPeriod{5000};       // re-extraction of the model between evaluations
 // Behind schedule by more than this, the schedule restarts from now instead of sprinting to
-// catch up (after a stall, e.g. a slow evaluation).
+// catch up (after a stall of the whole machine).
 constexpr milliseconds kMaxLag{1000};
 constexpr milliseconds kSpeedWindow{1000};
 
+// The next time of a periodic schedule after `now`: on the schedule's own grid, so that the
+// period holds on average whatever the grid of steps it is checked on; a schedule that fell more
+// than a period behind restarts from now.
+WallClock::time_point next_on_grid(WallClock::time_point due, WallClock::time_point now, WallClock::duration period) {
+  due += period;
+  return due > now ? due : now + period;
+}
+
 }  // namespace
-
-// Decimates and serialises the model on its own thread (a few hundred ms for a room), so that the
-// mission keeps its pace. One mesh waits at most; a newer one replaces it.
-class ModelPublisher {
- public:
-  explicit ModelPublisher(FramePublisher publish) : publish_(std::move(publish)), thread_([this] { work(); }) {}
-  // Publishes whatever still waits, then ends.
-  ~ModelPublisher() {
-    {
-      std::lock_guard lock(mutex_);
-      stopping_ = true;
-    }
-    wake_.notify_one();
-    thread_.join();
-  }
-
-  void submit(double time, const recon::LabelledMesh& model) {
-    {
-      std::lock_guard lock(mutex_);
-      pending_.emplace(time, model);
-    }
-    wake_.notify_one();
-  }
-
- private:
-  void work() {
-    std::unique_lock lock(mutex_);
-    while (true) {
-      wake_.wait(lock, [this] { return pending_ || stopping_; });
-      if (!pending_) return;
-      const auto [time, model] = std::move(*pending_);
-      pending_.reset();
-      lock.unlock();
-      publish_(Channel::Model, time, model_json(time, recon::simplify_for_display(model)).dump());
-      lock.lock();
-    }
-  }
-
-  FramePublisher publish_;
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::optional<std::pair<double, recon::LabelledMesh>> pending_;
-  bool stopping_ = false;
-  std::thread thread_;  // last: starts once the members above exist
-};
 
 LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, FramePublisher publish,
                          double speed, const std::filesystem::path& out_dir)
@@ -81,18 +43,23 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       link_(link),
       publish_(std::move(publish)),
       speed_(speed),
-      out_dir_(out_dir) {
+      out_dir_(out_dir),
+      f_score_5cm_(std::numeric_limits<double>::quiet_NaN()),
+      next_model_(WallClock::now() + kModelPeriod) {
   std::filesystem::create_directories(out_dir_);
-  timeseries_ = io::open_output(out_dir_ / "timeseries.csv");
-  commands_ = io::open_output(out_dir_ / "commands.csv");
-  states_ = io::open_output(out_dir_ / "state.jsonl");
-  auto input = std::make_unique<LiveInput>(link_, commands_);
+  io::write_summary(out_dir_, io::summary_header(config_), false);
+  timeseries_.emplace(out_dir_ / "timeseries.csv",
+                      io::RunRecorder::header(static_cast<Index>(config_.simulation.initial_poses.size())));
+  // Each command reaches the file at once: a crashed live mission still replays.
+  commands_.emplace(out_dir_ / "commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero());
+  states_.emplace(out_dir_ / "state.jsonl", "");
+  auto input = std::make_unique<LiveInput>(link_, speed_);
   input_ = input.get();
-  mission_ = std::make_unique<io::Mission>(config_, mode_, std::move(input));
-  io::RunRecorder::write_header(timeseries_, static_cast<Index>(config_.simulation.initial_poses.size()));
-  recorder_ = std::make_unique<io::RunRecorder>(timeseries_, io::to_string(mode_), mission_->simulation(),
+  mission_ = std::make_unique<io::Mission>(
+      config_, mode_, std::move(input), io::ReconstructionThread::Background,
+      [this](recon::ReconstructionSession& session, double time) { observe_reconstruction(session, time); });
+  recorder_ = std::make_unique<io::RunRecorder>(*timeseries_, io::to_string(mode_), mission_->simulation(),
                                                 config_.record_every);
-  if (mission_->reconstruction()) model_publisher_ = std::make_unique<ModelPublisher>(publish_);
 }
 
 LiveMission::~LiveMission() = default;
@@ -102,8 +69,7 @@ void LiveMission::run(const std::atomic<bool>& stop) {
   const auto start = WallClock::now();
   auto origin = start;
   long origin_step = 0;
-  auto next_state = start, next_importance = start, next_model = start + kModelPeriod;
-  std::size_t evaluations_seen = 0, frames_at_extract = 0;
+  auto next_state = start, next_importance = start;
   long published_generation = 0;
   std::deque<std::pair<WallClock::time_point, double>> speed_samples;
   const sim::StepRecord* last = nullptr;
@@ -123,6 +89,7 @@ void LiveMission::run(const std::atomic<bool>& stop) {
     const sim::StepRecord& record = mission_->step();
     const auto now = WallClock::now();
     recorder_->record(record, std::chrono::duration<double, std::milli>(now - step_start).count());
+    log_command(record.time);
     last = &record;
 
     speed_samples.emplace_back(now, mission_->time());
@@ -132,37 +99,48 @@ void LiveMission::run(const std::atomic<bool>& stop) {
 
     // A new command is shown at once, so the operator sees the drones answer without waiting for
     // the next period.
-    if (now >= next_state || input_->applied_generation() != published_generation) {
-      published_generation = input_->applied_generation();
+    const long applied_generation = input_->applied() ? input_->applied()->generation : published_generation;
+    if (now >= next_state || applied_generation != published_generation) {
+      published_generation = applied_generation;
       publish_state(record, false);
       publish_scene();
-      next_state = now + kStatePeriod;
+      if (now >= next_state) next_state = next_on_grid(next_state, now, kStatePeriod);
     }
     if (now >= next_importance) {
       publish_importance();
-      next_importance = now + kImportancePeriod;
-    }
-    if (recon::ReconstructionSession* reconstruction = mission_->reconstruction()) {
-      const std::size_t frames = reconstruction->fusion().frames_integrated();
-      if (reconstruction->history().size() != evaluations_seen) {
-        evaluations_seen = reconstruction->history().size();
-        frames_at_extract = frames;
-        model_publisher_->submit(mission_->time(), reconstruction->model());
-        next_model = WallClock::now() + kModelPeriod;
-      } else if (now >= next_model && frames != frames_at_extract) {
-        frames_at_extract = frames;
-        model_publisher_->submit(mission_->time(), reconstruction->refresh_model());
-        next_model = WallClock::now() + kModelPeriod;
-      }
+      next_importance = next_on_grid(next_importance, now, kImportancePeriod);
     }
   }
 
   finish(Seconds(WallClock::now() - start).count(), last);
 }
 
+// commands.csv: a row when a command is first applied, the held one again every half deadman
+// timeout of simulation time, so that a replay's deadman (in simulation time) sees it as fresh
+// as the live one did, and a zero row at the step where it stopped being applied.
+void LiveMission::log_command(double t) {
+  const std::optional<OperatorLink::FreshCommand>& applied = input_->applied();
+  Vector5 value = Vector5::Zero();
+  if (applied) {
+    if (applied->generation == logged_generation_ && live_row_ &&
+        t - logged_time_ < 0.5 * link_.limits().deadman_timeout) {
+      return;
+    }
+    value = applied->saturated;
+    logged_generation_ = applied->generation;
+  } else if (!live_row_) {
+    return;
+  }
+  live_row_ = applied.has_value();
+  logged_time_ = t;
+  std::ostringstream row = io::record_stream();
+  row << t;
+  for (int k = 0; k < 5; ++k) row << ',' << value[k];
+  commands_->append(row.view());
+}
+
 // The pose after the last step (the newest there is), with that step's command and outcome.
 void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
-  const recon::ReconstructionSession* reconstruction = mission_->reconstruction();
   StateFrame frame{.time = mission_->time(),
                    .cost = record.cost,
                    .mode = mode_,
@@ -173,11 +151,9 @@ void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
                    .lease = link_.lease(),
                    .speed = achieved_speed_,
                    .finished = finished};
-  if (reconstruction && !reconstruction->history().empty()) {
-    frame.f_score_5cm = reconstruction->history().back().metrics.at_5cm.fscore;
-  }
+  if (const double f_score = f_score_5cm_; !std::isnan(f_score)) frame.f_score_5cm = f_score;
   std::string payload = state_json(frame).dump();
-  states_ << payload << '\n';
+  states_->append(payload);
   publish_(Channel::State, frame.time, std::move(payload));
 }
 
@@ -199,22 +175,44 @@ void LiveMission::publish_importance() {
            importance_json(simulation.time(), planar, config_.simulation.grid.lo.z()).dump());
 }
 
+void LiveMission::publish_model(double time, const recon::LabelledMesh& model) {
+  publish_(Channel::Model, time, model_json(time, recon::simplify_for_display(model)).dump());
+}
+
+// On the reconstruction's thread: the model after each evaluation, and re-extracted between
+// evaluations every kModelPeriod of wall time when frames were fused since.
+void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, double time) {
+  const std::size_t frames = session.fusion().frames_integrated();
+  if (session.history().size() != evaluations_seen_) {
+    evaluations_seen_ = session.history().size();
+    f_score_5cm_ = session.history().back().metrics.at_5cm.fscore;
+    publish_model(time, session.model());
+  } else if (WallClock::now() >= next_model_ && frames != frames_at_extract_) {
+    publish_model(time, session.refresh_model());
+  } else {
+    return;
+  }
+  frames_at_extract_ = frames;
+  next_model_ = WallClock::now() + kModelPeriod;
+}
+
 void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
   link_.close();
   const io::RunFigures figures = recorder_->finish(mission_->simulation(), wall_s);
   nlohmann::json summary = io::summary_header(config_);
   summary["runs"][figures.name] = io::to_json(figures);
-  if (recon::ReconstructionSession* reconstruction = mission_->reconstruction()) {
-    summary["reconstruction"] = reconstruction->finish(out_dir_);
-    model_publisher_->submit(mission_->time(), reconstruction->model());
+  const nlohmann::json reconstruction = mission_->finish_reconstruction(out_dir_);
+  if (!reconstruction.is_null()) {
+    summary["reconstruction"] = reconstruction;
+    f_score_5cm_ = mission_->reconstruction()->history().back().metrics.at_5cm.fscore;
+    publish_model(mission_->time(), mission_->reconstruction()->model());
   }
-  io::write_json(out_dir_ / "summary.json", summary);
+  timeseries_->close();
+  commands_->close();
+  io::write_summary(out_dir_, summary, true);
   // The final state is the last line of state.jsonl, so it is written after the summary.
   if (last) publish_state(*last, true);
-  for (std::ofstream* out : {&timeseries_, &commands_, &states_}) {
-    out->close();
-    if (!*out) throw std::runtime_error(out_dir_.string() + ": writing the recording failed");
-  }
+  states_->close();
 }
 
 }  // namespace stealthcov::serve

@@ -82,36 +82,18 @@ std::optional<OperatorLink::FreshCommand> OperatorLink::fresh_command(WallClock:
   return FreshCommand{raw_, saturated_, generation_};
 }
 
-LiveInput::LiveInput(const OperatorLink& link, std::ostream& commands) : link_(link), commands_(commands) {
-  commands_ << "t,vx,vy,vz,wh,wv\n";
-}
+LiveInput::LiveInput(const OperatorLink& link, double speed)
+    : link_(link), mission_deadman_(link.limits().deadman_timeout * speed) {}
 
 std::optional<sim::HumanCommand> LiveInput::latest(double t, const core::VirtualDrone&) {
-  const std::optional<OperatorLink::FreshCommand> fresh = link_.fresh_command(WallClock::now());
-  if (!fresh) {
-    if (live_row_) {
-      write_row(t, Vector5::Zero());
-      live_row_ = false;
-    }
-    return std::nullopt;
+  applied_ = link_.fresh_command(WallClock::now());
+  if (applied_ && applied_->generation != first_applied_generation_) {
+    first_applied_generation_ = applied_->generation;
+    first_applied_time_ = t;
   }
-  // A row when a new command is first applied, and the held one again every half deadman timeout
-  // of simulation time, so that a replay's deadman (in simulation time) sees it as fresh as the
-  // live one (in wall time) did.
-  if (fresh->generation != applied_generation_ || !live_row_ ||
-      t - logged_time_ >= 0.5 * link_.limits().deadman_timeout) {
-    write_row(t, fresh->saturated);
-    applied_generation_ = fresh->generation;
-    live_row_ = true;
-  }
-  return sim::HumanCommand{t, fresh->raw};
-}
-
-void LiveInput::write_row(double t, const Vector5& value) {
-  commands_ << t;
-  for (int k = 0; k < 5; ++k) commands_ << ',' << value[k];
-  commands_ << '\n';
-  logged_time_ = t;
+  if (applied_ && t - first_applied_time_ > mission_deadman_) applied_.reset();
+  if (!applied_) return std::nullopt;
+  return sim::HumanCommand{t, applied_->raw};
 }
 
 }  // namespace stealthcov::serve

@@ -110,4 +110,76 @@ TEST(Cli, StepPrintsJson) {
   EXPECT_NE(bad.output.find("'u_h'"), std::string::npos) << bad.output;
 }
 
+// summarize recomputes from the rows what they determine: on a finished run the same counts as
+// the run's own summary (and the maxima over the rows, which exclude the state after the last
+// step); on a run cut mid-row, as a kill leaves it, the figures of the whole rows.
+TEST(Cli, SummarizeRebuildsTheFiguresFromTheTimeSeries) {
+  const fs::path dir = scratch();
+  const fs::path out = dir / "out";
+  const Result result = run("run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_circle.yaml --out " +
+                            out.string() +
+                            " --set scenario.duration=2 --set grid.cell_size=0.4 --set grid.yaw_bins=7"
+                            " --set grid.pitch_bins=3 --set output.plots=false"
+                            " --set 'operator.input={type: constant, value: [0.6, 0, 0, 0, 0]}'");
+  ASSERT_EQ(result.status, 0) << result.output;
+  const nlohmann::json original = nlohmann::json::parse(read(out / "summary.json"));
+  EXPECT_TRUE(original["finished"].get<bool>());
+
+  const Result summarized = run("summarize " + out.string());
+  ASSERT_EQ(summarized.status, 0) << summarized.output;
+  const nlohmann::json rebuilt = nlohmann::json::parse(read(out / "summary.json"));
+  EXPECT_EQ(rebuilt["parameters"], original["parameters"]);
+  for (const char* variant : {"off", "paper", "exact"}) {
+    const nlohmann::json& a = original["runs"][variant];
+    const nlohmann::json& b = rebuilt["runs"][variant];
+    for (const char* key : {"steps", "relaxed_steps", "fallback_steps", "slack_active_steps", "human_clipped_steps",
+                            "deadman_steps", "degenerate_axis_steps", "initial_J", "max_kkt_residual",
+                            "mean_qp_iterations", "max_slack", "inside_flight_field",
+                            "wall_s", "final_J"}) {  // the last two kept from the finished summary
+      EXPECT_EQ(b[key], a[key]) << variant << " " << key;
+    }
+    EXPECT_GT(b["max_pos_dev_m"].get<double>(), 0.0) << variant;  // the operator moved the virtual drone
+    for (const char* key : {"max_pos_dev_m", "max_axis_dev_rad", "max_axis_drift_rad"}) {
+      EXPECT_LE(b[key].get<double>(), a[key].get<double>()) << variant << " " << key;
+    }
+  }
+
+  // Killed: the start's summary and a time series cut in the middle of a row of `paper`.
+  nlohmann::json started = original;
+  started.erase("runs");
+  started["finished"] = false;
+  std::ofstream(out / "summary.json") << started.dump();
+  const std::string csv = read(out / "timeseries.csv");
+  const std::size_t row_start = csv.find("\npaper,") + 1;
+  const std::size_t cut = csv.find("\npaper,", csv.find("\npaper,", row_start) + 1) + 30;  // inside the third row
+  std::ofstream(out / "timeseries.csv", std::ios::trunc) << csv.substr(0, cut);
+  const Result killed = run("summarize " + out.string());
+  ASSERT_EQ(killed.status, 0) << killed.output;
+  EXPECT_NE(killed.output.find("cut"), std::string::npos) << killed.output;
+  EXPECT_NE(killed.output.find("runs.paper.wall_s"), std::string::npos) << killed.output;
+  const nlohmann::json partial = nlohmann::json::parse(read(out / "summary.json"));
+  EXPECT_FALSE(partial["finished"].get<bool>());
+  EXPECT_EQ(partial["runs"]["off"]["steps"], 40);
+  EXPECT_EQ(partial["runs"]["paper"]["steps"], 2);
+  EXPECT_FALSE(partial["runs"].contains("exact"));
+  EXPECT_TRUE(partial["runs"]["paper"]["wall_s"].is_null());
+  EXPECT_EQ(partial["runs"]["off"]["initial_J"], original["runs"]["off"]["initial_J"]);
+}
+
+TEST(Cli, SummarizeRefusesADirectoryThatIsNotARun) {
+  const fs::path dir = scratch();
+  const Result empty = run("summarize " + dir.string());
+  EXPECT_EQ(empty.status, 2);
+  EXPECT_NE(empty.output.find("not a run directory"), std::string::npos) << empty.output;
+  fs::create_directories(dir / "oracle");
+  std::ofstream(dir / "oracle" / "timeseries.csv") << "variant,t,J\n";
+  const Result experiment = run("summarize " + dir.string());
+  EXPECT_EQ(experiment.status, 2);
+  EXPECT_NE(experiment.output.find("oracle"), std::string::npos) << experiment.output;
+  std::ofstream(dir / "timeseries.csv") << "not,a,time,series\n";
+  EXPECT_EQ(run("summarize " + dir.string()).status, 2);
+  EXPECT_EQ(run("summarize " + (dir / "missing").string()).status, 2);
+  EXPECT_FALSE(fs::exists(dir / "summary.json"));
+}
+
 }  // namespace

@@ -177,5 +177,28 @@ TEST(CommandCsv, ReadsRowsAndRejectsBadOnes) {
   }
 }
 
+// A killed recording ends in part of a row: the rows before it replay, and a cut row is not
+// mistaken for a bad one anywhere else in the file.
+TEST(CommandCsv, IgnoresACutLastLineOnly) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "stealthcov_config_test";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "killed.csv";
+  const std::string rows = "t,vx,vy,vz,wh,wv\n0,0.1,0,0,0,0\n0.5,0,0.2,0,0,0.01\n";
+  for (const std::string cut : {"1.0,0.3", "1.0,0.3,0,0,0,", "1.0,0.3,0,0,0,0.0x"}) {
+    std::ofstream(file, std::ios::trunc) << rows << cut;
+    const std::vector<sim::HumanCommand> commands = read_command_csv(file);
+    ASSERT_EQ(commands.size(), 2u) << cut;
+    EXPECT_DOUBLE_EQ(commands[1].value[1], 0.2);
+    std::ofstream(file, std::ios::trunc) << rows << cut << "\n";
+    EXPECT_THROW(read_command_csv(file), ConfigError) << "a whole bad last row is an error: " << cut;
+  }
+  // A hand-written file without the final newline keeps its last row.
+  std::ofstream(file, std::ios::trunc) << rows << "1.0,0.3,0,0,0,0";
+  EXPECT_EQ(read_command_csv(file).size(), 3u);
+  // The header alone (a live mission killed before any command) is no command at all.
+  std::ofstream(file, std::ios::trunc) << "t,vx,vy,vz,wh,wv\n";
+  EXPECT_TRUE(read_command_csv(file).empty());
+}
+
 }  // namespace
 }  // namespace stealthcov::io

@@ -1,5 +1,10 @@
 // `stealthcov serve` over loopback: a Foxglove protocol client against an in-process server on an
 // ephemeral port, running configs/live_small.yaml without reconstruction at 10× speed.
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -21,6 +26,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/mission.hpp"
+#include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
 namespace stealthcov::serve {
@@ -213,14 +219,14 @@ http::response<http::string_body> http_get(unsigned short port, const std::strin
 
 class LiveServerTest : public ::testing::Test {
  protected:
-  void start(ServeOptions options = {}, std::vector<io::Override> overrides = {}) {
+  void start(ServeOptions options = {}, std::vector<io::Override> overrides = {}, double speed = 10.0) {
     out_dir_ = temporary_directory("stealthcov-serve-test");
     web_root_ = temporary_directory("stealthcov-serve-web");
     std::ofstream(web_root_ / "index.html") << "<!doctype html><title>test page</title>\n";
     std::filesystem::create_directories(web_root_ / "js");
     std::ofstream(web_root_ / "js" / "main.mjs") << "export {};\n";
     options.listen = "127.0.0.1:0";
-    options.speed = 10.0;
+    options.speed = speed;
     options.out_dir = out_dir_;
     options.web_root = web_root_;
     server_.emplace(small_config(overrides), options);
@@ -275,6 +281,26 @@ TEST_F(LiveServerTest, StreamsStateWithIncreasingTime) {
     EXPECT_TRUE((*state)["deadman"].get<bool>());  // nobody holds control
     EXPECT_TRUE((*state)["holder"].is_null());
   }
+}
+
+// docs/live_protocol.md: /state at 10 Hz of wall time. At speed 1 (steps 50 ms apart), the mean
+// period over a few seconds, with a tolerance wide enough for a loaded machine and narrow enough
+// for the 7.5–8 Hz that a schedule restarting from each step's end gives.
+TEST_F(LiveServerTest, SendsStateAtTenHertz) {
+  start({}, {}, 1.0);
+  const auto client = joined_client();
+  ASSERT_TRUE(client->next_state());
+  const auto first = std::chrono::steady_clock::now();
+  auto last = first;
+  int periods = 0;
+  while (last - first < 3s) {
+    ASSERT_TRUE(client->next_state());
+    last = std::chrono::steady_clock::now();
+    ++periods;
+  }
+  const double mean_period_ms = std::chrono::duration<double, std::milli>(last - first).count() / periods;
+  EXPECT_GT(mean_period_ms, 85.0);
+  EXPECT_LT(mean_period_ms, 115.0);
 }
 
 TEST_F(LiveServerTest, CommandMovesTheVirtualDrone) {
@@ -456,6 +482,33 @@ TEST_F(LiveServerTest, TokenIsRequiredWhenGiven) {
   EXPECT_TRUE(accepted.wait_op("serverInfo"));
 }
 
+// A mission that steps faster than its pace (catching up after a stall) holds a command at most
+// the deadman timeout of mission time at the requested speed from the step that first applied it.
+TEST(LiveInput, DeadmanHoldsInMissionTimeAcrossACatchUp) {
+  const sim::CommandLimits limits{.linear = 0.5, .angular = 0.15, .deadman_timeout = 0.3};
+  for (const double speed : {1.0, 2.0}) {
+    OperatorLink link(limits);
+    ASSERT_TRUE(link.take(1, "alice").accepted);
+    ASSERT_TRUE(link.command(1, "alice", 1, Vector5(0.9, 0.1, 0, 0, 0), WallClock::now()).accepted);
+    LiveInput input(link, speed);
+    const core::VirtualDrone virtual_drone;
+    const std::optional<sim::HumanCommand> first = input.latest(10.0, virtual_drone);
+    ASSERT_TRUE(first);  // applied at once
+    EXPECT_DOUBLE_EQ(first->value[0], 0.9);                  // raw: the simulation's gate saturates it
+    EXPECT_DOUBLE_EQ(input.applied()->saturated[0], 0.5);    // what commands.csv logs
+    // Steps of 0.05 s of mission time in no wall time at all, as a catching-up mission takes them.
+    double last_applied = 10.0;
+    for (int k = 1; k <= 40; ++k) {
+      const double t = 10.0 + 0.05 * k;
+      if (input.latest(t, virtual_drone)) last_applied = t;
+    }
+    EXPECT_LE(last_applied - 10.0, 0.3 * speed + 1e-9) << "speed " << speed;
+    // A new command is fresh again.
+    ASSERT_TRUE(link.command(1, "alice", 2, Vector5(0.1, 0, 0, 0, 0), WallClock::now()).accepted);
+    EXPECT_TRUE(input.latest(13.0, virtual_drone));
+  }
+}
+
 TEST(LiveServerOptions, NonLoopbackNeedsAToken) {
   ServeOptions options{.listen = "0.0.0.0:0", .out_dir = temporary_directory("stealthcov-serve-test"),
                        .web_root = default_web_root()};
@@ -509,7 +562,9 @@ TEST_F(LiveServerTest, KeepsServingTheFinalStateAfterTheDuration) {
   ASSERT_TRUE(final_state);
   EXPECT_DOUBLE_EQ((*final_state)["t"], 2.0);
   EXPECT_TRUE(server_->mission_finished());
-  EXPECT_TRUE(std::filesystem::exists(out_dir_ / "summary.json"));
+  const json summary = json::parse(std::ifstream(out_dir_ / "summary.json"));
+  EXPECT_TRUE(summary["finished"].get<bool>());
+  EXPECT_EQ(summary["runs"]["exact"]["steps"], 40);
   const auto late = joined_client();  // a page opened after the end still gets the final state
   const std::optional<json> seen = late->next_state();
   ASSERT_TRUE(seen);
@@ -568,6 +623,180 @@ TEST_F(LiveServerTest, RecordingReplaysTheLiveRun) {
   EXPECT_GT(column("pv_x"), 0.05);  // the commands moved it
   EXPECT_NEAR(record->virtual_drone.position.x(), column("pv_x"), 1e-9);
   EXPECT_NEAR(record->virtual_drone.position.y(), column("pv_y"), 1e-9);
+}
+
+// `stealthcov serve` as its own process, killed (SIGKILL) at seeded random moments while an
+// operator steers it: every file it leaves is whole up to its last line, `summarize` rebuilds the
+// summary, and the commands it recorded replay through `stealthcov run` to the virtual drone it
+// recorded last.
+class KilledServeTest : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    if (child_ > 0) {
+      ::kill(child_, SIGKILL);
+      ::waitpid(child_, nullptr, 0);
+    }
+    if (!out_dir_.empty()) std::filesystem::remove_all(out_dir_);
+  }
+
+  // Starts the server into out_dir_ and returns its port (read from its "open http://…" line).
+  unsigned short start_server() {
+    int output[2];
+    EXPECT_EQ(::pipe(output), 0);
+    const std::string binary = STEALTHCOV_BINARY;
+    const std::string config = std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml";
+    const std::string out = out_dir_.string();
+    child_ = ::fork();
+    if (child_ == 0) {
+      ::dup2(output[1], STDOUT_FILENO);
+      ::close(output[0]);
+      ::execl(binary.c_str(), binary.c_str(), "serve", config.c_str(), "--listen", "127.0.0.1:0", "--speed", "10",
+              "--out", out.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(output[1]);
+    std::string text;
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    std::size_t at = std::string::npos;
+    while ((at = text.find("open http://127.0.0.1:")) == std::string::npos || text.find('/', at + 22) == std::string::npos) {
+      pollfd ready{.fd = output[0], .events = POLLIN, .revents = 0};
+      if (std::chrono::steady_clock::now() > deadline || ::poll(&ready, 1, 1000) < 0) break;
+      char buffer[256];
+      if (ready.revents == 0) continue;
+      const ssize_t n = ::read(output[0], buffer, sizeof buffer);
+      if (n <= 0) break;
+      text.append(buffer, static_cast<std::size_t>(n));
+    }
+    ::close(output[0]);
+    if (at == std::string::npos) {
+      ADD_FAILURE() << "the server printed no address: " << text;
+      return 0;
+    }
+    return static_cast<unsigned short>(std::stoi(text.substr(at + 22)));
+  }
+
+  void kill_server() {
+    ASSERT_EQ(::kill(child_, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child_, &status, 0), child_);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "the server ended before the kill";
+    child_ = -1;
+  }
+
+  pid_t child_ = -1;
+  std::filesystem::path out_dir_;
+};
+
+// The file's lines; fails the test when it does not end with a whole line.
+std::vector<std::string> whole_lines(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  EXPECT_TRUE(!text.empty() && text.back() == '\n') << path << " does not end with a whole line";
+  std::vector<std::string> lines;
+  for (std::stringstream stream(text); std::getline(stream, lines.emplace_back());) {
+  }
+  lines.pop_back();
+  return lines;
+}
+
+std::vector<std::string> fields_of(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream stream(line);
+  for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+int program(const std::string& arguments, std::string* output = nullptr) {
+  FILE* pipe = popen((std::string(STEALTHCOV_BINARY) + " " + arguments + " 2>&1").c_str(), "r");
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) {
+    if (output) *output += buffer;
+  }
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
+  std::mt19937 random(20261216);
+  constexpr int kKills = 5;
+  for (int kill = 0; kill < kKills; ++kill) {
+    SCOPED_TRACE("kill " + std::to_string(kill));
+    out_dir_ = temporary_directory("stealthcov-killed");
+    const unsigned short port = start_server();
+    ASSERT_NE(port, 0);
+    {
+      Client client(port, "foxglove.websocket.v1");
+      client.join();
+      client.control("take", "alice");
+      ASSERT_TRUE(client.wait_status("control"));
+      long long seq = 0;
+      const auto steer = [&] { ++seq, client.command(seq, "alice", 0.3, seq % 16 < 8 ? 0.2 : -0.2); };
+      steer();
+      ASSERT_TRUE(client.next_state([](const json& s) { return !s["deadman"].get<bool>(); }, steer));
+      // Steering at 20 Hz until a moment drawn from 0.2–2.5 s, then the kill.
+      const auto kill_at = std::chrono::steady_clock::now() +
+                           std::chrono::milliseconds(std::uniform_int_distribution<int>(200, 2500)(random));
+      while (std::chrono::steady_clock::now() < kill_at) {
+        steer();
+        client.next(50ms);
+      }
+      kill_server();
+    }
+
+    // Only the recording's own files, each whole: no half-written summary or staging directory.
+    for (const auto& entry : std::filesystem::directory_iterator(out_dir_)) {
+      const std::string name = entry.path().filename().string();
+      EXPECT_TRUE(name == "summary.json" || name == "timeseries.csv" || name == "commands.csv" || name == "state.jsonl")
+          << "unexpected " << name;
+    }
+    const json started = json::parse(std::ifstream(out_dir_ / "summary.json"));
+    EXPECT_FALSE(started["finished"].get<bool>());
+    EXPECT_EQ(started["parameters"]["scenario"]["name"], "live_small");
+
+    const std::vector<std::string> rows = whole_lines(out_dir_ / "timeseries.csv");
+    ASSERT_GE(rows.size(), 1u);
+    const std::vector<std::string> columns = fields_of(rows.front());
+    EXPECT_EQ(columns.front(), "variant");
+    for (std::size_t k = 1; k < rows.size(); ++k) ASSERT_EQ(fields_of(rows[k]).size(), columns.size()) << "row " << k;
+    for (const std::string& line : whole_lines(out_dir_ / "state.jsonl")) {
+      ASSERT_TRUE(json::accept(line)) << line;
+    }
+    const std::vector<std::string> commands = whole_lines(out_dir_ / "commands.csv");
+    ASSERT_GE(commands.size(), 2u) << "no command recorded";
+    EXPECT_EQ(commands.front(), "t,vx,vy,vz,wh,wv");
+    for (std::size_t k = 1; k < commands.size(); ++k) ASSERT_EQ(fields_of(commands[k]).size(), 6u) << commands[k];
+    if (rows.size() < 2) continue;  // killed before the first row reached the file
+
+    std::string output;
+    ASSERT_EQ(program("summarize " + out_dir_.string(), &output), 0) << output;
+    const json rebuilt = json::parse(std::ifstream(out_dir_ / "summary.json"));
+    EXPECT_EQ(rebuilt["runs"]["exact"]["steps"], rows.size() - 1);
+    EXPECT_FALSE(rebuilt["finished"].get<bool>());
+    EXPECT_TRUE(rebuilt["runs"]["exact"]["inside_flight_field"].get<bool>());
+
+    // The replay of the commands up to the last recorded row's time gives its virtual drone.
+    const std::vector<std::string> last = fields_of(rows.back());
+    const auto column = [&](const std::vector<std::string>& row, const std::string& name) {
+      return row[static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin())];
+    };
+    const std::filesystem::path replay_dir = out_dir_ / "replay";
+    output.clear();
+    ASSERT_EQ(program("run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml --out " +
+                          replay_dir.string() + " --set reconstruction.enabled=false --set output.plots=false" +
+                          " --set scenario.duration=" + std::to_string(0.05 * static_cast<double>(rows.size() - 1)) +
+                          " --set 'operator.input={type: replay, file: " + (out_dir_ / "commands.csv").string() + "}'",
+                      &output),
+              0)
+        << output;
+    const std::vector<std::string> replayed = whole_lines(replay_dir / "timeseries.csv");
+    ASSERT_EQ(replayed.size(), rows.size());
+    const std::vector<std::string> replay_last = fields_of(replayed.back());
+    EXPECT_EQ(column(replay_last, "t"), column(last, "t"));
+    EXPECT_NEAR(std::stod(column(replay_last, "pv_x")), std::stod(column(last, "pv_x")), 1e-9);
+    EXPECT_NEAR(std::stod(column(replay_last, "pv_y")), std::stod(column(last, "pv_y")), 1e-9);
+    std::filesystem::remove_all(out_dir_);
+  }
 }
 
 }  // namespace

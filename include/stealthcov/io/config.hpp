@@ -86,7 +86,8 @@ ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
 std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
                                                         const recon::ReconstructionSession* reconstruction);
 
-// Replay commands from CSV with the header t,vx,vy,vz,wh,wv.
+// Replay commands from CSV with the header t,vx,vy,vz,wh,wv. A last line without its '\n' that is
+// not a row (a recording killed mid-write) is ignored with a warning on stderr.
 std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& path);
 
 const char* to_string(core::StealthMode mode);

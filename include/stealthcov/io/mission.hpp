@@ -3,7 +3,7 @@
 // `stealthcov run`, the experiment mode and the live server.
 #include <array>
 #include <filesystem>
-#include <fstream>
+#include <functional>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -12,28 +12,49 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/record_file.hpp"
 
 namespace stealthcov::io {
+
+class ReconstructionWorker;
+
+// Where a mission's reconstruction work (the captures and evaluations due after each step) runs:
+// on the mission's thread, as the batch run needs (its operators look at the model between
+// steps), or on a thread of its own, so that a paced mission never waits for it. The work and
+// its order are the same either way.
+enum class ReconstructionThread { Inline, Background };
 
 // The simulation, the live reconstruction when the scenario enables it, and the operator, which
 // may look at that reconstruction.
 class Mission {
  public:
+  // Called after each step's reconstruction work, with the session and the step's end time, on
+  // the thread that did the work.
+  using ReconstructionObserver = std::function<void(recon::ReconstructionSession&, double time)>;
+
   // input: the operator; null builds the one config.input describes.
   Mission(const ScenarioConfig& config, core::StealthMode mode,
-          std::unique_ptr<sim::OperatorInput> input = nullptr);
+          std::unique_ptr<sim::OperatorInput> input = nullptr,
+          ReconstructionThread thread = ReconstructionThread::Inline, ReconstructionObserver observer = {});
+  ~Mission();
   Mission(const Mission&) = delete;
   Mission& operator=(const Mission&) = delete;
 
-  // One simulation step, then the capture and the evaluation due at the new time.
+  // One simulation step, then the capture and the evaluation due at the new time (or their
+  // hand-over to the background thread, whose failure is rethrown here).
   const sim::StepRecord& step();
+
+  // Waits for the reconstruction's work, then writes its outputs into out_dir, each file whole or
+  // absent, and returns its summary; null without reconstruction.
+  nlohmann::json finish_reconstruction(const std::filesystem::path& out_dir);
 
   double time() const { return simulation_.time(); }
   long total_steps() const { return total_steps_; }  // duration / dt
   bool finished() const { return simulation_.steps() >= total_steps_; }
   const ScenarioConfig& config() const { return config_; }
   const sim::Simulation& simulation() const { return simulation_; }
-  // Null when the scenario has no reconstruction.
+  // Null when the scenario has no reconstruction. With ReconstructionThread::Background, only
+  // the observer and, after finish_reconstruction, the mission's thread may look at it.
   recon::ReconstructionSession* reconstruction() { return reconstruction_.get(); }
   const recon::ReconstructionSession* reconstruction() const { return reconstruction_.get(); }
 
@@ -42,6 +63,8 @@ class Mission {
   std::unique_ptr<recon::ReconstructionSession> reconstruction_;  // before the operator that reads it
   sim::Simulation simulation_;
   long total_steps_ = 0;
+  ReconstructionObserver observer_;
+  std::unique_ptr<ReconstructionWorker> worker_;  // Background only; last, so it stops first
 };
 
 // Figures of one run (the keys of summary.json's `runs`).
@@ -76,14 +99,36 @@ struct RunTrace {
   std::array<std::vector<double>, 3> axis_change;  // ō − ō(0), per component
 };
 
+// The figures of a run, accumulated step by step: from the steps themselves while a run records,
+// or from the rows of its timeseries.csv when a summary is rebuilt.
+class RunFigureCounter {
+ public:
+  RunFigureCounter(std::string run_name, const core::SafetyParams& safety);
+
+  // The record of the next step, which took step_ms.
+  void add(const sim::StepRecord& record, double step_ms);
+  // Figures over the steps added (final_J is the last step's J, wall_s 0).
+  RunFigures figures() const;
+  long steps() const { return steps_; }
+  const std::string& name() const { return figures_.name; }
+  const core::SafetyParams& safety() const { return safety_; }
+
+ private:
+  core::SafetyParams safety_;
+  long steps_ = 0;
+  RunFigures figures_;
+  std::vector<double> step_ms_;
+  double qp_iterations_ = 0.0;
+};
+
 // Writes a run's steps as rows of timeseries.csv and accumulates its figures and trace.
 class RunRecorder {
  public:
   // run_name fills the `variant` column; every record_every-th step is written.
-  RunRecorder(std::ostream& csv, std::string run_name, const sim::Simulation& simulation, int record_every);
+  RunRecorder(RecordFile& csv, std::string run_name, const sim::Simulation& simulation, int record_every);
 
   // The header line of timeseries.csv for n drones.
-  static void write_header(std::ostream& csv, Index num_drones);
+  static std::string header(Index num_drones);
 
   // The record of the next step, which took step_ms.
   void record(const sim::StepRecord& record, double step_ms);
@@ -93,24 +138,15 @@ class RunRecorder {
   const RunTrace& trace() const { return trace_; }
 
  private:
-  std::ostream& csv_;
-  core::SafetyParams safety_;
+  RecordFile& csv_;
   Vector3 initial_axis_;
   int record_every_;
-  long steps_ = 0;
-  RunFigures figures_;
+  RunFigureCounter counter_;
   RunTrace trace_;
-  std::vector<double> step_ms_;
-  double qp_iterations_ = 0.0;
+  std::ostringstream row_ = record_stream();  // reused for every row
 };
 
 // Whether every drone of a 5n state is inside P with its pitch within limits (to rounding).
 bool inside_flight_field(const Vector& state, const core::SafetyParams& safety);
-
-// Opens path for writing, numbers at full double precision; throws std::runtime_error naming it.
-std::ofstream open_output(const std::filesystem::path& path);
-
-// Writes json (indented) to path; throws std::runtime_error naming the file on failure.
-void write_json(const std::filesystem::path& path, const nlohmann::json& json);
 
 }  // namespace stealthcov::io

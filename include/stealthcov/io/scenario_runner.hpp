@@ -18,6 +18,10 @@ nlohmann::json to_json(const ScenarioConfig& config);
 // summary.json's members shared by every kind of run: scenario, parameters, duration_s, dt_s, m, n.
 nlohmann::json summary_header(const ScenarioConfig& config);
 
+// Writes out_dir/summary.json with "finished": at a run's start false (a killed run keeps its
+// parameters, and `stealthcov summarize` fills in the rest), at its end true.
+void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished);
+
 // φ on the x–y plane and the drones' average pose at one time of a run.
 struct ImportanceSnapshot {
   double time = 0.0;

@@ -1,26 +1,25 @@
 #pragma once
 // The mission of `stealthcov serve`: io::Mission stepped in wall-clock pace with the live operator,
-// its frames handed to the network, and the same recording as `stealthcov run` (plus the accepted
-// commands and the state frames sent).
+// its frames handed to the network, and the same recording as `stealthcov run` (plus the commands
+// applied and the state frames sent). The reconstruction works on a thread of its own, so that
+// the steps never wait for it.
 #include <atomic>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
-
-#include "stealthcov/recon/types.hpp"
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/mission.hpp"
+#include "stealthcov/io/record_file.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
 
 namespace stealthcov::serve {
 
-class ModelPublisher;
-
-// Hands one channel's payload at mission time `time` to the network; called on the mission thread.
+// Hands one channel's payload at mission time `time` to the network; called on the mission thread
+// and on the reconstruction's.
 using FramePublisher = std::function<void(Channel channel, double time, std::string payload)>;
 
 class LiveMission {
@@ -37,9 +36,12 @@ class LiveMission {
   void run(const std::atomic<bool>& stop);
 
  private:
+  void log_command(double t);
   void publish_state(const sim::StepRecord& record, bool finished);
   void publish_scene();
   void publish_importance();
+  void publish_model(double time, const recon::LabelledMesh& model);
+  void observe_reconstruction(recon::ReconstructionSession& session, double time);
   void finish(double wall_s, const sim::StepRecord* last);
 
   io::ScenarioConfig config_;
@@ -48,12 +50,20 @@ class LiveMission {
   FramePublisher publish_;
   double speed_;
   std::filesystem::path out_dir_;
-  std::ofstream timeseries_, commands_, states_;
-  std::unique_ptr<io::Mission> mission_;
+  std::optional<io::RecordFile> timeseries_, commands_, states_;
+  // Written by the reconstruction's thread (declared before the mission, which stops it): the
+  // newest F-score, NaN before the first evaluation, and the model's schedule.
+  std::atomic<double> f_score_5cm_;
+  std::size_t evaluations_seen_ = 0, frames_at_extract_ = 0;
+  WallClock::time_point next_model_;
   const LiveInput* input_ = nullptr;  // owned by the mission
+  std::unique_ptr<io::Mission> mission_;
   std::unique_ptr<io::RunRecorder> recorder_;
-  std::unique_ptr<ModelPublisher> model_publisher_;
   double achieved_speed_ = 0.0;
+  // commands.csv: what the last row logged.
+  long logged_generation_ = 0;
+  double logged_time_ = 0.0;
+  bool live_row_ = false;  // the last row is a live command (not the zero that ended one)
 };
 
 }  // namespace stealthcov::serve

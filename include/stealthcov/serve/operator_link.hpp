@@ -6,7 +6,6 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
-#include <ostream>
 #include <string>
 
 #include "stealthcov/sim/operator_input.hpp"
@@ -67,26 +66,26 @@ class OperatorLink {
 };
 
 // What the simulation sees of the live operator: the holder's command, stamped with the current
-// simulation time while it is fresh in wall time, and nothing otherwise, so that the simulation's
-// own gate applies it or flags the deadman. Writes commands.csv as it goes.
+// simulation time while it is fresh, and nothing otherwise, so that the simulation's own gate
+// applies it or flags the deadman. Fresh means younger than the deadman timeout in wall time and,
+// from the step that first applied it, in mission time at the requested speed: a mission that
+// catches up after a stall does not carry a command further than the operator's pace would.
 class LiveInput final : public sim::OperatorInput {
  public:
-  // commands: the stream of commands.csv (header written here), replayable by ReplayInput.
-  LiveInput(const OperatorLink& link, std::ostream& commands);
+  // speed: mission seconds per wall second.
+  LiveInput(const OperatorLink& link, double speed);
 
   std::optional<sim::HumanCommand> latest(double t, const core::VirtualDrone& virtual_drone) override;
 
-  // OperatorLink::FreshCommand::generation of the last command handed to the simulation.
-  long applied_generation() const { return applied_generation_; }
+  // The command the last call of latest() handed to the simulation; null when it handed none.
+  const std::optional<OperatorLink::FreshCommand>& applied() const { return applied_; }
 
  private:
-  void write_row(double t, const Vector5& value);
-
   const OperatorLink& link_;
-  std::ostream& commands_;
-  long applied_generation_ = 0;
-  double logged_time_ = 0.0;
-  bool live_row_ = false;  // the last row is a live command (not the zero that ended one)
+  double mission_deadman_;             // s of mission time
+  long first_applied_generation_ = 0;  // of the command whose first step is below
+  double first_applied_time_ = 0.0;
+  std::optional<OperatorLink::FreshCommand> applied_;
 };
 
 }  // namespace stealthcov::serve
