@@ -163,20 +163,22 @@ TEST_F(OperatorLinkTest, DeadmanInWallTime) {
   EXPECT_FALSE(link.fresh_command(now + 400ms));
 }
 
-TEST_F(OperatorLinkTest, LiveInputRecordsWhatItApplies) {
-  std::ostringstream csv;
-  LiveInput input(link, csv);
+TEST_F(OperatorLinkTest, LiveInputHandsOverWhatItApplies) {
+  LiveInput input(link, 1.0);
   const core::VirtualDrone virtual_drone;
   EXPECT_FALSE(input.latest(0.0, virtual_drone));  // nobody holds control: the gate's deadman
+  EXPECT_FALSE(input.applied());
   ASSERT_TRUE(link.take(1, "a").accepted);
   ASSERT_TRUE(link.command(1, "a", 1, command, WallClock::now()).accepted);
   const auto latest = input.latest(0.05, virtual_drone);
   ASSERT_TRUE(latest);
   EXPECT_EQ(latest->time, 0.05);  // stamped now, so the gate sees it fresh
   EXPECT_EQ(latest->value, command);
+  ASSERT_TRUE(input.applied());  // what the live mission logs to commands.csv
+  EXPECT_EQ(input.applied()->saturated, (Vector5() << 0.3, -0.5, 0, 0.15, 0).finished());
   ASSERT_TRUE(link.release(1).accepted);
   EXPECT_FALSE(input.latest(0.1, virtual_drone));
-  EXPECT_EQ(csv.str(), "t,vx,vy,vz,wh,wv\n0.05,0.3,-0.5,0,0.15,0\n0.1,0,0,0,0,0\n");
+  EXPECT_FALSE(input.applied());
 }
 
 }  // namespace
