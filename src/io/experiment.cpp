@@ -92,8 +92,8 @@ std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const st
       if (!result.reconstruction.is_null()) summary["reconstruction"] = result.reconstruction;
       summary["operator_visits"] = result.visits.size();
       if (!result.visits.empty()) write_visits_csv(run_dir / "operator_visits.csv", result.visits);
-      write_summary(run_dir, summary, true);
       if (run_config.plots) write_run_plots(run_dir, name, {name}, {result.trace});
+      write_summary(run_dir, summary, true);  // last: "finished" means every file is there
       runs.push_back({.name = name, .operator_name = to_string(kind), .seed = seed, .result = std::move(result)});
     }
   }

@@ -231,9 +231,8 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
       summary["runs"][runs[v].name]["reconstruction"] = reconstructions[v];
     }
   }
-  write_summary(out_dir, summary, true);
-
   if (config.plots) write_run_plots(out_dir, config.name, names, traces);
+  write_summary(out_dir, summary, true);  // last: "finished" means every file is there
   return runs;
 }
 
