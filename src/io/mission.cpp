@@ -7,6 +7,9 @@
 #include <mutex>
 #include <thread>
 
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
+
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/statistics.hpp"
 
@@ -55,12 +58,17 @@ void write_row(std::ostream& out, const std::string& run_name, const sim::StepRe
 
 }  // namespace
 
-// The reconstruction's work for each step, in order, on a thread of its own. The queue is not
-// bounded: a job is one state vector, and a worker that falls behind only delays the model.
+// The reconstruction's work for each step, in order, on a thread of its own. Its parallel parts
+// (rendering, fusion, extraction) run in an arena one core short of the machine, so that the
+// mission's thread always finds a core. The queue is not bounded: a job is one state vector, and a
+// worker that falls behind only delays the model.
 class ReconstructionWorker {
  public:
   ReconstructionWorker(recon::ReconstructionSession& session, const Mission::ReconstructionObserver& observer)
-      : session_(session), observer_(observer), thread_([this] { work(); }) {}
+      : session_(session),
+        observer_(observer),
+        arena_(std::max(1, tbb::info::default_concurrency() - 1)),
+        thread_([this] { work(); }) {}
   // Abandons the work that waits (a mission destroyed without finishing).
   ~ReconstructionWorker() {
     if (!thread_.joinable()) return;  // drained
@@ -103,8 +111,10 @@ class ReconstructionWorker {
       jobs_.pop_front();
       lock.unlock();
       try {
-        reconstruct_after_step(session_, t, swarm);
-        if (observer_) observer_(session_, t);
+        arena_.execute([&] {
+          reconstruct_after_step(session_, t, swarm);
+          if (observer_) observer_(session_, t);
+        });
       } catch (...) {
         lock.lock();
         error_ = std::current_exception();
@@ -121,6 +131,7 @@ class ReconstructionWorker {
   std::deque<std::pair<double, core::Swarm>> jobs_;
   bool draining_ = false, abandon_ = false;
   std::exception_ptr error_;
+  tbb::task_arena arena_;
   std::thread thread_;  // last: starts once the members above exist
 };
 
