@@ -2,6 +2,7 @@ stealthcov_add_test(test_svg_plot SOURCES test_svg_plot.cpp LIBS stealthcov_io)
 stealthcov_add_test(test_config SOURCES test_config.cpp LIBS stealthcov_io)
 target_compile_definitions(test_config PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 stealthcov_add_test(test_step SOURCES test_step.cpp LIBS stealthcov_io)
+stealthcov_add_test(test_record_file SOURCES test_record_file.cpp LIBS stealthcov_io)
 stealthcov_add_test(test_cli SOURCES test_cli.cpp LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(test_cli PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                             STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,4 @@
 // The server's protocol pieces and the operator link, without sockets.
-#include <sstream>
 
 #include <gtest/gtest.h>
 
