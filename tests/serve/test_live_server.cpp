@@ -14,6 +14,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>  // before Asio: Boost 1.74's awaitable.hpp uses std::exchange without it
 #include <vector>
 
@@ -561,6 +562,8 @@ TEST_F(LiveServerTest, KeepsServingTheFinalStateAfterTheDuration) {
   const std::optional<json> final_state = client->next_state([](const json& s) { return s["finished"].get<bool>(); });
   ASSERT_TRUE(final_state);
   EXPECT_DOUBLE_EQ((*final_state)["t"], 2.0);
+  // The final frame is sent just before the mission's thread ends (state.jsonl closes after it).
+  for (int k = 0; k < 100 && !server_->mission_finished(); ++k) std::this_thread::sleep_for(50ms);
   EXPECT_TRUE(server_->mission_finished());
   const json summary = json::parse(std::ifstream(out_dir_ / "summary.json"));
   EXPECT_TRUE(summary["finished"].get<bool>());
