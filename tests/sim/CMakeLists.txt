@@ -1,1 +1,2 @@
 stealthcov_add_test(test_simulation SOURCES test_simulation.cpp LIBS stealthcov_sim)
+stealthcov_add_test(test_random_missions SOURCES test_random_missions.cpp LIBS stealthcov_sim)
