@@ -10,6 +10,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   libembree-dev libopen3d-dev libboost-dev
+  clang-14 libclang-rt-14-dev
   chromium
 )
 # The browser tests need Node >= 20 (playwright-core). Debian's npm conflicts with a Node that came

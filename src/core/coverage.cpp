@@ -102,7 +102,12 @@ void tile_exponent_bounds(const StepInputs& in, const Vector3& box_lo, const Vec
   upper = rho_max * rho_max * in.inv_two_s3 + 4.0 * in.inv_two_s1;  // (1 − c1)² ≤ 4
 }
 
+// clang 14 (the fuzzers' compiler) cannot clone templates: there the one default version.
+#if defined(__clang__)
+#define STEALTHCOV_CLONES
+#else
 #define STEALTHCOV_CLONES [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
+#endif
 
 // One drone's exponents −P − Q(b) folded into the running argmax (ties to the lowest index, as
 // drones come in index order) and, for the paper's literal rule, the running minimum. The first

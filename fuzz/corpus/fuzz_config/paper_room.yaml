@@ -1,0 +1,51 @@
+# The paper's second experiment (SPEC section 10; its Figs. 8–9): three drones cover the paper's
+# room for 2100 s while their camera views are fused into a mesh; from 600 s an operator model
+# steers the drones' average pose to the parts of the model that look worst. The experiment runs
+# the same mission once per operator model and seed and writes report.html.
+scenario:
+  name: paper_room
+  duration: 2100       # s
+  dt: 0.05             # s
+
+stealth:
+  mode: exact
+
+# Spread 2.5 m around p̄ = (0, 0, 2.2) in P = [−4,4]×[−4,4]×[2.0,2.4], each camera pitched 1.2 rad
+# down and its yaw pointing outward (each seed jitters the start, see experiment.initial_jitter).
+drones:
+  initial:
+    - [2.5, 0.0, 2.2, 0.0, 1.2]
+    - [-1.25, 2.1650635094610964, 2.2, 2.0943951023931953, 1.2]
+    - [-1.25, -2.1650635094610964, 2.2, -2.0943951023931953, 1.2]
+
+operator:
+  input:
+    type: none           # the experiment sets each run's operator
+  guidance:              # the oracle and confidence operators
+    start: 600           # s, when the operator joins (as in the paper)
+    patch_size: 0.4      # m
+    rescore_period: 20   # s between looks at the model
+    dwell_timeout: 90    # s
+    improvement: 0.5     # a patch is done when its badness halves
+
+reconstruction:
+  enabled: true
+  scene: scenes/paper_room.yaml
+  capture_period: 1.0  # s
+  camera: {width: 320, height: 240, hfov_deg: 87}
+  noise: {model: nguyen2012, seed: 0}
+  fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0}
+  metrics_period: 60   # s
+  observable: {spacing: 0.5, max_range: 4.0}
+  sample_density: 2500 # samples per m² (2 cm spacing)
+
+experiment:
+  operators: [none, oracle, confidence]
+  seeds: [1, 2, 3]
+  initial_jitter: 0.3              # m, in x and y
+  snapshots: [300, 600, 900, 1200, 2100]
+
+output:
+  record_every: 20     # 1 s rows in the time series
+
+# Every other key takes the paper's value (see README: configuration keys).

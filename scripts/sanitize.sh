@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# scripts/sanitize.sh: the C++ test suite built with gcc's AddressSanitizer and
+# UndefinedBehaviorSanitizer into build-asan/ and run under CTest; any report ends its test with a
+# failure. Left out: the browser tests (web.*: a software-rendered Chromium against a sanitized
+# server is minutes per test and checks the page, not the C++) and ReducedPaperRoom (the
+# end-to-end experiment, 9 reconstruction runs; its C++ is covered by the recon and io tests).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ "$(id -u)" -eq 0 ]; then bash scripts/install_deps.sh; fi
+
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
+  -DSTEALTHCOV_BUILD_BENCHMARKS=OFF -DSTEALTHCOV_SANITIZE=address,undefined >/dev/null
+cmake --build build-asan --parallel "$(nproc)"
+
+export ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+ctest --test-dir build-asan --output-on-failure --parallel "$(nproc)" --timeout 1800 \
+  --exclude-regex '^(web\.|ReducedPaperRoom$)'
