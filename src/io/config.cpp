@@ -5,6 +5,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <system_error>
 #include <map>
 #include <numbers>
 #include <set>
@@ -173,6 +174,7 @@ class Section {
   void finish() const {
     if (!present()) return;
     for (const auto& entry : node_) {
+      if (!entry.first.IsScalar()) fail_at(key_path("?"), "has a key that is not a name", entry.first);
       const std::string key = entry.first.as<std::string>();
       if (!known_.count(key)) {
         std::string known;
@@ -516,7 +518,8 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   const std::string scene = recon_section.text("scene", "");
   if (!scene.empty()) {
     rc.scene = std::filesystem::path(scene).is_absolute() ? std::filesystem::path(scene) : base_dir / scene;
-    if (!std::filesystem::is_regular_file(rc.scene)) recon_section.fail("scene", "names no file");
+    std::error_code error;  // a name too long for the file system is no file either, not a throw
+    if (!std::filesystem::is_regular_file(rc.scene, error)) recon_section.fail("scene", "names no file");
   } else if (rc.enabled) {
     recon_section.fail("scene", "is required when reconstruction.enabled is true");
   }

@@ -135,6 +135,10 @@ TEST(Config, OperatorModelsAndTheExperimentAreValidated) {
                "experiment.operators", "none");
   expect_error(base + "operator:\n  guidance:\n    improvement: 1.5\n", "operator.guidance.improvement", "1.5");
   expect_error(base + "operator:\n  guidance:\n    patch_size: 0\n", "operator.guidance.patch_size", "0");
+  // Found by fuzz_config: a name longer than the file system's limit made the check throw.
+  expect_error(base + "reconstruction:\n  scene: " + std::string(300, 'a') + "\n", "reconstruction.scene", "aaaa");
+  // Found by fuzz_config: a key that is a list, not a name, was a yaml-cpp exception.
+  expect_error(base + "grid: {[1]: 2}\n", "grid.?", "[1]");
 }
 
 TEST(Config, LoadScenarioNamesTheFile) {
