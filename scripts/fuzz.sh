@@ -2,7 +2,7 @@
 # scripts/fuzz.sh [SECONDS]: builds the libFuzzer targets of fuzz/ with clang, AddressSanitizer and
 # UndefinedBehaviorSanitizer into build-fuzz/, and runs each for SECONDS (default 20) from its seed
 # corpus fuzz/corpus/<target>/. Inputs that found new coverage go to build-fuzz/corpus/<target>/
-# (kept between runs), crashing inputs to build-fuzz/findings/<target>/, each run's log beside them.
+# (kept between runs), crashing inputs of the last run to build-fuzz/findings/<target>/ beside its log.
 # Exits non-zero when any target found a crash, an uncaught exception, a leak, a sanitizer report
 # or an input that ran longer than 10 s. Reproduce a finding: build-fuzz/fuzz/<target> FILE.
 set -euo pipefail
@@ -22,6 +22,7 @@ export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 status=0
 for target in "${targets[@]}"; do
   corpus=build-fuzz/corpus/$target findings=build-fuzz/findings/$target
+  rm -rf "$findings"  # this run's findings only; the corpus grows from run to run
   mkdir -p "$corpus" "$findings"
   log=$findings/run.log
   result=ok
