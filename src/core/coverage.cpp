@@ -15,7 +15,7 @@ namespace stealthcov::core {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// exp(x) is 0 in double below this: where every drone's f1 is that small, they all tie at 0.
+// exp(x) is 0 in double below this: the owner's f1 (in k) is then 0, as std::exp would give.
 constexpr double kExpUnderflow = -745.1332191019412;
 constexpr int kTileEdge = 4;  // positions per tile along x and y (all of z)
 constexpr int kLanes = 8;     // direction arrays are padded to a multiple of this
@@ -64,7 +64,7 @@ struct Scratch {
   std::vector<double> drone_lower_bound;
   std::vector<double> best_exponent, best_gap, worst_exponent, old_phi, rate, k2_rate, weighted_f1;
   std::vector<int> owner;
-  int zero_owned = 0;  // bins drone 0 owns by underflow at the current position, if not a viewer
+  int unseen_owned = 0;  // bins of a position no drone can view (‖r‖ < 1e−9 for all): drone 0's
   std::vector<double> direction_factor;
   std::vector<Vector3> direction_moment;
 
@@ -132,8 +132,9 @@ int owned_bins(const int* __restrict owner, int padded_nd, int drone) {
   return count;
 }
 
-// The owner of every direction bin of a position: the argmax over the competing drones, and
-// drone 0 where every f1 underflows; padding owns nothing. Counts the bins each drone owns.
+// The owner of every direction bin of a position: the argmax of the exponent of f1 over the
+// competing drones, ties to the lowest index (errata E5), or drone 0 where none can view the
+// position at all; padding owns nothing. Counts the bins each drone owns.
 void find_owners(const StepInputs& in, Scratch& s, int nd) {
   double* best = s.best_exponent.data();
   double* gap_of_best = s.best_gap.data();
@@ -156,14 +157,9 @@ void find_owners(const StepInputs& in, Scratch& s, int nd) {
          static_cast<int>(v.drone), best, owner, gap_of_best, worst);
   }
   for (int b = nd; b < padded_nd; ++b) gap_of_best[b] = 0.0;
-  for (int b = 0; b < nd; ++b) owner[b] = best[b] < kExpUnderflow ? 0 : owner[b];
   for (int b = nd; b < padded_nd; ++b) owner[b] = -1;
-  s.zero_owned = padded_nd;  // drone 0 by underflow, unless it is a viewer (counted there)
-  for (ViewerAtPosition& v : s.viewers) {
-    v.owned = owned_bins(owner, padded_nd, static_cast<int>(v.drone));
-    if (v.drone == 0) s.zero_owned = 0;
-  }
-  if (s.zero_owned != 0) s.zero_owned = owned_bins(owner, padded_nd, 0);
+  s.unseen_owned = s.viewers.empty() ? nd : 0;
+  for (ViewerAtPosition& v : s.viewers) v.owned = owned_bins(owner, padded_nd, static_cast<int>(v.drone));
 }
 
 // Bins and Σφ of the bins one drone owns (positions where only the partition matters).
@@ -300,7 +296,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
     }
     for (Index i = 0; i < n; ++i) {
       const double lo = lower[static_cast<std::size_t>(i)];
-      if (lo <= best_upper + in.direction_span && -lo >= kExpUnderflow) {
+      if (lo <= best_upper + in.direction_span) {
         s.tile_candidates.push_back(i);
         tile_drone_active = tile_drone_active || -lo >= in.log_epsilon;
       }
@@ -322,21 +318,26 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         // Position terms of every candidate drone; keep those that can own a cell here.
         s.viewers.clear();
         double best_position_exponent = kInf;
-        for (Index i : s.tile_candidates) {
+        const auto add_viewer = [&](Index i) {
           const Vector3 r = q - in.positions[static_cast<std::size_t>(i)];
           const double dist = r.norm();
           if (dist < kMinViewDistance) {
             // f1 = 0 in every direction: it never owns, but it is the worst observer.
             if (!in.best_observer) s.viewers.push_back({i, Vector3::Zero(), dist, 0.0, 0.0, kInf});
-            continue;
+            return;
           }
           ViewerAtPosition v{i, r / dist, dist, 0.0, dist - in.distance, 0.0};
           v.c1 = in.axes[static_cast<std::size_t>(i)].dot(v.r_hat);
           const double axis_gap = 1.0 - v.c1;
           v.exponent = axis_gap * axis_gap * in.inv_two_s1 + v.rho * v.rho * in.inv_two_s3;
-          if (-v.exponent < kExpUnderflow && in.best_observer) continue;
           best_position_exponent = std::min(best_position_exponent, v.exponent);
           s.viewers.push_back(v);
+        };
+        for (Index i : s.tile_candidates) add_viewer(i);
+        // The tile's bounds assume a finite exponent; a candidate sitting on this very centre has
+        // none, and the owner is then the best of all the others.
+        if (s.viewers.empty() && in.best_observer) {
+          for (Index i = 0; i < n; ++i) add_viewer(i);
         }
         if (in.best_observer) {
           std::erase_if(s.viewers, [&](const ViewerAtPosition& v) {
@@ -366,8 +367,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         if (!active) {
           // |k| < ε in every direction: only |V_i| and J_i need the owners.
           double phi_sum = 0.0;
-          const bool single_owner =
-              s.viewers.size() == 1 && -s.viewers[0].exponent - in.direction_span >= kExpUnderflow;
+          const bool single_owner = s.viewers.size() == 1;
           if (s.viewers.empty() || single_owner) {
             for (int b = 0; b < nd; ++b) phi_sum += phi[b];
             DroneSums& owner_sums = tile_sums[s.viewers.empty() ? 0 : s.viewers[0].drone];
@@ -386,7 +386,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
           for (const ViewerAtPosition& v : s.viewers) {
             if (v.owned > 0) add_owner(v.drone);
           }
-          if (s.zero_owned > 0) add_owner(0);
+          if (s.unseen_owned > 0) add_owner(0);
           continue;
         }
 
@@ -404,7 +404,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
             virtual_exponent, in.inv_two_sb2, s.best_exponent.data(), s.worst_exponent.data(),
             in.log_epsilon, in.delta, in.advance_dt, phi, old_phi, rate, k2_rate, weighted_f1);
         for (int b = nd; b < padded_nd; ++b) old_phi[b] = rate[b] = k2_rate[b] = weighted_f1[b] = 0.0;
-        // Sums per owner: the drones competing here, and drone 0 for the all-underflow cells.
+        // Sums per owner: the drones competing here, and drone 0 where no drone can view.
         const auto accumulate_owner = [&](Index drone, int owned, const ViewerAtPosition* view) {
           double total[kTerms];
           owner_sums(in.dx, in.dy, in.dz, padded_nd, static_cast<int>(drone), s.owner.data(),
@@ -436,7 +436,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         for (const ViewerAtPosition& v : s.viewers) {
           if (v.owned > 0) accumulate_owner(v.drone, v.owned, &v);
         }
-        if (s.zero_owned > 0) accumulate_owner(0, s.zero_owned, nullptr);
+        if (s.unseen_owned > 0) accumulate_owner(0, s.unseen_owned, nullptr);
       }
     }
   }

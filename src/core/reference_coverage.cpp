@@ -1,5 +1,7 @@
 #include "stealthcov/core/reference_coverage.hpp"
 
+#include <cmath>
+
 namespace stealthcov::core {
 
 void evaluate_coverage_reference(const CellGrid& grid, const CoverageParams& params,
@@ -12,7 +14,7 @@ void evaluate_coverage_reference(const CellGrid& grid, const CoverageParams& par
   std::vector<double> phi_sum(n, 0.0), rate_sum(n, 0.0), k2_rate_sum(n, 0.0);
   std::vector<std::int64_t> cells(n, 0);
   std::vector<Vector5> gradient(n, Vector5::Zero());
-  std::vector<double> f1(n);
+  std::vector<double> f1(n), exponent(n);
 
   std::int64_t j = 0;
   for (std::int64_t position = 0; position < grid.num_positions(); ++position) {
@@ -20,11 +22,13 @@ void evaluate_coverage_reference(const CellGrid& grid, const CoverageParams& par
     for (int b = 0; b < grid.num_directions(); ++b, ++j) {
       const Vector3& d = grid.direction(b);
       for (Index i = 0; i < n; ++i) {
-        f1[i] = sensing_f1(params.sensing, swarm.position(i), swarm.axis(i), q, d);
+        exponent[i] = sensing_f1_exponent(params.sensing, swarm.position(i), swarm.axis(i), q, d);
+        f1[i] = std::exp(exponent[i]);
       }
+      // The partition on the exponent, ties to the lowest index (SPEC section 4, errata E5).
       Index best = 0, worst = 0;
       for (Index i = 1; i < n; ++i) {
-        if (f1[i] > f1[best]) best = i;
+        if (exponent[i] > exponent[best]) best = i;
         if (f1[i] < f1[worst]) worst = i;
       }
       const double f2 =

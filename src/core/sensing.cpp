@@ -1,6 +1,7 @@
 #include "stealthcov/core/sensing.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "stealthcov/core/geometry.hpp"
 
@@ -14,16 +15,21 @@ double squared_falloff(double cosine, double sigma) {
 
 }  // namespace
 
-double sensing_f1(const SensingParams& params, const Vector3& position, const Vector3& axis,
-                  const Vector3& cell_center, const Vector3& cell_direction) {
+double sensing_f1_exponent(const SensingParams& params, const Vector3& position, const Vector3& axis,
+                           const Vector3& cell_center, const Vector3& cell_direction) {
   const Vector3 r = cell_center - position;
   const double dist = r.norm();
-  if (dist < kMinViewDistance) return 0.0;
+  if (dist < kMinViewDistance) return -std::numeric_limits<double>::infinity();
   const Vector3 r_hat = r / dist;
   const double rho = dist - params.distance;
-  return std::exp(-squared_falloff(axis.dot(r_hat), params.sigma_axis) -
-                  squared_falloff(-cell_direction.dot(r_hat), params.sigma_direction) -
-                  rho * rho / (2.0 * params.sigma_distance * params.sigma_distance));
+  return -squared_falloff(axis.dot(r_hat), params.sigma_axis) -
+         squared_falloff(-cell_direction.dot(r_hat), params.sigma_direction) -
+         rho * rho / (2.0 * params.sigma_distance * params.sigma_distance);
+}
+
+double sensing_f1(const SensingParams& params, const Vector3& position, const Vector3& axis,
+                  const Vector3& cell_center, const Vector3& cell_direction) {
+  return std::exp(sensing_f1_exponent(params, position, axis, cell_center, cell_direction));
 }
 
 double sensing_f2(const SensingParams& params, const Vector3& position, const Vector3& axis,

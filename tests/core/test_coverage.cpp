@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <iostream>
+#include <limits>
 #include <random>
 
 #include "stealthcov/core/controller.hpp"
@@ -210,6 +212,64 @@ TEST(Coverage, PartitionCoversEveryCellOnceAndCostsAddUp) {
   EXPECT_EQ(cells, grid.num_cells());
   EXPECT_NEAR(cost, phi.mean(), 1e-12);
   EXPECT_NEAR(out.cost, phi.mean(), 1e-12);
+}
+
+// Errata E5: in a 28 m room with the drones in one corner, f1 underflows to 0 for every drone over
+// most of the room. Comparing f1 values there hands all of it to drone 0; the partition on the
+// exponent (ties to the lowest index) is the generalised Voronoi partition it is in exact
+// arithmetic. The fast pass and the reference agree with a direct per-cell argmax of ln f1.
+TEST(Coverage, PartitionOnTheExponentSurvivesUnderflowInALargeRoom) {
+  GridSpec spec;
+  spec.lo = Vector3(-14.0, -14.0, 0.4);
+  spec.hi = Vector3(14.0, 14.0, 1.2);
+  spec.cell_size = 0.8;
+  spec.num_yaw_bins = 7;
+  spec.num_pitch_bins = 3;
+  const CellGrid grid(spec);
+  const Swarm swarm = Swarm::from_poses({(Vector5() << -12.0, -12.0, 2.2, 0.8, 1.2).finished(),
+                                         (Vector5() << -10.0, -12.5, 2.3, 2.0, 1.0).finished(),
+                                         (Vector5() << -12.5, -9.5, 2.1, -1.0, 1.4).finished()});
+  const AveragePose average = average_pose(swarm);
+  const CoverageParams params;
+  const Index n = swarm.size();
+
+  std::vector<std::int64_t> by_exponent(n, 0), by_value(n, 0);
+  std::int64_t underflowed = 0;
+  for (std::int64_t position = 0; position < grid.num_positions(); ++position) {
+    const Vector3 q = grid.position_center(position);
+    for (int b = 0; b < grid.num_directions(); ++b) {
+      const Vector3& d = grid.direction(b);
+      Index best_exponent = 0, best_value = 0;
+      double top_exponent = -std::numeric_limits<double>::infinity(), top_value = -1.0;
+      for (Index i = 0; i < n; ++i) {
+        const double e = sensing_f1_exponent(params.sensing, swarm.position(i), swarm.axis(i), q, d);
+        const double f1 = sensing_f1(params.sensing, swarm.position(i), swarm.axis(i), q, d);
+        if (e > top_exponent) top_exponent = e, best_exponent = i;
+        if (f1 > top_value) top_value = f1, best_value = i;
+      }
+      ++by_exponent[best_exponent];
+      ++by_value[best_value];
+      underflowed += top_value == 0.0;
+    }
+  }
+  const double m = static_cast<double>(grid.num_cells());
+  EXPECT_GT(underflowed / m, 0.5) << "the case this test is about: f1 = 0 for every drone";
+  EXPECT_GT(by_value[0] / m, 0.6) << "comparing values gives drone 0 every unseen cell";
+  EXPECT_LT(by_exponent[0] / m, 0.3) << "comparing exponents, the far cells go to the nearest drones";
+  std::cout << "drone 0's share: " << by_value[0] / m << " comparing f1, " << by_exponent[0] / m
+            << " comparing exponents; f1 underflows in " << underflowed / m << " of the cells\n";
+
+  ImportanceField phi(grid.num_cells(), 1.0);
+  std::vector<double> phi_reference(static_cast<std::size_t>(grid.num_cells()), 1.0);
+  CoverageEvaluator evaluator(grid, params);
+  CoverageEvaluation fast, reference;
+  evaluator.evaluate(swarm, average, phi, 0.05, fast);
+  evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.05, reference);
+  for (Index i = 0; i < n; ++i) {
+    EXPECT_EQ(fast.drones[static_cast<std::size_t>(i)].cells, by_exponent[i]) << "fast pass, drone " << i;
+    EXPECT_EQ(reference.drones[static_cast<std::size_t>(i)].cells, by_exponent[i]) << "reference, drone " << i;
+  }
+  expect_same_evaluation(fast, reference, 1e-9);
 }
 
 // β_i is the derivative of b_i with the partition and ḡ held: b_i(g_i) = −(1/m) Σ_{j∈V_i} φ̇_j

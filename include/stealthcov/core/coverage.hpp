@@ -12,8 +12,8 @@
 // - Ownership pruning (exact): f1 = exp(−P_i − Q_i(b)) with a position part P_i and a direction part
 //   Q_i(b) ∈ [0, 2/σ2²]. A drone whose P_i exceeds the best P by more than 2/σ2² can own no cell
 //   of that position and is skipped; tiles of positions are screened with distance bounds, so the
-//   drones are never all visited per position. Cells whose f1 underflows for every drone (exp of
-//   less than −745.13 in double) go to drone 0, as ties to the lowest index do.
+//   drones are never all visited per position. The owner is the argmax of the exponent, ties to
+//   the lowest index (errata E5), also where every f1 underflows to 0 in double.
 // - Culling (bounded, `EvaluationParams::culling`): a cell with f1 < ε for its owner and f2 < ε has
 //   |k| < ε, so its |φ̇| ≤ δε², its share of β is O(ε²) and its φ moves by at most δε²dt; such
 //   cells only count towards |V_i| and J_i, and positions where every viewer's position factor is

@@ -17,6 +17,11 @@ struct SensingParams {
 
 inline constexpr double kMinViewDistance = 1e-9;
 
+// ln f1(g_i, h_j): finite wherever f1 is defined, −∞ where ‖r‖ < kMinViewDistance. The partition
+// compares these (errata E5): f1 itself underflows to 0 beyond ~13 m.
+double sensing_f1_exponent(const SensingParams& params, const Vector3& position, const Vector3& axis,
+                           const Vector3& cell_center, const Vector3& cell_direction);
+
 // f1(g_i, h_j) for a viewer at `position` with optical axis `axis`, cell centre q, direction d.
 double sensing_f1(const SensingParams& params, const Vector3& position, const Vector3& axis,
                   const Vector3& cell_center, const Vector3& cell_direction);
