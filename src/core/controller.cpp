@@ -9,23 +9,38 @@ namespace stealthcov::core {
 namespace {
 
 constexpr double kMinRowNorm = 1e-12;  // performance rows with ‖β_i‖ below this are dropped
-// m/s, rad/s: misses of the box or the stealth rows beyond this are not the solver's rounding (that
-// reaches ~1e-7 when a slack of 1e8 sets the QP's scale) but a wrong answer.
-constexpr double kInputTolerance = 1e-6;
+// m/s, rad/s: misses of the input limits, the barriers or the stealth rows beyond this are not the
+// solver's rounding but a wrong answer.
+constexpr double kInputTolerance = 1e-9;
 constexpr Index kPositionDofs = 3;
 constexpr Index kAngleDofs = 2;
+constexpr Index kPitchDof = 4;
+constexpr Index kBarrierDofs[] = {0, 1, 2, kPitchDof};  // x, y, z and the gimbal pitch
+constexpr Index kNumBarrierDofs = 4;
 
 Index var(Index drone, Index dof) { return kDroneDofs * drone + dof; }
 
-// Rows that make U_a^θ satisfy the orientation stealth condition, as (matrix over the 5n inputs,
-// right-hand side), given the orientation basis or the paper's projector.
-struct EqualityRows {
-  Matrix matrix;
-  Vector vector;
+// The barrier interval of SPEC section 6 for the total input of one degree of freedom.
+struct Barrier {
+  double lower, upper;
 };
+Barrier barrier(const SafetyParams& safety, double value, double lo, double hi) {
+  return {-safety.barrier_gain * (value - lo), safety.barrier_gain * (hi - value)};
+}
+Barrier drone_barrier(const SafetyParams& safety, const Swarm& swarm, Index i, Index dof) {
+  if (dof == kPitchDof) return barrier(safety, swarm.pitch(i), safety.pitch_min, safety.pitch_max);
+  return barrier(safety, swarm.position(i)[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
+}
+Barrier virtual_barrier(const SafetyParams& safety, const VirtualDrone& virtual_drone, Index dof) {
+  if (dof == kPitchDof) return barrier(safety, virtual_drone.pitch, safety.pitch_min, safety.pitch_max);
+  return barrier(safety, virtual_drone.position[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
+}
 
-EqualityRows stealth_equalities(const Matrix* axis_jacobian, const StealthParams& stealth, Index n,
-                                const Vector& human_shortfall, int& orientation_rank) {
+// Rows (over the 5n inputs of U_a, right-hand side 0) that keep U_a out of sight: Vᵀ U_a^p = 0 and
+// Qᵀ U_a^θ = 0, with the orientation basis or the paper's projector; positions only without a
+// Jacobian (degenerate axis).
+Matrix stealth_rows(const Matrix* axis_jacobian, const StealthParams& stealth, Index n,
+                    int& orientation_rank) {
   Matrix orientation_rows(0, kAngleDofs * n);
   if (axis_jacobian != nullptr) {
     if (stealth.basis == OrientationBasis::Svd) {
@@ -38,18 +53,30 @@ EqualityRows stealth_equalities(const Matrix* axis_jacobian, const StealthParams
   }
   orientation_rank = static_cast<int>(orientation_rows.rows());
 
-  EqualityRows rows{Matrix::Zero(kPositionDofs + orientation_rows.rows(), kDroneDofs * n),
-                    Vector::Zero(kPositionDofs + orientation_rows.rows())};
+  Matrix rows = Matrix::Zero(kPositionDofs + orientation_rows.rows(), kDroneDofs * n);
   for (Index i = 0; i < n; ++i) {
-    for (Index k = 0; k < kPositionDofs; ++k) rows.matrix(k, var(i, k)) = 1.0;
+    for (Index k = 0; k < kPositionDofs; ++k) rows(k, var(i, k)) = 1.0;
     for (Index r = 0; r < orientation_rows.rows(); ++r) {
-      rows.matrix(kPositionDofs + r, var(i, 3)) = orientation_rows(r, kAngleDofs * i);
-      rows.matrix(kPositionDofs + r, var(i, 4)) = orientation_rows(r, kAngleDofs * i + 1);
+      rows(kPositionDofs + r, var(i, 3)) = orientation_rows(r, kAngleDofs * i);
+      rows(kPositionDofs + r, var(i, 4)) = orientation_rows(r, kAngleDofs * i + 1);
     }
   }
-  // Where the human part had to be clipped, U_a makes up the shortfall in the average.
-  rows.vector = rows.matrix * human_shortfall;
   return rows;
+}
+
+// The linear map M (5n×5) with U_h = M u_h': 1ₙ⊗u_h', in `exact` mode with the angular part
+// through the pinv map of SPEC section 7 (linear in the angular rates).
+Matrix command_map(Index n, const Matrix* axis_jacobian, const VirtualDrone& virtual_drone,
+                   StealthMode mode, double rank_tolerance) {
+  Matrix map = Matrix::Zero(kDroneDofs * n, kDroneDofs);
+  for (Index i = 0; i < n; ++i) map.block<kDroneDofs, kDroneDofs>(var(i, 0), 0).setIdentity();
+  if (mode != StealthMode::Exact || axis_jacobian == nullptr) return map;
+  for (Index c = 0; c < kAngleDofs; ++c) {
+    const Vector angular = exact_angular_human_input(*axis_jacobian, virtual_drone,
+                                                     Vector2::Unit(c), rank_tolerance);
+    for (Index i = 0; i < n; ++i) map.block<kAngleDofs, 1>(var(i, 3), 3 + c) = angular.segment<2>(2 * i);
+  }
+  return map;
 }
 
 }  // namespace
@@ -63,187 +90,182 @@ const char* to_string(ControlOutcome outcome) {
   return "unknown";
 }
 
+// One step's data shared by its solves.
+struct StealthController::Step {
+  const Swarm& swarm;
+  const VirtualDrone* virtual_drone;  // its limits bound u_h'; null: none (`off`, per drone)
+  Vector5 command;                    // u_h
+  Matrix command_map;                 // M: U_h = M u_h'
+  Matrix stealth_rows;                // on U_a, right-hand side 0; no rows in `off`
+  std::span<const DroneCoverage> drones;
+};
+
 StealthController::StealthController(const ControllerParams& params) : params_(params) {}
 
-Vector StealthController::nominal_human_input(const Swarm& swarm, const AveragePose& average,
-                                              const Matrix* jacobian,
-                                              const VirtualDrone& virtual_drone,
-                                              const Vector5& command, StealthMode mode) const {
-  const Index n = swarm.size();
-  Vector human = command.replicate(n, 1);
-  if (mode == StealthMode::Exact && jacobian != nullptr && !average.degenerate) {
-    const Vector angular = exact_angular_human_input(*jacobian, virtual_drone, command.tail<2>(),
-                                                     params_.stealth.rank_tolerance);
-    for (Index i = 0; i < n; ++i) human.segment<2>(var(i, 3)) = angular.segment<2>(2 * i);
-  }
-  return human;
-}
-
 Vector StealthController::clip_human_input(const Swarm& swarm, const Vector& nominal) const {
-  // Safety on the total input is feasible for |u_a| ≤ u_max only if the human part leaves room.
-  const SafetyParams& safety = params_.safety;
+  // A drone's share of the command beyond its barrier by more than u_max cannot be made up by
+  // its own autonomous input.
+  const double limit = params_.safety.input_limit;
   Vector applied = nominal;
   for (Index i = 0; i < swarm.size(); ++i) {
-    const Vector3 p = swarm.position(i);
-    for (Index k = 0; k < kPositionDofs; ++k) {
-      applied[var(i, k)] = std::clamp(
-          nominal[var(i, k)],
-          -safety.barrier_gain * (p[k] - safety.flight_lo[k]) - safety.input_limit,
-          safety.barrier_gain * (safety.flight_hi[k] - p[k]) + safety.input_limit);
+    for (Index dof : kBarrierDofs) {
+      const Barrier b = drone_barrier(params_.safety, swarm, i, dof);
+      applied[var(i, dof)] = std::clamp(nominal[var(i, dof)], b.lower - limit, b.upper + limit);
     }
-    applied[var(i, 4)] = std::clamp(
-        nominal[var(i, 4)],
-        -safety.barrier_gain * (swarm.pitch(i) - safety.pitch_min) - safety.input_limit,
-        safety.barrier_gain * (safety.pitch_max - swarm.pitch(i)) + safety.input_limit);
   }
   return applied;
 }
 
-StealthController::Box StealthController::safety_box(const Swarm& swarm,
-                                                     const Vector& human_input) const {
+// Variables x = [U_a (5n) | δ = u_h' − u_h (5) | s (n)];
+// cost ‖U_a‖² + w_h‖δ‖² + w_s‖s‖² (δ = 0 in the fixed stage).
+bool StealthController::solve_joint(const Step& step, CommandStage stage, std::vector<Index>& warm,
+                                    ControlDecision& decision) {
   const SafetyParams& safety = params_.safety;
-  const Index n = swarm.size();
-  Box box{Vector::Constant(kDroneDofs * n, -safety.input_limit),
-          Vector::Constant(kDroneDofs * n, safety.input_limit)};
-  auto tighten = [&](Index v, double value, double lo, double hi) {
-    box.lower[v] = std::max(box.lower[v], -safety.barrier_gain * (value - lo) - human_input[v]);
-    box.upper[v] = std::min(box.upper[v], safety.barrier_gain * (hi - value) - human_input[v]);
-  };
-  for (Index i = 0; i < n; ++i) {
-    const Vector3 p = swarm.position(i);
-    for (Index k = 0; k < kPositionDofs; ++k) {
-      tighten(var(i, k), p[k], safety.flight_lo[k], safety.flight_hi[k]);
-    }
-    tighten(var(i, 4), swarm.pitch(i), safety.pitch_min, safety.pitch_max);
-  }
-  return box;
-}
-
-bool StealthController::solve_joint(const Box& box, std::span<const DroneCoverage> drones,
-                                    const Matrix& eq_matrix, const Vector& eq_vector, bool relaxed,
-                                    std::vector<Index>& warm, ControlDecision& decision) {
-  const Index n = static_cast<Index>(drones.size());
+  const Index n = step.swarm.size();
   const Index num_inputs = kDroneDofs * n;
-  const Index num_vars = num_inputs + n;
+  const Index command_var = num_inputs;
+  const Index slack_var = num_inputs + kDroneDofs;
+  const Index num_vars = slack_var + n;
+  const Matrix& map = step.command_map;
+  const Vector human_nominal = map * step.command;  // U_h for u_h' = u_h
 
   // The problem and solution buffers are members: same-size steps reuse their storage.
   qp::QpProblem& problem = problem_;
   problem.hessian.setZero(num_vars, num_vars);
   problem.hessian.diagonal().head(num_inputs).setConstant(2.0);
+  problem.hessian.diagonal().segment<kDroneDofs>(command_var).setConstant(2.0 * params_.stealth.command_weight);
   problem.hessian.diagonal().tail(n).setConstant(2.0 * params_.slack_weight);
   problem.gradient.setZero(num_vars);
-  if (relaxed) {
-    const double w = params_.stealth.penalty_weight;
-    problem.hessian.topLeftCorner(num_inputs, num_inputs) += 2.0 * w * eq_matrix.transpose() * eq_matrix;
-    problem.gradient.head(num_inputs) = -2.0 * w * eq_matrix.transpose() * eq_vector;
-    problem.eq_matrix.resize(0, num_vars);
-    problem.eq_vector.resize(0);
-  } else {
-    problem.eq_matrix.setZero(eq_matrix.rows(), num_vars);
-    problem.eq_matrix.leftCols(num_inputs) = eq_matrix;
-    problem.eq_vector = eq_vector;
+  const Matrix& stealth = step.stealth_rows;
+  const Index num_command_rows = stage == CommandStage::Fixed ? kDroneDofs : 0;
+  const Index num_stealth_rows = stage == CommandStage::Relaxed ? 0 : stealth.rows();
+  if (stage == CommandStage::Relaxed) {
+    problem.hessian.topLeftCorner(num_inputs, num_inputs) +=
+        2.0 * params_.stealth.penalty_weight * stealth.transpose() * stealth;
   }
+  problem.eq_matrix.setZero(num_stealth_rows + num_command_rows, num_vars);
+  problem.eq_vector.setZero(num_stealth_rows + num_command_rows);
+  problem.eq_matrix.topLeftCorner(num_stealth_rows, num_inputs) = stealth.topRows(num_stealth_rows);
+  for (Index k = 0; k < num_command_rows; ++k) problem.eq_matrix(num_stealth_rows + k, command_var + k) = 1.0;
 
-  const Index num_box_rows = 2 * num_inputs;
-  problem.ineq_matrix.setZero(num_box_rows + 2 * n, num_vars);
-  problem.ineq_vector.setZero(num_box_rows + 2 * n);
+  const Index num_virtual_rows = step.virtual_drone != nullptr ? 2 * kNumBarrierDofs : 0;
+  const Index num_rows = 2 * num_inputs + 2 * n * kNumBarrierDofs + num_virtual_rows + 2 * n;
+  problem.ineq_matrix.setZero(num_rows, num_vars);
+  problem.ineq_vector.setZero(num_rows);
   Index row = 0;
-  for (Index v = 0; v < num_inputs; ++v) {
-    problem.ineq_matrix(row, v) = 1.0;
-    problem.ineq_vector[row++] = box.lower[v];
-    problem.ineq_matrix(row, v) = -1.0;
-    problem.ineq_vector[row++] = -box.upper[v];
-  }
+  // lower ≤ (a row of U_a) + (a row of the map)·δ ≤ upper, as two rows.
+  const auto add_interval = [&](Index input, const auto& map_row, double lower, double upper) {
+    for (double sign : {1.0, -1.0}) {
+      if (input >= 0) problem.ineq_matrix(row, input) = sign;
+      problem.ineq_matrix.block<1, kDroneDofs>(row, command_var) = sign * map_row;
+      problem.ineq_vector[row++] = sign > 0 ? lower : -upper;
+    }
+  };
+  const Eigen::Matrix<double, 1, kDroneDofs> no_command = Eigen::Matrix<double, 1, kDroneDofs>::Zero();
+  for (Index v = 0; v < num_inputs; ++v) add_interval(v, no_command, -safety.input_limit, safety.input_limit);
+  // Safety on the total input U_h + U_a (hard).
   for (Index i = 0; i < n; ++i) {
-    const DroneCoverage& drone = drones[static_cast<std::size_t>(i)];
+    for (Index dof : kBarrierDofs) {
+      const Index v = var(i, dof);
+      const Barrier b = drone_barrier(safety, step.swarm, i, dof);
+      add_interval(v, map.row(v), b.lower - human_nominal[v], b.upper - human_nominal[v]);
+    }
+  }
+  // The virtual drone's own limits on u_h', so that the operator is never shown a pose the
+  // drones cannot have (u_h satisfies them already: the simulator clips it).
+  if (step.virtual_drone != nullptr) {
+    for (Index dof : kBarrierDofs) {
+      const Barrier b = virtual_barrier(safety, *step.virtual_drone, dof);
+      add_interval(-1, Eigen::Matrix<double, 1, kDroneDofs>::Unit(dof), b.lower - step.command[dof],
+                   b.upper - step.command[dof]);
+    }
+  }
+  // Performance (soft, section 5), normalised by ‖β_i‖. Within the input limits (β_i/‖β_i‖)ᵀu_ai
+  // reaches at most R_i = u_max‖β_i/‖β_i‖‖₁; a right-hand side beyond R_i + u_max asks for nothing
+  // more than R_i + u_max does (u_ai saturated along β_i in every component that matters) but
+  // would put a slack of up to 1e8 into the problem, set the solver's scale by it, and let a row
+  // that cannot be met outweigh the operator's command. So the right-hand side is bounded there.
+  for (Index i = 0; i < n; ++i) {
+    const DroneCoverage& drone = step.drones[static_cast<std::size_t>(i)];
     const double beta_norm = drone.beta.norm();
-    problem.ineq_matrix(row + i, num_inputs + i) = 1.0;  // s_i ≥ 0
+    problem.ineq_matrix(row + i, slack_var + i) = 1.0;  // s_i ≥ 0
     if (beta_norm < kMinRowNorm) continue;
     const Index perf_row = row + n + i;
-    problem.ineq_matrix.block<1, kDroneDofs>(perf_row, var(i, 0)) = drone.beta.transpose() / beta_norm;
-    problem.ineq_matrix(perf_row, num_inputs + i) = 1.0;
-    problem.ineq_vector[perf_row] = drone.c / beta_norm;
+    const Vector5 direction = drone.beta / beta_norm;
+    const double reach = safety.input_limit * (direction.lpNorm<1>() + 1.0);
+    problem.ineq_matrix.block<1, kDroneDofs>(perf_row, var(i, 0)) = direction.transpose();
+    problem.ineq_matrix(perf_row, slack_var + i) = 1.0;
+    problem.ineq_vector[perf_row] = std::clamp(drone.c / beta_norm, -reach, reach);
+  }
+  if (!problem.ineq_vector.allFinite() || !problem.ineq_matrix.allFinite()) {
+    decision.qp_status = qp::QpStatus::InvalidInput;
+    return false;
   }
 
   qp::QpSolution& solution = solution_;
   solver_.solve(problem, warm, solution);
   decision.qp_iterations += solution.iterations;
-  if (!relaxed) decision.qp_status = solution.status;
+  decision.qp_status = solution.status;
   if (solution.status != qp::QpStatus::Optimal) {
     warm.clear();
     return false;
   }
-  warm = solution.active_inequalities;
-  decision.autonomous_input = solution.x.head(num_inputs);
-  decision.slacks = solution.x.tail(n);
-  decision.kkt_residual = qp::kkt_residuals(problem, solution).max();
-  if (!relaxed) {
-    polish_equalities(box, eq_matrix, eq_vector, solution.active_inequalities, decision.autonomous_input);
+  const Vector autonomous = solution.x.head(num_inputs);
+  const Vector5 applied = stage == CommandStage::Fixed
+                              ? step.command
+                              : Vector5(step.command + solution.x.segment<kDroneDofs>(command_var));
+  const Vector human = map * applied;
+  // An answer that misses the limits, the barriers or (hard stages) the stealth rows by more than
+  // rounding of the inputs is no answer.
+  double miss = (autonomous.cwiseAbs().array() - safety.input_limit).maxCoeff();
+  for (Index i = 0; i < n; ++i) {
+    for (Index dof : kBarrierDofs) {
+      const Barrier b = drone_barrier(safety, step.swarm, i, dof);
+      const double total = human[var(i, dof)] + autonomous[var(i, dof)];
+      miss = std::max({miss, b.lower - total, total - b.upper});
+    }
   }
-  // The solver's tolerance is relative to its largest variable, which a huge slack can make far
-  // larger than the inputs (seen with the operator driving the swarm into a wall: "optimal" inputs
-  // 0.2 m/s outside their box). An answer that misses the box, or for the hard problem the
-  // stealth rows, by more than rounding of the inputs is no answer.
-  const Vector& u = decision.autonomous_input;
-  const double box_miss = std::max((box.lower - u).maxCoeff(), (u - box.upper).maxCoeff());
-  const double stealth_miss =
-      relaxed || eq_matrix.rows() == 0 ? 0.0 : (eq_matrix * u - eq_vector).cwiseAbs().maxCoeff();
-  if (box_miss > kInputTolerance || stealth_miss > kInputTolerance) {
+  if (step.virtual_drone != nullptr) {
+    for (Index dof : kBarrierDofs) {
+      const Barrier b = virtual_barrier(safety, *step.virtual_drone, dof);
+      miss = std::max({miss, b.lower - applied[dof], applied[dof] - b.upper});
+    }
+  }
+  if (stage != CommandStage::Relaxed && stealth.rows() > 0) {
+    miss = std::max(miss, (stealth * autonomous).cwiseAbs().maxCoeff());
+  }
+  if (!(miss <= kInputTolerance)) {
     warm.clear();
     return false;
   }
+  warm = solution.active_inequalities;
+  decision.applied_command = applied;
+  decision.human_input = human;
+  decision.autonomous_input = autonomous;
+  decision.slacks = solution.x.tail(n);
+  decision.kkt_residual = qp::kkt_residuals(problem, solution).max();
   return true;
 }
 
-// The solver meets its constraints to rounding of the problem's scale, which a huge slack (a row
-// with tiny ‖β‖) can set far above the inputs'. Polishing on the solver's active set puts the
-// active bounds exactly on their bounds and corrects the equalities with the least change of the
-// other inputs, so that stealth holds to rounding of the inputs themselves.
-void StealthController::polish_equalities(const Box& box, const Matrix& eq_matrix,
-                                          const Vector& eq_vector,
-                                          const std::vector<Index>& active_rows,
-                                          Vector& input) const {
-  if (eq_matrix.rows() == 0) return;
-  const Vector before = input;
-  std::vector<char> pinned(static_cast<std::size_t>(input.size()), 0);
-  for (Index row : active_rows) {
-    if (row >= 2 * input.size()) continue;  // a performance or slack row
-    const Index v = row / 2;
-    input[v] = row % 2 == 0 ? box.lower[v] : box.upper[v];
-    pinned[static_cast<std::size_t>(v)] = 1;
-  }
-  std::vector<Index> free;
-  for (Index v = 0; v < input.size(); ++v) {
-    if (!pinned[static_cast<std::size_t>(v)]) free.push_back(v);
-  }
-  Matrix free_columns(eq_matrix.rows(), static_cast<Index>(free.size()));
-  for (std::size_t k = 0; k < free.size(); ++k) free_columns.col(static_cast<Index>(k)) = eq_matrix.col(free[k]);
-  const Vector change = -truncated_pseudo_inverse(free_columns, params_.stealth.rank_tolerance) *
-                        (eq_matrix * input - eq_vector);
-  for (std::size_t k = 0; k < free.size(); ++k) input[free[k]] += change[static_cast<Index>(k)];
-  // Only a rounding matter is polished: anything larger keeps the solver's answer.
-  const bool inside = (input.array() >= box.lower.array()).all() && (input.array() <= box.upper.array()).all();
-  if (!inside || (input - before).cwiseAbs().maxCoeff() > 1e-6 * params_.safety.input_limit) input = before;
-}
-
-bool StealthController::solve_off(const Box& box, const CoverageEvaluation& coverage,
-                                  ControlDecision& decision) {
-  const Index n = static_cast<Index>(coverage.drones.size());
+bool StealthController::solve_off(const Swarm& swarm, const Vector& human_input,
+                                  const CoverageEvaluation& coverage, ControlDecision& decision) {
+  const Index n = swarm.size();
   warm_start_off_.resize(static_cast<std::size_t>(n));
   decision.autonomous_input = Vector::Zero(kDroneDofs * n);
   decision.slacks = Vector::Zero(n);
   decision.kkt_residual = 0.0;
   for (Index i = 0; i < n; ++i) {
-    Box drone_box{box.lower.segment<kDroneDofs>(var(i, 0)), box.upper.segment<kDroneDofs>(var(i, 0))};
+    // Each drone its own QP, its share of the command fixed.
+    const Swarm drone(swarm.pose(i));
+    const Step drone_step{drone, nullptr, human_input.segment<kDroneDofs>(var(i, 0)),
+                          Matrix::Identity(kDroneDofs, kDroneDofs), Matrix::Zero(0, kDroneDofs),
+                          std::span(coverage.drones).subspan(static_cast<std::size_t>(i), 1)};
     ControlDecision drone_decision;
-    const bool ok = solve_joint(drone_box, std::span(coverage.drones).subspan(static_cast<std::size_t>(i), 1),
-                                Matrix::Zero(0, kDroneDofs), Vector::Zero(0), false,
+    const bool ok = solve_joint(drone_step, CommandStage::Fixed,
                                 warm_start_off_[static_cast<std::size_t>(i)], drone_decision);
     decision.qp_iterations += drone_decision.qp_iterations;
-    if (!ok) {
-      decision.qp_status = drone_decision.qp_status;
-      return false;
-    }
+    decision.qp_status = drone_decision.qp_status;
+    if (!ok) return false;
     decision.autonomous_input.segment<kDroneDofs>(var(i, 0)) = drone_decision.autonomous_input;
     decision.slacks[i] = drone_decision.slacks[0];
     decision.kkt_residual = std::max(decision.kkt_residual, drone_decision.kkt_residual);
@@ -258,43 +280,64 @@ ControlDecision StealthController::compute(const Swarm& swarm, const AveragePose
   const Index n = swarm.size();
   ControlDecision decision;
   decision.degenerate_axis = average.degenerate;
-
-  Matrix jacobian;
-  const bool orientation_stealth = mode != StealthMode::Off && !average.degenerate;
-  if (orientation_stealth) jacobian = average_axis_jacobian(swarm, average);
-  const Matrix* jacobian_ptr = orientation_stealth ? &jacobian : nullptr;
-
-  const Vector nominal =
-      nominal_human_input(swarm, average, jacobian_ptr, virtual_drone, human_command, mode);
-  decision.human_input = clip_human_input(swarm, nominal);
-  decision.human_clipped = decision.human_input != nominal;
-  const Box box = safety_box(swarm, decision.human_input);
+  decision.applied_command = human_command;
 
   bool solved = false;
   if (mode == StealthMode::Off) {
-    solved = solve_off(box, coverage, decision);
+    // No stealth to protect: every drone flies its share of the command as far as its own
+    // barriers let it, the baseline's per-drone QPs of section 6.
+    const Vector nominal = human_command.replicate(n, 1);
+    decision.human_input = clip_human_input(swarm, nominal);
+    decision.human_clipped = decision.human_input != nominal;
+    solved = solve_off(swarm, decision.human_input, coverage, decision);
   } else {
-    const EqualityRows equalities = stealth_equalities(
-        jacobian_ptr, params_.stealth, n, nominal - decision.human_input, decision.orientation_rank);
-    const bool finite = equalities.matrix.allFinite() && equalities.vector.allFinite();
-    solved = finite && solve_joint(box, coverage.drones, equalities.matrix, equalities.vector, false,
-                                   warm_start_hard_, decision);
-    if (!finite) decision.qp_status = qp::QpStatus::InvalidInput;
-    if (!solved && finite) {
-      solved = solve_joint(box, coverage.drones, equalities.matrix, equalities.vector, true,
-                           warm_start_relaxed_, decision);
-      if (solved) decision.outcome = ControlOutcome::StealthRelaxed;
+    Matrix jacobian;
+    if (!average.degenerate) jacobian = average_axis_jacobian(swarm, average);
+    const Matrix* jacobian_ptr = average.degenerate ? nullptr : &jacobian;
+    const Step step{swarm, &virtual_drone, human_command,
+                    command_map(n, jacobian_ptr, virtual_drone, mode, params_.stealth.rank_tolerance),
+                    stealth_rows(jacobian_ptr, params_.stealth, n, decision.orientation_rank),
+                    coverage.drones};
+    if (step.command_map.allFinite() && step.stealth_rows.allFinite()) {
+      // The command as given wherever the swarm can follow it (the per-drone clip tells cheaply
+      // when it surely cannot), else the applied command the QP chooses; u_h' = 0 is always
+      // feasible, so the relaxed form is the last resort against numerical failure only.
+      const Vector nominal = step.command_map * human_command;
+      solved = clip_human_input(swarm, nominal) == nominal &&
+               solve_joint(step, CommandStage::Fixed, warm_start_fixed_, decision);
+      if (!solved) solved = solve_joint(step, CommandStage::Chosen, warm_start_chosen_, decision);
+      if (!solved) {
+        solved = solve_joint(step, CommandStage::Relaxed, warm_start_relaxed_, decision);
+        if (solved) decision.outcome = ControlOutcome::StealthRelaxed;
+      }
+    } else {
+      decision.qp_status = qp::QpStatus::InvalidInput;
     }
+    if (!solved) {
+      // No input at all is safe and stealthy: the average stops.
+      decision.applied_command.setZero();
+      decision.human_input = Vector::Zero(kDroneDofs * n);
+    }
+    decision.human_clipped = decision.applied_command != human_command;
   }
 
   if (!solved) {
     decision.outcome = ControlOutcome::Fallback;
-    decision.autonomous_input = Vector::Zero(kDroneDofs * n).cwiseMax(box.lower).cwiseMin(box.upper);
+    decision.autonomous_input = Vector::Zero(kDroneDofs * n);
     decision.slacks = Vector::Zero(n);
     decision.kkt_residual = 0.0;
   }
   // Safety is hard: remove the rounding a solver may leave at an active bound.
-  decision.autonomous_input = decision.autonomous_input.cwiseMax(box.lower).cwiseMin(box.upper);
+  const double limit = params_.safety.input_limit;
+  Vector& u = decision.autonomous_input;
+  for (Index i = 0; i < n; ++i) {
+    for (Index dof : kBarrierDofs) {
+      const Barrier b = drone_barrier(params_.safety, swarm, i, dof);
+      const Index v = var(i, dof);
+      u[v] = std::min(std::max(u[v], b.lower - decision.human_input[v]), b.upper - decision.human_input[v]);
+    }
+  }
+  u = u.cwiseMax(-limit).cwiseMin(limit);
   return decision;
 }
 
@@ -340,12 +383,9 @@ PerformanceOnlyInputs solve_performance_only(const Swarm& swarm, const AveragePo
   if (paper_solution.status == qp::QpStatus::Optimal) result.paper_form = projector * paper_solution.x;
 
   int orientation_rank = 0;
-  const EqualityRows equalities = stealth_equalities(
-      &jacobian, StealthParams{.rank_tolerance = rank_tolerance}, n, Vector::Zero(num_inputs),
-      orientation_rank);
   qp::QpProblem equality = paper;
-  equality.eq_matrix = equalities.matrix;
-  equality.eq_vector = equalities.vector;
+  equality.eq_matrix = stealth_rows(&jacobian, StealthParams{.rank_tolerance = rank_tolerance}, n, orientation_rank);
+  equality.eq_vector = Vector::Zero(equality.eq_matrix.rows());
   equality.ineq_matrix = rows;
   const qp::QpSolution equality_solution = solver.solve(equality);
   result.equality_status = equality_solution.status;

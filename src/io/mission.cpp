@@ -30,6 +30,7 @@ void write_row(std::ostream& out, const std::string& run_name, const sim::StepRe
   }
   out << ',' << r.position_deviation << ',' << r.axis_deviation << ',' << r.axis_drift;
   for (int k = 0; k < 5; ++k) out << ',' << r.human_command[k];
+  for (int k = 0; k < 5; ++k) out << ',' << r.u_h_applied[k];
   const Vector total = r.decision.total_input();
   for (Index i = 0; i < n; ++i) {
     for (int k = 0; k < 5; ++k) out << ',' << r.state[core::kDroneDofs * i + k];
@@ -112,7 +113,7 @@ RunRecorder::RunRecorder(std::ostream& csv, std::string run_name, const sim::Sim
 void RunRecorder::write_header(std::ostream& out, Index num_drones) {
   out << "variant,t,J,Jdot,pbar_x,pbar_y,pbar_z,obar_x,obar_y,obar_z,"
          "pv_x,pv_y,pv_z,ov_x,ov_y,ov_z,pos_dev,axis_dev,axis_drift,"
-         "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv";
+         "uh_vx,uh_vy,uh_vz,uh_wh,uh_wv,uha_vx,uha_vy,uha_vz,uha_wh,uha_wv";
   for (Index i = 0; i < num_drones; ++i) {
     for (const char* field : {"x", "y", "z", "yaw", "pitch", "ua_x", "ua_y", "ua_z", "ua_yaw",
                               "ua_pitch", "u_x", "u_y", "u_z", "u_yaw", "u_pitch", "slack"}) {

@@ -137,7 +137,7 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
   out["Jdot"] = coverage.cost_rate;
   out["pbar"] = vec_json(average.position);
   out["obar"] = vec_json(average.axis);
-  out["u_h_applied"] = vec_json(command);
+  out["u_h"] = vec_json(command);
   out["drones"] = nlohmann::json::array();
   for (const core::DroneCoverage& drone : coverage.drones) {
     out["drones"].push_back({{"cells", drone.cells}, {"J", drone.cost}, {"b", drone.b},
@@ -159,6 +159,7 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
                            {"stealth_relaxed", decision.outcome == core::ControlOutcome::StealthRelaxed},
                            {"fallback", decision.outcome == core::ControlOutcome::Fallback},
                            {"slacks", vec_json(decision.slacks)},
+                           {"u_h_applied", vec_json(decision.applied_command)},
                            {"human_clipped", decision.human_clipped},
                            {"degenerate_axis", decision.degenerate_axis},
                            {"orientation_rank", decision.orientation_rank}};

@@ -10,6 +10,7 @@ namespace stealthcov::sim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kRestorationTolerance = 1e-12;  // rad: more than rounding left after the restoration
 
 double elapsed_ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
@@ -84,8 +85,9 @@ const StepRecord& Simulation::step() {
   const bool stealth_held = config_.mode == core::StealthMode::Off ||
                             record.decision.outcome == core::ControlOutcome::Optimal;
   const core::AveragePose achieved = core::average_pose(swarm_);
+  record.u_h_applied = record.decision.applied_command;
   if (stealth_held || achieved.degenerate) {
-    virtual_drone_ = core::advance_virtual_drone(virtual_drone_, record.human_command, dt);
+    virtual_drone_ = core::advance_virtual_drone(virtual_drone_, record.u_h_applied, dt);
   } else {
     // Stealth was given up this step: show the operator where the drones really are.
     virtual_drone_ = core::VirtualDrone::from_average(achieved);
@@ -97,6 +99,16 @@ const StepRecord& Simulation::step() {
         core::restore_average_axis(swarm_, virtual_drone_.axis(), safety.pitch_min,
                                    safety.pitch_max, stealth.restoration_iterations,
                                    stealth.rank_tolerance);
+    // With every camera at a gimbal limit the swarm's axis is at the edge of what it can reach,
+    // where the first-order QP and the restoration leave an O(dt²) gap; the virtual drone then
+    // takes the swarm's axis, as it is kept inside P: the operator is never shown an axis the
+    // drones cannot have, and the gap never accumulates.
+    const core::AveragePose restored = core::average_pose(swarm_);
+    if (record.restoration_residual > kRestorationTolerance && !restored.degenerate) {
+      const Vector2 angles = core::axis_angles(restored.axis);
+      virtual_drone_.yaw = angles[0];
+      virtual_drone_.pitch = angles[1];
+    }
   }
   record.integrate_ms = elapsed_ms(phase_start);
   ++steps_;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -63,9 +64,10 @@ TEST(Controller, PaperFormAndEqualityFormGiveTheSameInput) {
 }
 
 // Safety of the total input always; stealth when the step was not relaxed: the average moves
-// exactly as the virtual drone is commanded (position), and ō turns as the mode promises.
+// exactly as the applied command u_h' moves the virtual drone (position), and ō turns as the mode
+// promises.
 void expect_decision_valid(const ControlDecision& d, const Swarm& swarm, const AveragePose& average,
-                           const Vector5& command, const ControllerParams& params, StealthMode mode) {
+                           const ControllerParams& params, StealthMode mode) {
   const Index n = swarm.size();
   ASSERT_TRUE(d.autonomous_input.allFinite());
   ASSERT_TRUE(d.human_input.allFinite());
@@ -84,6 +86,7 @@ void expect_decision_valid(const ControlDecision& d, const Swarm& swarm, const A
     EXPECT_LE(total[5 * i + 4], safety.barrier_gain * (safety.pitch_max - swarm.pitch(i)) + 1e-15);
   }
   if (mode == StealthMode::Off || d.outcome != ControlOutcome::Optimal) return;
+  const Vector5& command = d.applied_command;
   Vector3 mean_velocity = Vector3::Zero();
   for (Index i = 0; i < n; ++i) mean_velocity += total.segment<3>(5 * i) / static_cast<double>(n);
   EXPECT_LT((mean_velocity - command.head<3>()).norm(), 1e-12) << "p̄ moves as p̄_v";
@@ -112,7 +115,9 @@ TEST(Controller, DecisionsAreSafeStealthyAndOptimal) {
       StealthController controller(params);
       const ControlDecision d = controller.compute(c.swarm, c.average, virtual_drone, command, c.coverage, mode);
       EXPECT_EQ(d.outcome, ControlOutcome::Optimal) << "trial " << trial;
-      expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+      EXPECT_FALSE(d.human_clipped) << "trial " << trial;
+      EXPECT_EQ(d.applied_command, command) << "nothing binds: the command exactly as given";
+      expect_decision_valid(d, c.swarm, c.average, params, mode);
       if (d.autonomous_input.norm() > 1e-6) ++active;
     }
   }
@@ -132,9 +137,9 @@ TEST(Controller, WarmStartGivesTheSameDecision) {
 }
 
 // The operator pitches toward the gimbal floor while drone 0 already sits on it and the others are
-// close to it: safety holds every camera back, no input can turn ō as commanded, so the stealth
-// equalities give way (flagged), safety does not.
-TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
+// close to it: no input can turn ō as commanded. The QP applies the part of the command the
+// swarm can follow; stealth holds exactly and safety holds.
+TEST(Controller, PitchingIntoTheGimbalFloorLimitsTheCommandNotStealth) {
   const CellGrid grid(small_grid());
   ControllerParams params;
   std::vector<Vector5> poses = {(Vector5() << 0.0, 0.0, 2.2, 0.0, params.safety.pitch_min).finished(),
@@ -147,24 +152,27 @@ TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
   for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
     StealthController controller(params);
     const ControlDecision d = controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, mode);
-    EXPECT_EQ(d.outcome, ControlOutcome::StealthRelaxed);
+    EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
+    EXPECT_EQ(d.qp_status, qp::QpStatus::Optimal);
     EXPECT_TRUE(d.human_clipped);
-    EXPECT_NE(d.qp_status, qp::QpStatus::Optimal);
-    expect_decision_valid(d, swarm, average, command, params, mode);
+    EXPECT_GT(d.applied_command[4], command[4] + 0.01) << "the pitch command is held back";
+    EXPECT_LE(d.applied_command[4], 1e-12) << "but not reversed";
+    EXPECT_LT(d.applied_command.head<4>().cwiseAbs().maxCoeff(), 1e-6) << "nothing else commanded";
+    expect_decision_valid(d, swarm, average, params, mode);
     EXPECT_GE(d.total_input()[4], -1e-15) << "drone 0 must not pitch below its floor";
   }
 }
 
-// The operator drives the swarm into a wall (the leading drones' human part clipped, their boxes
-// pinned) while some performance rows have a tiny ‖β‖ and so a huge normalised right-hand side:
-// the slacks set the QP's scale far above the inputs'. Whatever the solver makes of it, an input
-// called optimal keeps stealth to rounding of the inputs, and anything else is flagged.
-TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
+// The operator drives the swarm into a wall at full speed (the leading drones' share of the
+// command beyond their barriers) while every performance row has a tiny ‖β‖ and so a normalised
+// right-hand side of ~1e10. The applied command stops at what the swarm can follow, the rows'
+// right-hand sides are bounded so that the slacks stay O(u_max) and cannot outweigh the command,
+// and every step is stealthy and optimal (KKT residual checked), warm-started or not.
+TEST(Controller, AWallLimitsTheCommandAndRowsThatCannotBeMetStayBounded) {
   const CellGrid grid(small_grid());
   ControllerParams params;
   std::mt19937_64 rng(41);
   std::uniform_real_distribution<double> y(-1.0, 1.0), near_wall(0.0, 0.06), yaw(-3.1, 3.1), pitch(0.7, 1.4);
-  long flagged = 0;
   for (int trial = 0; trial < 40; ++trial) {
     std::vector<Vector5> poses;
     for (int i = 0; i < 3; ++i) {
@@ -184,16 +192,20 @@ TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
       const ControlDecision d =
           controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, StealthMode::Exact);
       SCOPED_TRACE("trial " + std::to_string(trial) + ", step " + std::to_string(step));
+      EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
       EXPECT_TRUE(d.human_clipped);
-      flagged += d.outcome != ControlOutcome::Optimal;
-      expect_decision_valid(d, swarm, average, command, params, StealthMode::Exact);
+      // With Σ u_a = 0 the average's x-velocity is bounded by the drones' mean barrier.
+      const double mean_barrier = params.safety.barrier_gain * (params.safety.flight_hi.x() - average.position.x());
+      EXPECT_LE(d.applied_command[0], mean_barrier + 1e-12);
+      EXPECT_GT(d.applied_command[0], 0.0) << "the average still moves toward the wall";
+      EXPECT_LE(d.slacks.maxCoeff(), 2.0 * (std::sqrt(5.0) + 1.0) * params.safety.input_limit);
+      expect_decision_valid(d, swarm, average, params, StealthMode::Exact);
     }
   }
-  EXPECT_GT(flagged, 0) << "a drone pinned at the wall cannot follow: some steps give up stealth";
 }
 
 // A QP that cannot reach optimality (here: non-finite rows) is never applied: the controller
-// falls back to the least safe autonomous input and says so.
+// falls back to the least safe input and says so.
 TEST(Controller, UnsolvableProblemFallsBackSafely) {
   const CellGrid grid(small_grid());
   std::mt19937_64 rng(30);
@@ -207,8 +219,9 @@ TEST(Controller, UnsolvableProblemFallsBackSafely) {
                                                  command, c.coverage, mode);
     EXPECT_EQ(d.outcome, ControlOutcome::Fallback);
     EXPECT_EQ(d.qp_status, qp::QpStatus::InvalidInput);
-    expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+    expect_decision_valid(d, c.swarm, c.average, params, mode);
     EXPECT_EQ(d.autonomous_input.norm(), 0.0) << "zero is safe in the interior of P";
+    if (mode != StealthMode::Off) EXPECT_TRUE(d.applied_command.isZero()) << "and stealthy: the average stops";
   }
 }
 

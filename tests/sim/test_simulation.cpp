@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <numbers>
+#include <random>
+#include <string>
+#include <tuple>
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/sim/simulation.hpp"
@@ -34,6 +37,7 @@ struct RunStats {
   double max_axis_drift = 0.0;
   double max_autonomous_input = 0.0;
   long relaxed = 0, fallback = 0, clipped = 0;
+  double max_kkt_residual = 0.0;
   double first_cost = 0.0, last_cost = 0.0;
   double min_pitch = 10.0, max_pitch = -10.0;
 };
@@ -56,6 +60,7 @@ RunStats run(Simulation& simulation, double duration) {
     stats.relaxed += r.decision.outcome == core::ControlOutcome::StealthRelaxed;
     stats.fallback += r.decision.outcome == core::ControlOutcome::Fallback;
     stats.clipped += r.decision.human_clipped;
+    stats.max_kkt_residual = std::max(stats.max_kkt_residual, r.decision.kkt_residual);
     EXPECT_TRUE(std::isfinite(r.cost) && std::isfinite(r.cost_rate)) << "t = " << r.time;
     EXPECT_TRUE(r.decision.total_input().allFinite()) << "t = " << r.time;
     const core::Swarm& swarm = simulation.swarm();
@@ -142,18 +147,94 @@ TEST(ECircleWithAngularCommand, ExactKeepsTheAxisOnTheVirtualCamera) {
 }
 
 // The operator pitches the average toward the gimbal floor and holds it there: the drones reach
-// the floor, stealth must give way, and every relaxed step is flagged while safety holds.
-TEST(RelaxedStealth, PitchingIntoTheFloorIsFlaggedAndSafe) {
+// the floor, the applied command stops there, and stealth holds in every step.
+TEST(CommandLimits, PitchingIntoTheFloorStopsTheAverageStealthily) {
   SimulationConfig config = circle_config(core::StealthMode::Exact);
   config.initial_poses[0][4] = 0.3;
   config.initial_poses[1][4] = 0.6;
   config.initial_poses[2][4] = 0.9;
   Simulation simulation(config, std::make_unique<ConstantInput>((Vector5() << 0, 0, 0, 0, -0.15).finished()));
   const RunStats stats = run(simulation, 20.0);
-  EXPECT_GT(stats.relaxed, 0);
+  EXPECT_EQ(stats.relaxed, 0);
   EXPECT_EQ(stats.fallback, 0);
+  EXPECT_GT(stats.clipped, 0) << "the command was held back at the floor";
+  EXPECT_LT(stats.max_position_deviation, 1e-9);
+  EXPECT_LT(stats.max_axis_deviation, 1e-9);
   EXPECT_NEAR(stats.min_pitch, config.controller.safety.pitch_min, 1e-6) << "the floor was reached, not crossed";
 }
+
+// An operator pushing at full speed into one face of P or one gimbal limit, with n drones near it.
+enum class Face { XHigh, XLow, YHigh, YLow, ZHigh, ZLow, PitchFloor, PitchCeiling };
+constexpr Face kFaces[] = {Face::XHigh, Face::XLow, Face::YHigh, Face::YLow,
+                           Face::ZHigh, Face::ZLow, Face::PitchFloor, Face::PitchCeiling};
+
+std::string face_name(Face face) {
+  constexpr const char* names[] = {"x_high", "x_low", "y_high", "y_low", "z_high", "z_low", "pitch_floor", "pitch_ceiling"};
+  return names[static_cast<int>(face)];
+}
+
+class PushIntoALimit : public ::testing::TestWithParam<std::tuple<int, Face>> {};
+
+// Stealth by construction (SPEC 7): the average stops at the wall (or slides along it) as close as
+// the swarm can follow, while every step stays optimal (no relaxed step, KKT residual checked),
+// stealthy to 1e−9 and safe (run() checks P and the gimbal limits at every step).
+TEST_P(PushIntoALimit, TheAverageStopsAtTheLimitAndStealthHolds) {
+  const auto [n, face] = GetParam();
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  const core::SafetyParams& safety = config.controller.safety;
+  const bool pitch_face = face == Face::PitchFloor || face == Face::PitchCeiling;
+  const int axis = static_cast<int>(face) / 2;  // x, y, z for the faces of P
+  const bool high = static_cast<int>(face) % 2 == 0;
+  std::mt19937_64 rng(static_cast<unsigned>(7 * n + static_cast<int>(face)));
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  config.initial_poses.clear();
+  for (int i = 0; i < n; ++i) {
+    Vector5 pose;
+    pose << -3.0 + 6.0 * unit(rng), -3.0 + 6.0 * unit(rng), 2.05 + 0.3 * unit(rng), -3.1 + 6.2 * unit(rng),
+        0.8 + 0.5 * unit(rng);
+    if (pitch_face) {
+      pose[3] = 0.6 * (unit(rng) - 0.5);  // near-parallel cameras: ō pitches with them
+      pose[4] = face == Face::PitchFloor ? 0.2 + 0.3 * unit(rng) : 1.2 + 0.25 * unit(rng);
+    } else {
+      const double depth = (axis == 2 ? 0.15 : 0.5) * unit(rng) + 0.02;  // inside, near the face
+      pose[axis] = high ? safety.flight_hi[axis] - depth : safety.flight_lo[axis] + depth;
+    }
+    config.initial_poses.push_back(pose);
+  }
+  Vector5 command = Vector5::Zero();
+  if (pitch_face) {
+    command[4] = face == Face::PitchFloor ? -0.15 : 0.15;
+  } else {
+    command[axis] = high ? 0.5 : -0.5;
+  }
+  Simulation simulation(config, std::make_unique<ConstantInput>(command));
+  const RunStats stats = run(simulation, 20.0);
+  EXPECT_EQ(stats.relaxed, 0);
+  EXPECT_EQ(stats.fallback, 0);
+  EXPECT_LT(stats.max_position_deviation, 1e-9);
+  EXPECT_LT(stats.max_axis_deviation, 1e-9);
+  EXPECT_LT(stats.max_kkt_residual, 1e-9);
+
+  const core::AveragePose average = core::average_pose(simulation.swarm());
+  const core::VirtualDrone& v = simulation.virtual_drone();
+  if (pitch_face) {
+    // Every camera at the limit: ō as far as the swarm's yaws let it go.
+    const double limit = face == Face::PitchFloor ? safety.pitch_min : safety.pitch_max;
+    for (Index i = 0; i < simulation.swarm().size(); ++i) {
+      EXPECT_NEAR(simulation.swarm().pitch(i), limit, 1e-2) << "drone " << i;
+    }
+    EXPECT_NEAR(v.pitch, limit, 0.05);
+  } else {
+    const double wall = high ? safety.flight_hi[axis] : safety.flight_lo[axis];
+    EXPECT_LT(std::abs(average.position[axis] - wall), 1e-2) << "the average reached the wall";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryFace, PushIntoALimit,
+                         ::testing::Combine(::testing::Values(1, 3, 32), ::testing::ValuesIn(kFaces)),
+                         [](const auto& info) {
+                           return face_name(std::get<1>(info.param)) + "_n" + std::to_string(std::get<0>(info.param));
+                         });
 
 // Errata E1: with the paper's literal worst observer, the far drone decides k = f2 − min_i f1 ≥ 0
 // almost everywhere, so φ* = (k + 1)/2 ≥ 1/2: no observation ever lowers φ below one half,
@@ -177,10 +258,10 @@ TEST(ObserverRule, PaperLiteralStallsCoverage) {
   EXPECT_LT(final_cost[0], final_cost[1] - 0.01);
 }
 
-// A drone exactly on a cell centre makes ‖β‖ tiny against c: the slack then reaches 1e8 and sets
-// the QP's scale; the polish on the active set keeps the average on the virtual drone to 1e−12
-// (2e−10 without it).
-TEST(ECircle, HugeSlacksDoNotBreakStealth) {
+// A drone exactly on a cell centre makes ‖β‖ tiny against c: the normalised right-hand side of its
+// row exceeds 1e6. Bounded at what the input limits can reach, its slack stays O(u_max), the QP's
+// scale that of the inputs, and the average stays on the virtual drone to 1e−12.
+TEST(ECircle, RowsThatCannotBeMetKeepTheSlackBounded) {
   SimulationConfig config;
   config.grid.lo = Vector3(-1.0, -1.0, 2.0);
   config.grid.hi = Vector3(1.0, 1.0, 2.4);
@@ -189,14 +270,25 @@ TEST(ECircle, HugeSlacksDoNotBreakStealth) {
   config.initial_poses = {(Vector5() << 0.1, 0.1, 2.1, 0.0, 1.2).finished(),
                           (Vector5() << -0.5, 0.3, 2.3, 2.0, 1.0).finished()};
   Simulation simulation(config, std::make_unique<ZeroInput>());
-  double max_slack = 0.0, max_deviation = 0.0;
+  {
+    const core::CellGrid grid(config.grid);
+    core::CoverageEvaluator evaluator(grid, config.coverage);
+    core::ImportanceField phi(grid.num_cells(), 1.0);
+    core::CoverageEvaluation coverage;
+    evaluator.evaluate(simulation.swarm(), core::average_pose(simulation.swarm()), phi, 0.0, coverage);
+    const core::DroneCoverage& drone = coverage.drones[0];
+    EXPECT_GT(drone.c / drone.beta.norm(), 1e6) << "the case this test is about";
+  }
+  double max_slack = 0.0, max_deviation = 0.0, max_kkt = 0.0;
   for (int k = 0; k < 200; ++k) {
     const StepRecord& r = simulation.step();
     max_slack = std::max(max_slack, r.decision.slacks.maxCoeff());
     max_deviation = std::max(max_deviation, r.position_deviation);
+    max_kkt = std::max(max_kkt, r.decision.kkt_residual);
     ASSERT_EQ(r.decision.outcome, core::ControlOutcome::Optimal) << "step " << k;
   }
-  EXPECT_GT(max_slack, 1e6) << "the case this test is about";
+  EXPECT_LT(max_slack, 2.0 * (std::sqrt(5.0) + 1.0) * config.controller.safety.input_limit);
+  EXPECT_LT(max_kkt, 1e-12);
   EXPECT_LT(std::max(max_deviation, simulation.current_deviations().position), 1e-12);
 }
 

@@ -22,20 +22,23 @@ struct ControllerParams {
 enum class ControlOutcome {
   Optimal,         // the hard problem solved to optimality
   StealthRelaxed,  // stealth as a penalty: the average moved as close to the command as it could
-  Fallback,        // no QP reached optimality: the least autonomous input that is safe
+  Fallback,        // no QP reached optimality: the least input that is safe
 };
 
 const char* to_string(ControlOutcome outcome);
 
 struct ControlDecision {
-  Vector human_input;       // U_h applied (5n): the mode's mapping, clipped so safety is feasible
+  // u_h', the command the swarm's average follows (`paper`, `exact`: the QP's choice, the
+  // command itself wherever the swarm can follow it; `off`: the command).
+  Vector5 applied_command = Vector5::Zero();
+  Vector human_input;       // U_h (5n): the mode's mapping of u_h' (`off`: of u_h, clipped per drone)
   Vector autonomous_input;  // U_a (5n)
   Vector slacks;            // s (n): how much each performance row was relaxed
   ControlOutcome outcome = ControlOutcome::Optimal;
-  bool human_clipped = false;    // the human part was limited so a drone could stay in P
+  bool human_clipped = false;    // the command was not applied in full: u_h' ≠ u_h (`off`: a drone's share was clipped)
   bool degenerate_axis = false;  // ‖s‖ < 1e−6: no orientation stealth was possible
   int orientation_rank = 0;      // rank of the basis Q
-  qp::QpStatus qp_status = qp::QpStatus::Optimal;  // of the first (hard) solve
+  qp::QpStatus qp_status = qp::QpStatus::Optimal;  // of the solve applied, else of the last one tried
   int qp_iterations = 0;         // over all solves of the step
   double kkt_residual = 0.0;     // of the solution applied (0 for the fallback)
 
@@ -48,35 +51,33 @@ class StealthController {
 
   const ControllerParams& params() const { return params_; }
 
-  // The virtual drone supplies θ̄ for the exact mapping; `human_command` is u_h after the deadman,
-  // saturation and the virtual drone's own safety clip.
+  // The virtual drone supplies θ̄ for the exact mapping and its own safety limits for u_h';
+  // `human_command` is u_h after the deadman, saturation and the virtual drone's own safety clip.
   ControlDecision compute(const Swarm& swarm, const AveragePose& average,
                           const VirtualDrone& virtual_drone, const Vector5& human_command,
                           const CoverageEvaluation& coverage, StealthMode mode);
 
  private:
-  struct Box {
-    Vector lower, upper;  // bounds on U_a (5n)
+  // The three solves of a step, tried in this order (SPEC section 7).
+  enum class CommandStage {
+    Fixed,    // u_h' = u_h: the command as given
+    Chosen,   // u_h' a decision of the QP, cost w_h‖u_h' − u_h‖²
+    Relaxed,  // u_h' chosen, stealth a penalty of weight w_t (the last resort)
   };
+  struct Step;  // one step's data shared by its solves
 
-  Vector nominal_human_input(const Swarm& swarm, const AveragePose& average, const Matrix* jacobian,
-                             const VirtualDrone& virtual_drone, const Vector5& command,
-                             StealthMode mode) const;
-  Box safety_box(const Swarm& swarm, const Vector& human_input) const;
   Vector clip_human_input(const Swarm& swarm, const Vector& nominal) const;
-  bool solve_off(const Box& box, const CoverageEvaluation& coverage, ControlDecision& decision);
-  bool solve_joint(const Box& box, std::span<const DroneCoverage> drones, const Matrix& eq_matrix,
-                   const Vector& eq_vector, bool relaxed, std::vector<Index>& warm,
+  bool solve_joint(const Step& step, CommandStage stage, std::vector<Index>& warm,
                    ControlDecision& decision);
-  void polish_equalities(const Box& box, const Matrix& eq_matrix, const Vector& eq_vector,
-                         const std::vector<Index>& active_rows, Vector& input) const;
+  bool solve_off(const Swarm& swarm, const Vector& human_input, const CoverageEvaluation& coverage,
+                 ControlDecision& decision);
 
   ControllerParams params_;
   qp::GoldfarbIdnaniSolver solver_;
   qp::QpProblem problem_;
   qp::QpSolution solution_;
   // Active sets of the last solves, the next warm starts.
-  std::vector<Index> warm_start_hard_, warm_start_relaxed_;
+  std::vector<Index> warm_start_fixed_, warm_start_chosen_, warm_start_relaxed_;
   std::vector<std::vector<Index>> warm_start_off_;  // per drone
 };
 

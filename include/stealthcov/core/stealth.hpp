@@ -23,6 +23,7 @@ struct StealthParams {
   int deleted_column = 0;          // for DeleteColumn: 0, 1 or 2 (x, y, z)
   double rank_tolerance = 1e-9;    // singular values below tolerance·σ_max count as zero
   double penalty_weight = 1e6;     // w_t when the stealth equalities are relaxed
+  double command_weight = 1e6;     // w_h of ‖u_h' − u_h‖² when the command cannot be followed
   int restoration_iterations = 3;
 };
 

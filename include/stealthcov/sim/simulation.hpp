@@ -29,6 +29,7 @@ struct StepRecord {
   core::AveragePose average;
   core::VirtualDrone virtual_drone;
   Vector5 human_command = Vector5::Zero();  // u_h after deadman, saturation and the virtual clip
+  Vector5 u_h_applied = Vector5::Zero();    // u_h', the command the average followed (SPEC 7)
   bool deadman = false;
   bool command_saturated = false;
   core::ControlDecision decision;
