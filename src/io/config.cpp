@@ -442,6 +442,7 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   st.deleted_column = stealth.integer("deleted_column", st.deleted_column, 0, 2);
   st.rank_tolerance = stealth.number("rank_tolerance", st.rank_tolerance, Range{0.0, 1.0, true, true});
   st.penalty_weight = stealth.number("penalty_weight", st.penalty_weight, kPositive);
+  st.command_weight = stealth.number("command_weight", st.command_weight, kPositive);
   st.restoration_iterations = stealth.integer("restoration_iterations", st.restoration_iterations, 0, 20);
   stealth.finish();
   sim.mode = st.mode;

@@ -126,6 +126,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                    {"deleted_column", stealth.deleted_column},
                    {"rank_tolerance", stealth.rank_tolerance},
                    {"penalty_weight", stealth.penalty_weight},
+                   {"command_weight", stealth.command_weight},
                    {"restoration_iterations", stealth.restoration_iterations}}},
       {"operator", {{"max_linear", sim.command_limits.linear},
                     {"max_angular", sim.command_limits.angular},

@@ -49,6 +49,7 @@ TEST(Config, DefaultsAreThePapersParameters) {
   EXPECT_DOUBLE_EQ(sim.controller.safety.flight_lo.z(), 2.0);
   EXPECT_DOUBLE_EQ(sim.controller.slack_weight, 1e4);
   EXPECT_DOUBLE_EQ(sim.controller.stealth.penalty_weight, 1e6);
+  EXPECT_DOUBLE_EQ(sim.controller.stealth.command_weight, 1e6);
   EXPECT_DOUBLE_EQ(sim.command_limits.deadman_timeout, 0.3);
   EXPECT_DOUBLE_EQ(sim.dt, 0.05);
   EXPECT_EQ(sim.mode, core::StealthMode::Exact);
