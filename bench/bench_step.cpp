@@ -33,7 +33,7 @@ void BM_PaperReferencePass(benchmark::State& state) {
   }
 }
 
-// The QP at n = 32 (160 inputs plus 32 slacks), warm-started from the previous solve.
+// The QP at n = 32 (160 inputs, the 5 of the applied command and 32 slacks), warm-started.
 void BM_Qp32Drones(benchmark::State& state) {
   io::BenchmarkCase benchmark = io::large_benchmark_case();
   benchmark.config.coverage.evaluation.threads = 0;
