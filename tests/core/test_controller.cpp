@@ -4,6 +4,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <utility>
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/geometry.hpp"
@@ -202,6 +203,107 @@ TEST(Controller, AWallLimitsTheCommandAndRowsThatCannotBeMetStayBounded) {
       expect_decision_valid(d, swarm, average, params, StealthMode::Exact);
     }
   }
+}
+
+// The paper's form of the enlarged QP: U_a = A U_c with A = blockdiag(A^p, A^θ) the projector onto
+// the stealthy inputs, min ‖U_c‖² + w_h‖δ‖² + w_s‖s‖² over U_c, δ = u_h' − u_h and s, with the same
+// safety, input limits, virtual-drone limits and (bounded) performance rows. At a wall, where the
+// QP chooses u_h', it gives the controller's U_a and u_h' (`paper` mode: U_h = 1ₙ⊗u_h').
+TEST(Controller, PaperFormOfTheEnlargedQpGivesTheSameDecisionAtAWall) {
+  const CellGrid grid(small_grid());
+  ControllerParams params;
+  const SafetyParams& safety = params.safety;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> y(-1.0, 1.0), near_wall(0.0, 0.06), yaw(-3.1, 3.1), pitch(0.7, 1.4);
+  int compared = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    std::vector<Vector5> poses;
+    for (int i = 0; i < 3; ++i) {
+      const double x = safety.flight_hi.x() - (i == 2 ? 0.8 : near_wall(rng));
+      poses.push_back((Vector5() << x, y(rng), 2.2, yaw(rng), pitch(rng)).finished());
+    }
+    const Swarm swarm = Swarm::from_poses(poses);
+    const AveragePose average = average_pose(swarm);
+    const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+    const CoverageEvaluation coverage = unobserved_field_coverage(grid, swarm, average);
+    const Vector5 command = (Vector5() << 0.5, 0.2 * y(rng), 0, 0, 0).finished();
+    StealthController controller(params);
+    const ControlDecision d = controller.compute(swarm, average, virtual_drone, command, coverage, StealthMode::Paper);
+    ASSERT_EQ(d.outcome, ControlOutcome::Optimal);
+    ASSERT_TRUE(d.human_clipped) << "the case this test is about";
+
+    const Index n = swarm.size(), num_inputs = 5 * n, num_vars = num_inputs + 5 + n;
+    const Matrix basis = orientation_basis(average_axis_jacobian(swarm, average), params.stealth.rank_tolerance);
+    Matrix projector = Matrix::Identity(num_inputs, num_inputs);
+    for (Index i = 0; i < n; ++i) {
+      for (Index l = 0; l < n; ++l) {
+        for (int k = 0; k < 3; ++k) projector(5 * i + k, 5 * l + k) -= 1.0 / static_cast<double>(n);
+        for (int a = 0; a < 2; ++a) {
+          for (int b = 0; b < 2; ++b) projector(5 * i + 3 + a, 5 * l + 3 + b) -= basis.row(2 * i + a).dot(basis.row(2 * l + b));
+        }
+      }
+    }
+    qp::QpProblem paper;
+    paper.hessian = Matrix::Zero(num_vars, num_vars);
+    paper.hessian.diagonal().head(num_inputs).setConstant(2.0);
+    paper.hessian.diagonal().segment(num_inputs, 5).setConstant(2.0 * params.stealth.command_weight);
+    paper.hessian.diagonal().tail(n).setConstant(2.0 * params.slack_weight);
+    paper.gradient = Vector::Zero(num_vars);
+    paper.eq_matrix.resize(0, num_vars);
+    paper.eq_vector.resize(0);
+    std::vector<std::pair<Eigen::RowVectorXd, double>> rows;  // a x ≥ b
+    const auto interval = [&](const Eigen::RowVectorXd& a, double lower, double upper) {
+      rows.emplace_back(a, lower);
+      rows.emplace_back(-a, -upper);
+    };
+    for (Index v = 0; v < num_inputs; ++v) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a.head(num_inputs) = projector.row(v);
+      interval(a, -safety.input_limit, safety.input_limit);
+      const Index i = v / 5, dof = v % 5;
+      if (dof == 3) continue;
+      const double value = dof == 4 ? swarm.pitch(i) : swarm.position(i)[dof];
+      const double lo = dof == 4 ? safety.pitch_min : safety.flight_lo[dof];
+      const double hi = dof == 4 ? safety.pitch_max : safety.flight_hi[dof];
+      a[num_inputs + dof] = 1.0;
+      interval(a, -safety.barrier_gain * (value - lo) - command[dof], safety.barrier_gain * (hi - value) - command[dof]);
+    }
+    for (int dof : {0, 1, 2, 4}) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a[num_inputs + dof] = 1.0;
+      const double value = dof == 4 ? virtual_drone.pitch : virtual_drone.position[dof];
+      const double lo = dof == 4 ? safety.pitch_min : safety.flight_lo[dof];
+      const double hi = dof == 4 ? safety.pitch_max : safety.flight_hi[dof];
+      interval(a, -safety.barrier_gain * (value - lo) - command[dof], safety.barrier_gain * (hi - value) - command[dof]);
+    }
+    for (Index i = 0; i < n; ++i) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a[num_inputs + 5 + i] = 1.0;
+      rows.emplace_back(a, 0.0);
+      const DroneCoverage& drone = coverage.drones[static_cast<std::size_t>(i)];
+      if (drone.beta.norm() < 1e-12) continue;  // dropped, as in the controller
+      const Vector5 direction = drone.beta.normalized();
+      const double reach = safety.input_limit * (direction.lpNorm<1>() + 1.0);
+      a.head(num_inputs) = direction.transpose() * projector.middleRows(5 * i, 5);
+      rows.emplace_back(a, std::clamp(drone.c / drone.beta.norm(), -reach, reach));
+    }
+    paper.ineq_matrix.resize(static_cast<Index>(rows.size()), num_vars);
+    paper.ineq_vector.resize(static_cast<Index>(rows.size()));
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      paper.ineq_matrix.row(static_cast<Index>(r)) = rows[r].first;
+      paper.ineq_vector[static_cast<Index>(r)] = rows[r].second;
+    }
+    qp::GoldfarbIdnaniSolver solver;
+    const qp::QpSolution solution = solver.solve(paper);
+    ASSERT_EQ(solution.status, qp::QpStatus::Optimal) << "trial " << trial;
+    EXPECT_LT(qp::kkt_residuals(paper, solution).max(), 1e-9);
+    const Vector paper_input = projector * solution.x.head(num_inputs);
+    const Vector5 paper_command = command + solution.x.segment<5>(num_inputs);
+    EXPECT_LT((paper_input - d.autonomous_input).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    EXPECT_LT((paper_command - d.applied_command).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 10);
 }
 
 // A QP that cannot reach optimality (here: non-finite rows) is never applied: the controller
