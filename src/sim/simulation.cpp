@@ -11,6 +11,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kRestorationTolerance = 1e-12;  // rad: more than rounding left after the restoration
+constexpr double kNadirHorizontal = 1e-6;        // |ō_xy| below which the axis has no yaw to speak of
 
 double elapsed_ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
@@ -106,7 +107,8 @@ const StepRecord& Simulation::step() {
     const core::AveragePose restored = core::average_pose(swarm_);
     if (record.restoration_residual > kRestorationTolerance && !restored.degenerate) {
       const Vector2 angles = core::axis_angles(restored.axis);
-      virtual_drone_.yaw = angles[0];
+      // Near the nadir the yaw is the operator's heading, not the axis': keep it.
+      if (restored.axis.head<2>().norm() > kNadirHorizontal) virtual_drone_.yaw = angles[0];
       virtual_drone_.pitch = angles[1];
     }
   }
