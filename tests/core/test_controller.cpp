@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 #include <numbers>
 #include <random>
+#include <utility>
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/geometry.hpp"
@@ -63,9 +65,10 @@ TEST(Controller, PaperFormAndEqualityFormGiveTheSameInput) {
 }
 
 // Safety of the total input always; stealth when the step was not relaxed: the average moves
-// exactly as the virtual drone is commanded (position), and ō turns as the mode promises.
+// exactly as the applied command u_h' moves the virtual drone (position), and ō turns as the mode
+// promises.
 void expect_decision_valid(const ControlDecision& d, const Swarm& swarm, const AveragePose& average,
-                           const Vector5& command, const ControllerParams& params, StealthMode mode) {
+                           const ControllerParams& params, StealthMode mode) {
   const Index n = swarm.size();
   ASSERT_TRUE(d.autonomous_input.allFinite());
   ASSERT_TRUE(d.human_input.allFinite());
@@ -84,6 +87,7 @@ void expect_decision_valid(const ControlDecision& d, const Swarm& swarm, const A
     EXPECT_LE(total[5 * i + 4], safety.barrier_gain * (safety.pitch_max - swarm.pitch(i)) + 1e-15);
   }
   if (mode == StealthMode::Off || d.outcome != ControlOutcome::Optimal) return;
+  const Vector5& command = d.applied_command;
   Vector3 mean_velocity = Vector3::Zero();
   for (Index i = 0; i < n; ++i) mean_velocity += total.segment<3>(5 * i) / static_cast<double>(n);
   EXPECT_LT((mean_velocity - command.head<3>()).norm(), 1e-12) << "p̄ moves as p̄_v";
@@ -112,7 +116,9 @@ TEST(Controller, DecisionsAreSafeStealthyAndOptimal) {
       StealthController controller(params);
       const ControlDecision d = controller.compute(c.swarm, c.average, virtual_drone, command, c.coverage, mode);
       EXPECT_EQ(d.outcome, ControlOutcome::Optimal) << "trial " << trial;
-      expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+      EXPECT_FALSE(d.human_clipped) << "trial " << trial;
+      EXPECT_EQ(d.applied_command, command) << "nothing binds: the command exactly as given";
+      expect_decision_valid(d, c.swarm, c.average, params, mode);
       if (d.autonomous_input.norm() > 1e-6) ++active;
     }
   }
@@ -132,9 +138,9 @@ TEST(Controller, WarmStartGivesTheSameDecision) {
 }
 
 // The operator pitches toward the gimbal floor while drone 0 already sits on it and the others are
-// close to it: safety holds every camera back, no input can turn ō as commanded, so the stealth
-// equalities give way (flagged), safety does not.
-TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
+// close to it: no input can turn ō as commanded. The QP applies the part of the command the
+// swarm can follow; stealth holds exactly and safety holds.
+TEST(Controller, PitchingIntoTheGimbalFloorLimitsTheCommandNotStealth) {
   const CellGrid grid(small_grid());
   ControllerParams params;
   std::vector<Vector5> poses = {(Vector5() << 0.0, 0.0, 2.2, 0.0, params.safety.pitch_min).finished(),
@@ -147,24 +153,27 @@ TEST(Controller, InfeasibleStealthIsRelaxedAndStaysSafe) {
   for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
     StealthController controller(params);
     const ControlDecision d = controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, mode);
-    EXPECT_EQ(d.outcome, ControlOutcome::StealthRelaxed);
+    EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
+    EXPECT_EQ(d.qp_status, qp::QpStatus::Optimal);
     EXPECT_TRUE(d.human_clipped);
-    EXPECT_NE(d.qp_status, qp::QpStatus::Optimal);
-    expect_decision_valid(d, swarm, average, command, params, mode);
+    EXPECT_GT(d.applied_command[4], command[4] + 0.01) << "the pitch command is held back";
+    EXPECT_LE(d.applied_command[4], 1e-12) << "but not reversed";
+    EXPECT_LT(d.applied_command.head<4>().cwiseAbs().maxCoeff(), 1e-6) << "nothing else commanded";
+    expect_decision_valid(d, swarm, average, params, mode);
     EXPECT_GE(d.total_input()[4], -1e-15) << "drone 0 must not pitch below its floor";
   }
 }
 
-// The operator drives the swarm into a wall (the leading drones' human part clipped, their boxes
-// pinned) while some performance rows have a tiny ‖β‖ and so a huge normalised right-hand side:
-// the slacks set the QP's scale far above the inputs'. Whatever the solver makes of it, an input
-// called optimal keeps stealth to rounding of the inputs, and anything else is flagged.
-TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
+// The operator drives the swarm into a wall at full speed (the leading drones' share of the
+// command beyond their barriers) while every performance row has a tiny ‖β‖ and so a normalised
+// right-hand side of ~1e10. The applied command stops at what the swarm can follow, the rows'
+// right-hand sides are bounded so that the slacks stay O(u_max) and cannot outweigh the command,
+// and every step is stealthy and optimal (KKT residual checked), warm-started or not.
+TEST(Controller, AWallLimitsTheCommandAndRowsThatCannotBeMetStayBounded) {
   const CellGrid grid(small_grid());
   ControllerParams params;
   std::mt19937_64 rng(41);
   std::uniform_real_distribution<double> y(-1.0, 1.0), near_wall(0.0, 0.06), yaw(-3.1, 3.1), pitch(0.7, 1.4);
-  long flagged = 0;
   for (int trial = 0; trial < 40; ++trial) {
     std::vector<Vector5> poses;
     for (int i = 0; i < 3; ++i) {
@@ -184,16 +193,121 @@ TEST(Controller, HugeSlacksAtAWallNeverHideABrokenStealth) {
       const ControlDecision d =
           controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, StealthMode::Exact);
       SCOPED_TRACE("trial " + std::to_string(trial) + ", step " + std::to_string(step));
+      EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
       EXPECT_TRUE(d.human_clipped);
-      flagged += d.outcome != ControlOutcome::Optimal;
-      expect_decision_valid(d, swarm, average, command, params, StealthMode::Exact);
+      // With Σ u_a = 0 the average's x-velocity is bounded by the drones' mean barrier.
+      const double mean_barrier = params.safety.barrier_gain * (params.safety.flight_hi.x() - average.position.x());
+      EXPECT_LE(d.applied_command[0], mean_barrier + 1e-12);
+      EXPECT_GT(d.applied_command[0], 0.0) << "the average still moves toward the wall";
+      EXPECT_LE(d.slacks.maxCoeff(), 2.0 * (std::sqrt(5.0) + 1.0) * params.safety.input_limit);
+      expect_decision_valid(d, swarm, average, params, StealthMode::Exact);
     }
   }
-  EXPECT_GT(flagged, 0) << "a drone pinned at the wall cannot follow: some steps give up stealth";
+}
+
+// The paper's form of the enlarged QP: U_a = A U_c with A = blockdiag(A^p, A^θ) the projector onto
+// the stealthy inputs, min ‖U_c‖² + w_h‖δ‖² + w_s‖s‖² over U_c, δ = u_h' − u_h and s, with the same
+// safety, input limits, virtual-drone limits and (bounded) performance rows. At a wall, where the
+// QP chooses u_h', it gives the controller's U_a and u_h' (`paper` mode: U_h = 1ₙ⊗u_h').
+TEST(Controller, PaperFormOfTheEnlargedQpGivesTheSameDecisionAtAWall) {
+  const CellGrid grid(small_grid());
+  ControllerParams params;
+  const SafetyParams& safety = params.safety;
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> y(-1.0, 1.0), near_wall(0.0, 0.06), yaw(-3.1, 3.1), pitch(0.7, 1.4);
+  int compared = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    std::vector<Vector5> poses;
+    for (int i = 0; i < 3; ++i) {
+      const double x = safety.flight_hi.x() - (i == 2 ? 0.8 : near_wall(rng));
+      poses.push_back((Vector5() << x, y(rng), 2.2, yaw(rng), pitch(rng)).finished());
+    }
+    const Swarm swarm = Swarm::from_poses(poses);
+    const AveragePose average = average_pose(swarm);
+    const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+    const CoverageEvaluation coverage = unobserved_field_coverage(grid, swarm, average);
+    const Vector5 command = (Vector5() << 0.5, 0.2 * y(rng), 0, 0, 0).finished();
+    StealthController controller(params);
+    const ControlDecision d = controller.compute(swarm, average, virtual_drone, command, coverage, StealthMode::Paper);
+    ASSERT_EQ(d.outcome, ControlOutcome::Optimal);
+    ASSERT_TRUE(d.human_clipped) << "the case this test is about";
+
+    const Index n = swarm.size(), num_inputs = 5 * n, num_vars = num_inputs + 5 + n;
+    const Matrix basis = orientation_basis(average_axis_jacobian(swarm, average), params.stealth.rank_tolerance);
+    Matrix projector = Matrix::Identity(num_inputs, num_inputs);
+    for (Index i = 0; i < n; ++i) {
+      for (Index l = 0; l < n; ++l) {
+        for (int k = 0; k < 3; ++k) projector(5 * i + k, 5 * l + k) -= 1.0 / static_cast<double>(n);
+        for (int a = 0; a < 2; ++a) {
+          for (int b = 0; b < 2; ++b) projector(5 * i + 3 + a, 5 * l + 3 + b) -= basis.row(2 * i + a).dot(basis.row(2 * l + b));
+        }
+      }
+    }
+    qp::QpProblem paper;
+    paper.hessian = Matrix::Zero(num_vars, num_vars);
+    paper.hessian.diagonal().head(num_inputs).setConstant(2.0);
+    paper.hessian.diagonal().segment(num_inputs, 5).setConstant(2.0 * params.stealth.command_weight);
+    paper.hessian.diagonal().tail(n).setConstant(2.0 * params.slack_weight);
+    paper.gradient = Vector::Zero(num_vars);
+    paper.eq_matrix.resize(0, num_vars);
+    paper.eq_vector.resize(0);
+    std::vector<std::pair<Eigen::RowVectorXd, double>> rows;  // a x ≥ b
+    const auto interval = [&](const Eigen::RowVectorXd& a, double lower, double upper) {
+      rows.emplace_back(a, lower);
+      rows.emplace_back(-a, -upper);
+    };
+    for (Index v = 0; v < num_inputs; ++v) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a.head(num_inputs) = projector.row(v);
+      interval(a, -safety.input_limit, safety.input_limit);
+      const Index i = v / 5, dof = v % 5;
+      if (dof == 3) continue;
+      const double value = dof == 4 ? swarm.pitch(i) : swarm.position(i)[dof];
+      const double lo = dof == 4 ? safety.pitch_min : safety.flight_lo[dof];
+      const double hi = dof == 4 ? safety.pitch_max : safety.flight_hi[dof];
+      a[num_inputs + dof] = 1.0;
+      interval(a, -safety.barrier_gain * (value - lo) - command[dof], safety.barrier_gain * (hi - value) - command[dof]);
+    }
+    for (int dof : {0, 1, 2, 4}) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a[num_inputs + dof] = 1.0;
+      const double value = dof == 4 ? virtual_drone.pitch : virtual_drone.position[dof];
+      const double lo = dof == 4 ? safety.pitch_min : safety.flight_lo[dof];
+      const double hi = dof == 4 ? safety.pitch_max : safety.flight_hi[dof];
+      interval(a, -safety.barrier_gain * (value - lo) - command[dof], safety.barrier_gain * (hi - value) - command[dof]);
+    }
+    for (Index i = 0; i < n; ++i) {
+      Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(num_vars);
+      a[num_inputs + 5 + i] = 1.0;
+      rows.emplace_back(a, 0.0);
+      const DroneCoverage& drone = coverage.drones[static_cast<std::size_t>(i)];
+      if (drone.beta.norm() < 1e-12) continue;  // dropped, as in the controller
+      const Vector5 direction = drone.beta.normalized();
+      const double reach = safety.input_limit * (direction.lpNorm<1>() + 1.0);
+      a.head(num_inputs) = direction.transpose() * projector.middleRows(5 * i, 5);
+      rows.emplace_back(a, std::clamp(drone.c / drone.beta.norm(), -reach, reach));
+    }
+    paper.ineq_matrix.resize(static_cast<Index>(rows.size()), num_vars);
+    paper.ineq_vector.resize(static_cast<Index>(rows.size()));
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      paper.ineq_matrix.row(static_cast<Index>(r)) = rows[r].first;
+      paper.ineq_vector[static_cast<Index>(r)] = rows[r].second;
+    }
+    qp::GoldfarbIdnaniSolver solver;
+    const qp::QpSolution solution = solver.solve(paper);
+    ASSERT_EQ(solution.status, qp::QpStatus::Optimal) << "trial " << trial;
+    EXPECT_LT(qp::kkt_residuals(paper, solution).max(), 1e-9);
+    const Vector paper_input = projector * solution.x.head(num_inputs);
+    const Vector5 paper_command = command + solution.x.segment<5>(num_inputs);
+    EXPECT_LT((paper_input - d.autonomous_input).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    EXPECT_LT((paper_command - d.applied_command).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 10);
 }
 
 // A QP that cannot reach optimality (here: non-finite rows) is never applied: the controller
-// falls back to the least safe autonomous input and says so.
+// falls back to the least safe input and says so.
 TEST(Controller, UnsolvableProblemFallsBackSafely) {
   const CellGrid grid(small_grid());
   std::mt19937_64 rng(30);
@@ -207,8 +321,9 @@ TEST(Controller, UnsolvableProblemFallsBackSafely) {
                                                  command, c.coverage, mode);
     EXPECT_EQ(d.outcome, ControlOutcome::Fallback);
     EXPECT_EQ(d.qp_status, qp::QpStatus::InvalidInput);
-    expect_decision_valid(d, c.swarm, c.average, command, params, mode);
+    expect_decision_valid(d, c.swarm, c.average, params, mode);
     EXPECT_EQ(d.autonomous_input.norm(), 0.0) << "zero is safe in the interior of P";
+    if (mode != StealthMode::Off) EXPECT_TRUE(d.applied_command.isZero()) << "and stealthy: the average stops";
   }
 }
 
