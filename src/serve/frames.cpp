@@ -15,6 +15,8 @@ namespace {
 
 using nlohmann::json;
 
+json numbers(const Vector5& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
 json stamp(double time) {
   const auto ns = static_cast<std::int64_t>(std::llround(std::max(time, 0.0) * 1e9));
   return {{"sec", ns / 1'000'000'000}, {"nsec", ns % 1'000'000'000}};
@@ -84,7 +86,9 @@ json state_json(const StateFrame& f) {
           {"stealth_mode", io::to_string(f.mode)},
           {"outcome", core::to_string(f.outcome)},
           {"deadman", f.deadman},
-          {"command", std::vector<double>(f.command.data(), f.command.data() + 5)},
+          {"command", numbers(f.command)},
+          {"applied_command", numbers(f.applied_command)},
+          {"human_clipped", f.human_clipped},
           {"virtual", {{"position", {p.x(), p.y(), p.z()}}, {"yaw", f.virtual_drone.yaw}, {"pitch", f.virtual_drone.pitch}}},
           {"holder", f.lease.holder ? json(*f.lease.holder) : json(nullptr)},
           {"last_seq", f.lease.last_seq},

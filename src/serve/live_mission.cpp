@@ -169,6 +169,8 @@ void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
                    .outcome = record.decision.outcome,
                    .deadman = record.deadman,
                    .command = record.human_command,
+                   .applied_command = record.u_h_applied,
+                   .human_clipped = record.decision.human_clipped,
                    .virtual_drone = mission_->simulation().virtual_drone(),
                    .lease = link_.lease(),
                    .speed = achieved_speed_,

@@ -23,6 +23,11 @@ json fixed_numbers(int count) {
   return {{"type", "array"}, {"items", number()}, {"minItems", count}, {"maxItems", count}};
 }
 
+json described(json schema, const std::string& description) {
+  schema["description"] = description;
+  return schema;
+}
+
 json vector3(const std::string& title = "foxglove.Vector3") {
   return object(title, {{"x", number()}, {"y", number()}, {"z", number()}});
 }
@@ -114,8 +119,9 @@ json state_schema() {
        {"stealth_mode", {{"type", "string"}, {"enum", {"off", "paper", "exact"}}}},
        {"outcome", {{"type", "string"}, {"enum", {"optimal", "stealth_relaxed", "fallback"}}}},
        {"deadman", {{"type", "boolean"}, {"description", "no fresh command: u_h = 0"}}},
-       {"command", {{"type", "array"}, {"items", number()}, {"minItems", 5}, {"maxItems", 5},
-                    {"description", "u_h applied: vx, vy, vz (m/s), wh, wv (rad/s)"}}},
+       {"command", described(fixed_numbers(5), "u_h, the operator's command after deadman, saturation and the virtual drone's safety clip: vx, vy, vz (m/s), wh, wv (rad/s)")},
+       {"applied_command", described(fixed_numbers(5), "u_h', the command the drones' average followed (the QP's choice, SPEC 7): vx, vy, vz (m/s), wh, wv (rad/s)")},
+       {"human_clipped", {{"type", "boolean"}, {"description", "u_h' differs from u_h: the swarm could not follow the command in full (mode off: a drone's share was clipped at its barrier)"}}},
        {"virtual", object("stealthcov.VirtualDrone", {{"position", fixed_numbers(3)}, {"yaw", number()}, {"pitch", number()}})},
        {"holder", {{"type", {"string", "null"}}, {"description", "client id of the control holder"}}},
        {"last_seq", {{"type", "integer"}, {"description", "last accepted command seq of the current lease"}}},

@@ -1,4 +1,5 @@
 // The server's protocol pieces and the operator link, without sockets.
+#include <algorithm>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -240,6 +241,41 @@ TEST(Frames, VirtualArrowPointsAlongTheAxis) {
   const nlohmann::json& q = scene["entities"][1]["arrows"][0]["pose"]["orientation"];
   const Eigen::Quaterniond orientation(q["w"].get<double>(), q["x"].get<double>(), q["y"].get<double>(), q["z"].get<double>());
   EXPECT_LT((orientation * Vector3::UnitX() - virtual_drone.axis()).norm(), 1e-9);
+}
+
+// Whether `value` has one of the JSON Schema types `type` names (a string or a list of them).
+bool has_schema_type(const nlohmann::json& value, const nlohmann::json& type) {
+  if (type.is_array()) {
+    return std::any_of(type.begin(), type.end(), [&](const nlohmann::json& t) { return has_schema_type(value, t); });
+  }
+  if (type == "integer") return value.is_number_integer();
+  return value.type_name() == type.get<std::string>();
+}
+
+TEST(Frames, StateCarriesTheCommandBesideTheAppliedCommand) {
+  StateFrame frame{.time = 12.5, .command = (Vector5() << 0.5, 0, 0, 0.15, 0).finished(),
+                   .applied_command = (Vector5() << 0.21, 0, 0, 0.15, 0).finished(), .human_clipped = true};
+  const nlohmann::json state = state_json(frame);
+  EXPECT_EQ(state["command"], nlohmann::json({0.5, 0.0, 0.0, 0.15, 0.0}));
+  EXPECT_EQ(state["applied_command"], nlohmann::json({0.21, 0.0, 0.0, 0.15, 0.0}));
+  EXPECT_EQ(state["human_clipped"], true);
+
+  // The frame is what the advertised schema says: the same keys, each of its type.
+  const nlohmann::json advertise = advertise_message();
+  const auto channel = std::find_if(advertise["channels"].begin(), advertise["channels"].end(),
+                                    [](const nlohmann::json& c) { return c["topic"] == "/state"; });
+  ASSERT_NE(channel, advertise["channels"].end());
+  const nlohmann::json schema = nlohmann::json::parse((*channel)["schema"].get<std::string>());
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : state.items()) {
+    keys.push_back(key);
+    ASSERT_TRUE(schema["properties"].contains(key)) << key;
+    EXPECT_TRUE(has_schema_type(value, schema["properties"][key]["type"])) << key << " = " << value;
+  }
+  EXPECT_EQ(nlohmann::json(keys), schema["required"]);
+  for (const char* key : {"command", "applied_command"}) {
+    EXPECT_EQ(state[key].size(), schema["properties"][key]["maxItems"]) << key;
+  }
 }
 
 class OperatorLinkTest : public ::testing::Test {

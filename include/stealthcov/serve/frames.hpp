@@ -19,7 +19,9 @@ struct StateFrame {
   core::StealthMode mode = core::StealthMode::Exact;
   core::ControlOutcome outcome = core::ControlOutcome::Optimal;
   bool deadman = true;
-  Vector5 command = Vector5::Zero();
+  Vector5 command = Vector5::Zero();          // u_h: after deadman, saturation and the virtual drone's clip
+  Vector5 applied_command = Vector5::Zero();  // u_h': what the average followed (SPEC 7)
+  bool human_clipped = false;                 // u_h' ≠ u_h (`off`: a drone's share of u_h was clipped)
   core::VirtualDrone virtual_drone;
   LeaseState lease;
   double speed = 0.0;
