@@ -87,14 +87,14 @@ function httpStatus(port) {
   });
 }
 
-// `stealthcov serve CONFIG --listen 127.0.0.1:PORT --speed X --out DIR --web-root WEB`, ready when
-// GET / answers.
-export async function startServer(options, name) {
+// `stealthcov serve CONFIG --listen 127.0.0.1:PORT --speed X --out DIR --web-root WEB [extraArgs]`,
+// ready when GET / answers.
+export async function startServer(options, name, extraArgs = []) {
   const port = await freePort();
   const out = mkdtempSync(join(tmpdir(), `stealthcov-${name}-`));
   const args = [
     'serve', options.config, '--listen', `127.0.0.1:${port}`, '--speed', options.speed, '--out', out,
-    '--web-root', options.web,
+    '--web-root', options.web, ...extraArgs,
   ];
   console.log(`server: ${options.stealthcov} ${args.join(' ')}`);
   const log = join(out, 'server.log');
@@ -247,7 +247,9 @@ export function readTimeseries(dir) {
   const file = found.sort()[0];
   const [header, ...lines] = readFileSync(file, 'utf8').trim().split('\n');
   const columns = header.split(',');
-  for (const column of ['t', 'pv_x', 'pv_y', 'pv_z', 'uh_vx', 'uh_vy', 'uh_vz', 'uh_wh', 'uh_wv']) {
+  const commands = ['vx', 'vy', 'vz', 'wh', 'wv'];
+  for (const column of ['t', 'pv_x', 'pv_y', 'pv_z', ...commands.map((c) => `uh_${c}`), ...commands.map((c) => `uha_${c}`),
+    'human_clipped']) {
     check(columns.includes(column), `${file} has no column ${column} (columns: ${header})`);
   }
   let rows = lines.map((line) => {
@@ -290,13 +292,14 @@ export function analysePush(rows, { minTravel, settleS = 0.5, stillS = 1.0 }) {
   return summary;
 }
 
-// Runs a test body with a server and a browser, cleaning up both; exits 1 with the reason on failure.
-export async function runTest(name, body) {
+// Runs a test body with a server (given serverArgs beyond the harness's own) and a browser,
+// cleaning up both; exits 1 with the reason on failure.
+export async function runTest(name, body, { serverArgs = [] } = {}) {
   let options = null, server = null, browser = null;
   try {
     options = parseArgs();
     const { chromium, iwerBundle } = await requirePrerequisites(options);
-    server = await startServer(options, name);
+    server = await startServer(options, name, serverArgs);
     browser = await launchBrowser(chromium);
     await body({ options, server, browser, iwerBundle });
     await browser.close();

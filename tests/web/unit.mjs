@@ -6,7 +6,8 @@ import {
   COMMAND_CHANNEL, FoxgloveClient, decodeGridField, encodeClientMessage, parseServerBinary,
 } from '../../web/js/protocol.js';
 import {
-  CommandSender, LIMITS, ZERO, deadzone, gamepadCommand, keyboardCommand, saturate, xrCommand,
+  CommandSender, LIMITS, ZERO, compareCommands, deadzone, gamepadCommand, keyboardCommand, saturate,
+  setLimitsFromServer, xrCommand,
 } from '../../web/js/command.js';
 import { STALE_MS, XrInput } from '../../web/js/xr.js';
 
@@ -129,7 +130,7 @@ test('gamepad: standard mapping with a deadzone; resting sticks are inactive', (
     buttons: Array.from({ length: 17 }, (_, i) => ({ value: i === 6 ? lt : i === 7 ? rt : 0 })),
   });
   assert.equal(gamepadCommand(pad([0.1, -0.1, 0.05, 0])), null);
-  const u = gamepadCommand(pad([0, -1, 0, 0], 0, 1));  // left stick full up, right trigger
+  const u = saturate(gamepadCommand(pad([0, -1, 0, 0], 0, 1)));  // left stick full up, right trigger
   assert.deepEqual(u, [0.5, 0, 0.5, 0, 0]);
   const turn = gamepadCommand(pad([0, 0, -1, 1]));     // right stick left and down
   assert.ok(turn[3] > 0 && turn[4] > 0 && turn[3] <= 0.15 && turn[4] <= 0.15);
@@ -137,11 +138,37 @@ test('gamepad: standard mapping with a deadzone; resting sticks are inactive', (
   assert.deepEqual(deadzone(NaN, 0.5), [0, (0.5 - 0.15) / 0.85]);
 });
 
-test('xr: displacement × gain, saturated; thumbstick turns', () => {
-  assert.deepEqual(xrCommand([0.3, 0, 0], [0, 0]), [0.3, 0, 0, 0, 0]);
-  assert.deepEqual(xrCommand([2, -2, NaN], [0, 0]), [0.5, -0.5, 0, 0, 0]);
+test('xr: displacement × gain, saturated by the sender; thumbstick turns', () => {
+  assert.deepEqual(saturate(xrCommand([0.3, 0, 0], [0, 0])), [0.3, 0, 0, 0, 0]);
+  assert.deepEqual(saturate(xrCommand([2, -2, NaN], [0, 0])), [0.5, -0.5, 0, 0, 0]);
   const u = xrCommand([0, 0, 0], [-1, 0]);
   assert.ok(Math.abs(u[3] - 0.15) < 1e-12);
+});
+
+test('limits: taken from serverInfo metadata, used by every input and the saturation', () => {
+  const defaults = { ...LIMITS };
+  try {
+    assert.deepEqual(setLimitsFromServer({ max_linear: '0.300000', max_angular: '0.1' }), { linear: 0.3, angular: 0.1 });
+    assert.deepEqual(saturate([1, -1, 0, 1, -1]), [0.3, -0.3, 0, 0.1, -0.1]);
+    assert.deepEqual(keyboardCommand(new Set(['KeyW', 'ArrowLeft'])), [0.3, 0, 0, 0.1, 0]);
+    for (const bad of [{ max_angular: '0.1' }, { max_linear: '-1', max_angular: '0.1' },
+      { max_linear: 'fast', max_angular: '0.1' }, { max_linear: '0.2', max_angular: '' }, null]) {
+      assert.throws(() => setLimitsFromServer(bad), /serverInfo metadata max_(linear|angular) = .* is not a positive number/);
+    }
+    assert.throws(() => setLimitsFromServer({ max_linear: 'inf', max_angular: '0.1' }), /max_linear = "inf"/);
+    assert.deepEqual({ ...LIMITS }, { linear: 0.3, angular: 0.1 }, 'a refused metadata changes nothing');
+  } finally {
+    Object.assign(LIMITS, defaults);
+  }
+});
+
+test('applied command: each component beside the command, flagged where they differ', () => {
+  const rows = compareCommands([0.5, 0, 0, 0.15, 0], [0.21, 0, 0, 0.15, -0.01]);
+  assert.deepEqual(rows.map((r) => r.differs), [true, false, false, false, true]);
+  assert.deepEqual(rows[0], { command: 0.5, applied: 0.21, differs: true });
+  assert.ok(compareCommands([0.5, 0, 0, 0, 0], [0.5, 0, 0, 0, 0]).every((r) => !r.differs));
+  // A frame without the applied command (an older server) flags nothing.
+  assert.ok(compareCommands([0.5, 0, 0, 0, 0], undefined).every((r) => !r.differs && Number.isNaN(r.applied)));
 });
 
 test('sender: increasing seq while active, one zero on release, nothing while idle or suspended', () => {
@@ -247,7 +274,7 @@ test('xr: when XR frames stop coming the command goes stale and the sender relea
   rig.frame();
   rig.sender.tick();
   rig.clock += STALE_MS - 1;
-  assert.deepEqual(rig.xr.command(), [0.3, 0, 0, 0, 0]);
+  assert.deepEqual(saturate(rig.xr.command()), [0.3, 0, 0, 0, 0]);
   rig.clock += 2;                   // no frame for longer than STALE_MS
   assert.equal(rig.xr.command(), null);
   const before = rig.sent.length;

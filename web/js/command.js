@@ -1,11 +1,43 @@
 // The operator's command u_h = [vx, vy, vz, ωh, ωv] (m/s, rad/s, world frame, z up): how each
-// input maps to it, its limits, and the 20 Hz sender. No DOM and no three.js here.
+// input maps to it, its limits, the 20 Hz sender, and how the applied command u_h' compares with
+// it. No DOM and no three.js here.
 
+// The server's operator.max_linear and max_angular (serverInfo metadata) once it has sent them;
+// until then the defaults of its configuration.
 export const LIMITS = { linear: 0.5, angular: 0.15 };
 export const ZERO = Object.freeze([0, 0, 0, 0, 0]);
 export const RATE_HZ = 20;
 
-// Saturates each component to its limit; anything not a finite number becomes 0 (and −0 too).
+// Takes the limits from serverInfo metadata (strings, as the protocol wants). Throws, naming the
+// key and its value, when one is missing or not a positive number; LIMITS is then unchanged.
+export function setLimitsFromServer(metadata) {
+  const read = (key) => {
+    const text = metadata?.[key];
+    const value = Number(text);
+    if (typeof text !== 'string' || text.trim() === '' || !Number.isFinite(value) || value <= 0) {
+      throw new Error(`serverInfo metadata ${key} = ${JSON.stringify(text)} is not a positive number; ` +
+        `the page keeps ${key} = ${key === 'max_linear' ? LIMITS.linear : LIMITS.angular}`);
+    }
+    return value;
+  };
+  const linear = read('max_linear');
+  const angular = read('max_angular');
+  LIMITS.linear = linear;
+  LIMITS.angular = angular;
+  return { ...LIMITS };
+}
+
+// u_h (the server's `command`) beside u_h' (`applied_command`): per component both values and
+// whether they differ. The server's `human_clipped` says whether the step counts as held back.
+export function compareCommands(command, applied) {
+  return Array.from({ length: 5 }, (_, k) => {
+    const c = Number(command?.[k]), a = Number(applied?.[k]);
+    return { command: c, applied: a, differs: Number.isFinite(c) && Number.isFinite(a) && a !== c };
+  });
+}
+
+// The one saturation of the page: each component to its limit; anything not a finite number
+// becomes 0 (and −0 too). The inputs below give raw commands; the sender saturates their sum.
 export function saturate(u) {
   const out = [0, 0, 0, 0, 0];
   for (let i = 0; i < 5; ++i) {
@@ -41,7 +73,7 @@ export function keyboardCommand(held) {
     u[i] += sign * (i < 3 ? LIMITS.linear : LIMITS.angular);
     active = true;
   }
-  return active ? saturate(u) : null;
+  return active ? u : null;
 }
 
 // Radial deadzone with rescaling, so the output starts at 0 at the edge of the deadzone.
@@ -74,17 +106,17 @@ export function gamepadCommand(gamepad, radius = 0.15) {
     -rx * LIMITS.angular,
     ry * LIMITS.angular,
   ];
-  return u.some((x) => x !== 0) ? saturate(u) : null;
+  return u.some((x) => x !== 0) ? u : null;
 }
 
 // VR: the hand's displacement (world frame, m) since the grip was pressed times `gain` (1/s) gives
 // the velocity; the thumbstick (x right, y down, as WebXR reports it) turns and tilts.
 export function xrCommand(displacement, stick, gain = 1, radius = 0.15) {
   const [sx, sy] = deadzone(stick?.[0], stick?.[1], radius);
-  return saturate([
+  return [
     gain * displacement[0], gain * displacement[1], gain * displacement[2],
     -sx * LIMITS.angular, sy * LIMITS.angular,
-  ]);
+  ];
 }
 
 // Sends the sum of the active inputs at RATE_HZ while any is active and allowed, then one zero
@@ -151,8 +183,9 @@ export class CommandSender {
     this.suspended = false;
   }
 
+  // u: saturated by tick(), or ZERO.
   send(u) {
-    const c = saturate(u);
+    const c = [...u];
     const payload = { seq: this.seq + 1, client: this.clientId, v: c.slice(0, 3), w: c.slice(3) };
     if (!this.publish(payload)) return;
     this.seq = payload.seq;

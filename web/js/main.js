@@ -1,7 +1,7 @@
 // The page: connects to the server, draws what it publishes, and sends the operator's commands.
 // window.stealthcov exposes the live state for the browser tests.
 import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient } from './protocol.js';
-import { CommandSender } from './command.js';
+import { CommandSender, LIMITS, compareCommands, setLimitsFromServer } from './command.js';
 import { Keyboard, gamepadInput } from './input.js';
 import { SceneView } from './scene.js';
 import { StripChart } from './chart.js';
@@ -40,6 +40,7 @@ const app = {
   lastStatus: null,  // the last status message from the server
   errors: [],        // protocol and rendering errors (messages)
   xr: 'unsupported',
+  marker: { command: 0, applied: 0 },  // lengths (m) of the command arrows on the virtual drone
   counts: { '/state': 0, '/scene': 0, '/model': 0, '/importance': 0 },
 };
 window.stealthcov = app;
@@ -74,15 +75,25 @@ const client = new FoxgloveClient(webSocketUrl(), {
       if (!up) app.holder = null;
       showStatus();
     },
-    status: (message) => { app.lastStatus = { ...message, at: new Date() }; showStatus(); },
-    error: (error) => {
-      app.errors.push(String(error?.message ?? error));
-      if (app.errors.length > 50) app.errors.shift();
-      console.error('stealthcov:', error);
-      showStatus();
+    serverInfo: (info) => {
+      try {
+        setLimitsFromServer(info.metadata);
+      } catch (error) {
+        reportError(error);
+      }
+      showLimits();
     },
+    status: (message) => { app.lastStatus = { ...message, at: new Date() }; showStatus(); },
+    error: reportError,
   },
 });
+
+function reportError(error) {
+  app.errors.push(String(error?.message ?? error));
+  if (app.errors.length > 50) app.errors.shift();
+  console.error('stealthcov:', error);
+  showStatus();
+}
 
 const sender = new CommandSender({
   clientId: app.clientId,
@@ -93,6 +104,7 @@ const sender = new CommandSender({
 Object.defineProperties(app, {
   sentCommands: { get: () => sender.sent, enumerable: true },
   lastCommand: { get: () => sender.last, enumerable: true },
+  limits: { get: () => ({ ...LIMITS }), enumerable: true },
 });
 
 function onState(state) {
@@ -105,6 +117,7 @@ function onState(state) {
     if (app.stateLog.length > STATE_LOG_LENGTH) app.stateLog.shift();
   }
   chart.push(state.t, state.J);
+  app.marker = view.setCommandMarker(p, state.command, state.applied_command, state.human_clipped === true);
   showStatus();
 }
 
@@ -148,7 +161,7 @@ function showStatus() {
     const speed = Number.isFinite(s.speed) ? `×${s.speed.toFixed(2)}` : '';
     $('mission').textContent = `t = ${Number(s.t).toFixed(1)} s ${speed}, ${s.stealth_mode ?? '?'}, ${s.outcome ?? '?'}${s.finished ? ', finished' : ''}`;
     $('virtual').textContent = `p̄v = [${p.map((x) => Number(x).toFixed(2)).join(', ')}], yaw ${Number(s.virtual?.yaw).toFixed(2)}, pitch ${Number(s.virtual?.pitch).toFixed(2)}`;
-    $('applied').textContent = Array.isArray(s.command) ? format(s.command) : '–';
+    showCommands(s);
     $('fscore').textContent = s.f_score_5cm == null ? '–' : Number(s.f_score_5cm).toFixed(3);
   }
   const status = app.lastStatus;
@@ -156,6 +169,35 @@ function showStatus() {
   line.textContent = status ? `${['info', 'warning', 'error'][status.level] ?? status.level}: ${status.message}` : '';
   line.className = status?.level === 2 ? 'bad' : status?.level === 1 ? 'warn' : '';
   $('errors').textContent = app.errors.length ? `${app.errors.length} protocol errors, last: ${app.errors[app.errors.length - 1]}` : '';
+}
+
+// u_h and u_h' one above the other, component by component; the components where u_h' differs are
+// marked, and the applied row says so when the server counts the step as held back (human_clipped).
+function showCommands(s) {
+  $('uh').textContent = Array.isArray(s.command) ? format(s.command) : '–';
+  const applied = $('applied');
+  if (!Array.isArray(s.applied_command)) {
+    applied.textContent = '–';
+    return;
+  }
+  const parts = ['['];
+  compareCommands(s.command, s.applied_command).forEach((c, k) => {
+    if (k > 0) parts.push(', ');
+    const span = document.createElement('span');
+    span.textContent = c.applied.toFixed(2);
+    if (c.differs) span.className = 'differs';
+    parts.push(span);
+  });
+  parts.push(']');
+  if (s.human_clipped) parts.push(s.stealth_mode === 'off' ? ' held back: a drone is at its limit' : ' held back: the swarm cannot follow (a wall of P or a gimbal limit)');
+  applied.replaceChildren(...parts);
+  $('applied-row').className = s.human_clipped ? 'warn' : '';
+}
+
+// The limits in the help text are the server's.
+function showLimits() {
+  for (const node of document.querySelectorAll('.max-linear')) node.textContent = String(LIMITS.linear);
+  for (const node of document.querySelectorAll('.max-angular')) node.textContent = String(LIMITS.angular);
 }
 
 // One loop for the desktop (requestAnimationFrame) and VR (the session's frames). On the desktop a

@@ -5,6 +5,9 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { decodeGridField } from './protocol.js';
 
 const BACKGROUND = 0x15191e;
+// The command marker: arrows from p̄v along u_h and u_h' (linear part), as far as 2 s of flight.
+const MARKER_SECONDS = 2;
+const COMMAND_COLOR = 0xffffff, HELD_BACK_COLOR = 0xff3b3b, APPLIED_COLOR = 0xff8000;
 const FLOOR_Z = 0.03;  // the φ map lies above the floor grid and above the noise of a fused floor
 
 // foxglove.LineType and foxglove.SceneEntityDeletionType, as numbers or as enum names
@@ -142,6 +145,37 @@ export function rampColor(t) {
   return RAMP[i].map((a, k) => a + f * (RAMP[i + 1][k] - a));
 }
 
+// An arrow drawn over the scene (no depth test), so that it shows through the drones and the model.
+// The applied command's is wider and drawn later: where u_h' = u_h it covers the command's.
+class MarkerArrow {
+  constructor(color, radius, renderOrder) {
+    this.material = new THREE.MeshBasicMaterial({ color, depthTest: false, transparent: true });
+    this.shaft = new THREE.Mesh(new THREE.CylinderGeometry(radius, radius, 1, 8), this.material);
+    this.head = new THREE.Mesh(new THREE.ConeGeometry(2.5 * radius, 1, 12), this.material);
+    this.group = new THREE.Group();
+    this.group.add(this.shaft, this.head);
+    for (const mesh of [this.shaft, this.head]) mesh.renderOrder = renderOrder;
+    this.group.visible = false;
+  }
+
+  // From `position` along the linear part of u, as long as `seconds` of flight; returns the length
+  // (m, 0 when hidden).
+  place(position, u, seconds) {
+    const v = new THREE.Vector3(Number(u?.[0]), Number(u?.[1]), Number(u?.[2]));
+    const length = seconds * v.length();
+    this.group.visible = Number.isFinite(length) && length > 1e-3 && Array.isArray(position);
+    if (!this.group.visible) return 0;
+    const head = Math.min(0.15, 0.4 * length);
+    this.shaft.scale.y = length - head;
+    this.shaft.position.y = 0.5 * (length - head);
+    this.head.scale.y = head;
+    this.head.position.y = length - 0.5 * head;
+    this.group.position.set(position[0], position[1], position[2]);
+    this.group.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), v.normalize());  // built along +y
+    return length;
+  }
+}
+
 export class SceneView {
   constructor(canvas) {
     this.canvas = canvas;
@@ -170,6 +204,10 @@ export class SceneView {
     floor.rotation.x = Math.PI / 2;  // GridHelper lies in x–z
     this.world.add(floor);
     this.world.add(new THREE.AxesHelper(0.5));
+
+    this.commandArrow = new MarkerArrow(COMMAND_COLOR, 0.03, 10);
+    this.appliedArrow = new MarkerArrow(APPLIED_COLOR, 0.045, 11);
+    this.world.add(this.commandArrow.group, this.appliedArrow.group);
 
     this.entities = new Map();  // entity id → Group
     this.shown = { model: true, phi: true };
@@ -214,6 +252,17 @@ export class SceneView {
     group.visible = entity.id !== 'model' || this.shown.model;
     this.entities.set(entity.id, group);
     this.world.add(group);
+  }
+
+  // The operator's command u_h and the applied command u_h' as arrows from the virtual drone at
+  // `position`: where u_h' falls short of u_h (heldBack), the command's arrow turns red and
+  // reaches past the applied one. Returns the arrows' lengths (m, 0 when hidden).
+  setCommandMarker(position, command, applied, heldBack) {
+    this.commandArrow.material.color.set(heldBack ? HELD_BACK_COLOR : COMMAND_COLOR);
+    return {
+      command: this.commandArrow.place(position, command, MARKER_SECONDS),
+      applied: this.appliedArrow.place(position, applied, MARKER_SECONDS),
+    };
   }
 
   // Shows or hides the live model ('model') or the φ map ('phi').
