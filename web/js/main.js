@@ -117,7 +117,7 @@ function onState(state) {
     if (app.stateLog.length > STATE_LOG_LENGTH) app.stateLog.shift();
   }
   chart.push(state.t, state.J);
-  app.marker = view.setCommandMarker(p, state.command, state.applied_command, state.human_clipped === true);
+  app.marker = view.setCommandMarker(p, state.command, state.applied_command);
   showStatus();
 }
 

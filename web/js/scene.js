@@ -5,9 +5,10 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { decodeGridField } from './protocol.js';
 
 const BACKGROUND = 0x15191e;
-// The command marker: arrows from p̄v along u_h and u_h' (linear part), as far as 2 s of flight.
+// The command marker: arrows from p̄v along u_h (red) and u_h' (orange, the virtual drone's colour),
+// linear part, as far as 2 s of flight.
 const MARKER_SECONDS = 2;
-const COMMAND_COLOR = 0xffffff, HELD_BACK_COLOR = 0xff3b3b, APPLIED_COLOR = 0xff8000;
+const COMMAND_COLOR = 0xff3b3b, APPLIED_COLOR = 0xff8000;
 const FLOOR_Z = 0.03;  // the φ map lies above the floor grid and above the noise of a fused floor
 
 // foxglove.LineType and foxglove.SceneEntityDeletionType, as numbers or as enum names
@@ -146,7 +147,7 @@ export function rampColor(t) {
 }
 
 // An arrow drawn over the scene (no depth test), so that it shows through the drones and the model.
-// The applied command's is wider and drawn later: where u_h' = u_h it covers the command's.
+// The applied command's is wider and drawn later: where u_h' = u_h it hides the command's.
 class MarkerArrow {
   constructor(color, radius, renderOrder) {
     this.material = new THREE.MeshBasicMaterial({ color, depthTest: false, transparent: true });
@@ -255,10 +256,9 @@ export class SceneView {
   }
 
   // The operator's command u_h and the applied command u_h' as arrows from the virtual drone at
-  // `position`: where u_h' falls short of u_h (heldBack), the command's arrow turns red and
-  // reaches past the applied one. Returns the arrows' lengths (m, 0 when hidden).
-  setCommandMarker(position, command, applied, heldBack) {
-    this.commandArrow.material.color.set(heldBack ? HELD_BACK_COLOR : COMMAND_COLOR);
+  // `position`: where u_h' falls short of u_h, the command's red arrow reaches past the applied
+  // one. Returns the arrows' lengths (m, 0 when hidden).
+  setCommandMarker(position, command, applied) {
     return {
       command: this.commandArrow.place(position, command, MARKER_SECONDS),
       applied: this.appliedArrow.place(position, applied, MARKER_SECONDS),
