@@ -25,7 +25,8 @@ function webSocketUrl() {
   return url.href;
 }
 
-const format = (u) => `[${u.map((x) => x.toFixed(2)).join(', ')}]`;
+const number = (x) => (Number.isFinite(x) ? x.toFixed(2) : '–');
+const format = (u) => `[${u.map(number).join(', ')}]`;
 
 const app = {
   fps: 0,
@@ -184,7 +185,7 @@ function showCommands(s) {
   compareCommands(s.command, s.applied_command).forEach((c, k) => {
     if (k > 0) parts.push(', ');
     const span = document.createElement('span');
-    span.textContent = c.applied.toFixed(2);
+    span.textContent = number(c.applied);
     if (c.differs) span.className = 'differs';
     parts.push(span);
   });
