@@ -71,6 +71,13 @@ await runTest('web.wall', async ({ options, server, browser }) => {
   check(clipped.length > 0, 'the time series has no step with human_clipped = 1');
   check(clipped.every((r) => r.uha_vx < r.uh_vx), 'a step flagged human_clipped has u_h′.vx ≥ u_h.vx');
   check(followed.length > 0, 'no step of the push before the wall: the swarm was held back from the start');
+  // The frame the page flagged is the recorded step: /state's t is the time after the step, a
+  // row's t its start, so it is the last row before that t.
+  const step = rows.filter((r) => r.t < wall.state.t - 1e-9).at(-1);
+  check(step, `no recorded step ends at the flagged frame's t = ${wall.state.t}`);
+  check(step.uha_vx === applied[0] && step.uh_vx === command[0] && step.human_clipped === 1,
+    `the recorded step at t = ${step.t} (u_h.vx ${step.uh_vx}, u_h′.vx ${step.uha_vx}, human_clipped ${step.human_clipped}) ` +
+    `is not what the page showed (${command[0]}, ${applied[0]})`);
   const components = ['vx', 'vy', 'vz', 'wh', 'wv'];
   check(followed.every((r) => components.every((c) => r[`uha_${c}`] === r[`uh_${c}`])),
     'before the wall a step has u_h′ ≠ u_h although it was not flagged');
