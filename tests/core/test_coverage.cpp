@@ -132,7 +132,7 @@ TEST(Coverage, CullingStaysWithinItsBound) {
 }
 
 // The fast path (culling on, threads) against the per-cell double-precision reference: J, b, β, c
-// at random states, φ after 10 steps and the controller's U agree to 1e−6 relative.
+// at random states and φ after 10 steps agree to 1e−6 relative, the controller's U to 1e−5.
 TEST(Coverage, FastPathEqualsReferenceOverSteps) {
   std::mt19937_64 rng(23);
   int inputs_compared = 0;
@@ -166,7 +166,11 @@ TEST(Coverage, FastPathEqualsReferenceOverSteps) {
             on_fast.compute(swarm, average, virtual_drone, Vector5::Zero(), fast, mode).total_input();
         const Vector u_reference =
             on_reference.compute(swarm, average, virtual_drone, Vector5::Zero(), reference, mode).total_input();
-        EXPECT_LE((u_fast - u_reference).norm(), 1e-6 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
+        // A row that cannot be met has its right-hand side bounded (controller.cpp), which leaves
+        // the components of u_ai along small |β̂_k| unsaturated, with a gain w_s·s ≲ 3e3 on the
+        // rows' rounding (φ is float in the fast pass): 1e−5 relative, where 1e−6 was enough while
+        // slacks of 1e8 saturated every component.
+        EXPECT_LE((u_fast - u_reference).norm(), 1e-5 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
         inputs_compared += u_reference.norm() > 0.0;
       }
     }
