@@ -15,11 +15,22 @@
 #       kind: structure|furniture                    structure is exempt from the two limits
 #       origin: [x, y, z]                            optional, world position of the object frame
 #       yaw_deg: a                                   optional, object frame turn about world z
+#       scored: true|false                           optional (default true): false leaves the
+#                                                    object's surface out of the ground truth
+#                                                    scored for recall and completeness (model
+#                                                    surface near it still counts as precise)
 #       boxes:
 #         - {centre: [x, y, z],                      in the object frame
 #            size: [sx, sy, sz],                     full edge lengths along the box axes
 #            yaw_deg: a,                             optional, turn about the box's own z axis
 #            material: NAME}
+#   regions:                                         optional: scored apart as well (recall@5cm of
+#                                                    the ground truth in it, floater area of the model)
+#     - {name: NAME,
+#        object: NAME,                               the region is the air over this object: its
+#        margin: m,                                  footprint (bounding rectangle of its boxes in
+#        z: [z_min, z_max]}                          the object frame) grown by m, between these
+#                                                    world heights
 #
 # Wood grain runs along the longer edge of each face.
 
@@ -43,9 +54,12 @@ objects:
     boxes:
       - {centre: [0.0, 0.0, -0.05], size: [9.2, 9.2, 0.1], material: floor_tiles}
 
-  # 10 cm thick walls outside the ±4.5 m inner faces; the ±y walls run across the corners.
+  # 10 cm thick walls outside the ±4.5 m inner faces; the ±y walls run across the corners. Not
+  # scored: the coverage objective (Q) and the paper's evaluation are about the floor and the
+  # furniture, and the walls would be half of the scored surface.
   - name: walls
     kind: structure
+    scored: false
     boxes:
       - {centre: [0.0, 4.55, 1.4], size: [9.2, 0.1, 2.8], material: wall_plaster}
       - {centre: [0.0, -4.55, 1.4], size: [9.2, 0.1, 2.8], material: wall_plaster}
@@ -111,3 +125,11 @@ objects:
       - {centre: [0.74, -0.17, 0.63], size: [0.72, 0.16, 0.42], material: cushion_olive}
       - {centre: [-1.2, 0.0, 0.31], size: [0.2, 0.9, 0.62], material: fabric_olive}    # arms
       - {centre: [1.2, 0.0, 0.31], size: [0.2, 0.9, 0.62], material: fabric_olive}
+
+# Where the paper's image-based artefacts appear: geometry in the air over the sofas and the table
+# (up to 0.5 m above their tops, 0.85 m and 0.76 m), and the wardrobe's top (1.86 m, above Q).
+regions:
+  - {name: over_sofa_1,  object: sofa_1,   margin: 0.1, z: [0.0, 1.35]}
+  - {name: over_sofa_2,  object: sofa_2,   margin: 0.1, z: [0.0, 1.35]}
+  - {name: over_table,   object: table,    margin: 0.1, z: [0.0, 1.26]}
+  - {name: wardrobe_top, object: wardrobe, margin: 0.1, z: [1.7, 2.36]}

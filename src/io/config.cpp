@@ -281,6 +281,8 @@ void parse_guidance(Section& guidance, const sim::SimulationConfig& sim, Guidanc
 }
 const std::map<std::string, recon::DepthNoiseMode> kNoiseModels{
     {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
+const std::map<std::string, recon::SceneMaterials> kSceneMaterials{
+    {"textured", recon::SceneMaterials::textured}, {"flat_furniture", recon::SceneMaterials::flat_furniture}};
 
 Vector3 as3(const Vector& v) { return v.head<3>(); }
 
@@ -330,6 +332,10 @@ const char* to_string(core::OrientationBasis basis) {
 }
 const char* to_string(recon::DepthNoiseMode mode) {
   for (const auto& [name, value] : kNoiseModels) if (value == mode) return name.c_str();
+  return "unknown";
+}
+const char* to_string(recon::SceneMaterials materials) {
+  for (const auto& [name, value] : kSceneMaterials) if (value == materials) return name.c_str();
   return "unknown";
 }
 const char* to_string(InputKind kind) {
@@ -519,6 +525,11 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
     if (!std::filesystem::is_regular_file(rc.scene)) recon_section.fail("scene", "names no file");
   } else if (rc.enabled) {
     recon_section.fail("scene", "is required when reconstruction.enabled is true");
+  }
+  rc.materials = recon_section.choice("materials", rc.materials, kSceneMaterials);
+  if (rc.materials == recon::SceneMaterials::flat_furniture && rc.scene.extension() != ".yaml" &&
+      rc.scene.extension() != ".yml") {
+    recon_section.fail("materials", "flat_furniture needs a scene YAML of boxes (reconstruction.scene)");
   }
   rc.capture_period = recon_section.number("capture_period", rc.capture_period, kPositive);
   Section camera = recon_section.section("camera");

@@ -8,6 +8,7 @@
 
 #include "stealthcov/io/experiment.hpp"
 #include "stealthcov/io/svg_plot.hpp"
+#include "stealthcov/recon/metrics.hpp"
 
 namespace stealthcov::io {
 namespace {
@@ -26,6 +27,8 @@ const Metric kMetrics[] = {
     {"recall_5cm", "recall@5cm", [](const recon::ReconMetrics& m) { return m.at_5cm.recall; }},
     {"f_score_5cm", "F@5cm", [](const recon::ReconMetrics& m) { return m.at_5cm.fscore; }},
     {"f_score_2cm", "F@2cm", [](const recon::ReconMetrics& m) { return m.at_2cm.fscore; }},
+    {"floater_area_m2", "floaters [m²]", [](const recon::ReconMetrics& m) { return m.floaters.floater_area_m2; }},
+    {"floater_fraction", "floater fraction", [](const recon::ReconMetrics& m) { return m.floaters.floater_fraction; }},
 };
 
 struct ObjectMetric {
@@ -37,8 +40,8 @@ double object_f5(const recon::ObjectMetrics& o) {
   const double sum = o.precision_5cm + o.recall_5cm;
   return sum > 0 ? 2 * o.precision_5cm * o.recall_5cm / sum : 0.0;
 }
-// Fractions over no samples are undefined here (NaN, shown as –), e.g. the recall of the walls,
-// which lie outside the scored region.
+// Fractions over no samples are undefined here (NaN, shown as –), e.g. the recall of an object no
+// camera in the flight field can see.
 double over_model(const recon::ObjectMetrics& o, double value) { return o.model_samples ? value : NAN; }
 double over_truth(const recon::ObjectMetrics& o, double value) { return o.gt_samples ? value : NAN; }
 const ObjectMetric kObjectMetrics[] = {
@@ -47,6 +50,20 @@ const ObjectMetric kObjectMetrics[] = {
     {"precision_5cm", "precision@5cm", [](const recon::ObjectMetrics& o) { return over_model(o, o.precision_5cm); }},
     {"recall_5cm", "recall@5cm", [](const recon::ObjectMetrics& o) { return over_truth(o, o.recall_5cm); }},
     {"f_score_5cm", "F@5cm", [](const recon::ObjectMetrics& o) { return over_truth(o, over_model(o, object_f5(o))); }},
+};
+
+struct RegionMetric {
+  const char* key;
+  const char* label;
+  double (*of)(const recon::RegionMetrics&);
+};
+const RegionMetric kRegionMetrics[] = {
+    {"recall_5cm", "recall@5cm",
+     [](const recon::RegionMetrics& r) { return r.gt_samples ? r.recall_5cm : NAN; }},
+    {"model_area_m2", "model area [m²]", [](const recon::RegionMetrics& r) { return r.floaters.model_area_m2; }},
+    {"floater_area_m2", "floaters [m²]", [](const recon::RegionMetrics& r) { return r.floaters.floater_area_m2; }},
+    {"floater_fraction", "floater fraction",
+     [](const recon::RegionMetrics& r) { return r.floaters.model_area_m2 > 0 ? r.floaters.floater_fraction : NAN; }},
 };
 
 struct MeanSd {
@@ -101,14 +118,25 @@ std::string escape(const std::string& text) {
   return out;
 }
 
-// Blue (low) → cyan → green → yellow → red (high), as the paper's colormaps.
 std::string heat_color(double fraction) {
-  const double f = std::clamp(fraction, 0.0, 1.0);
-  const auto channel = [f](double centre) { return std::clamp(1.5 - std::abs(4.0 * f - centre), 0.0, 1.0); };
+  const Eigen::Vector3f c = recon::heat_color(fraction);
   std::ostringstream out;
-  out << "rgb(" << std::lround(255 * channel(3.0)) << ',' << std::lround(255 * channel(2.0)) << ','
-      << std::lround(255 * channel(1.0)) << ')';
+  out << "rgb(" << std::lround(255 * c.x()) << ',' << std::lround(255 * c.y()) << ',' << std::lround(255 * c.z()) << ')';
   return out.str();
+}
+
+// The colour scale of the error pictures: 0 to 5 cm, red beyond.
+std::string error_scale_svg() {
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"360\" height=\"40\" font-family=\"sans-serif\" "
+         "font-size=\"12\">";
+  for (int k = 0; k < 50; ++k) {
+    svg << "<rect x=\"" << 30 + 6 * k << "\" y=\"4\" width=\"6.3\" height=\"14\" fill=\"" << heat_color((k + 0.5) / 50.0)
+        << "\"/>";
+  }
+  svg << "<text x=\"30\" y=\"34\">0</text><text x=\"165\" y=\"34\">2.5 cm</text>"
+         "<text x=\"300\" y=\"34\">≥ 5 cm</text></svg>";
+  return svg.str();
 }
 
 // φ on x–y as coloured cells (x right, y up) with the average pose as an arrow and a colour bar.
@@ -185,16 +213,17 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   std::filesystem::create_directories(out_dir);
   std::vector<std::string> operator_names;
   for (InputKind kind : config.experiment.operators) operator_names.push_back(to_string(kind));
-  std::vector<std::string> object_names;
+  std::vector<std::string> object_names, region_names;
   for (const ExperimentRun& run : runs) {
     if (const recon::ReconMetrics* m = final_metrics(run); m && object_names.empty()) {
       for (const recon::ObjectMetrics& o : m->objects) object_names.push_back(o.name);
+      for (const recon::RegionMetrics& r : m->regions) region_names.push_back(r.name);
     }
   }
 
   // Mean ± sd over seeds, per operator: overall and per object.
   std::map<std::string, std::map<std::string, MeanSd>> overall;
-  std::map<std::string, std::map<std::string, std::map<std::string, MeanSd>>> per_object;
+  std::map<std::string, std::map<std::string, std::map<std::string, MeanSd>>> per_object, per_region;
   for (const std::string& op : operator_names) {
     for (const Metric& metric : kMetrics) {
       std::vector<double> values;
@@ -213,6 +242,16 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
         per_object[op][object_names[o]][metric.key] = mean_sd(values);
       }
     }
+    for (std::size_t r = 0; r < region_names.size(); ++r) {
+      for (const RegionMetric& metric : kRegionMetrics) {
+        std::vector<double> values;
+        for (const ExperimentRun& run : runs) {
+          const recon::ReconMetrics* m = final_metrics(run);
+          if (run.operator_name == op && m && r < m->regions.size()) values.push_back(metric.of(m->regions[r]));
+        }
+        per_region[op][region_names[r]][metric.key] = mean_sd(values);
+      }
+    }
   }
 
   nlohmann::json summary = summary_header(config);
@@ -228,6 +267,9 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
     for (const auto& [key, stats] : overall[op]) summary["aggregate"][op][key] = to_json(stats);
     for (const auto& [object, metrics] : per_object[op]) {
       for (const auto& [key, stats] : metrics) summary["aggregate_per_object"][op][object][key] = to_json(stats);
+    }
+    for (const auto& [region, metrics] : per_region[op]) {
+      for (const auto& [key, stats] : metrics) summary["aggregate_per_region"][op][region][key] = to_json(stats);
     }
   }
   write_json(out_dir / "summary.json", summary);
@@ -334,7 +376,25 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
       html << "</tr>\n";
     }
   }
-  html << "</table>\n<h2>Every run</h2>\n<table id=\"runs\"><tr><th>run</th><th>F@5cm</th><th>F@2cm</th>"
+  html << "</table>\n";
+  if (!region_names.empty()) {
+    html << "<h2>Per region</h2>\n<p>The air over an object (regions of the scene file): recall@5cm of the "
+            "ground truth in it, and the model area in it farther than 5 cm from every true surface (floaters).</p>\n"
+            "<table id=\"per-region\"><tr><th>region</th><th>operator</th>";
+    for (const RegionMetric& metric : kRegionMetrics) html << "<th>" << metric.label << "</th>";
+    html << "</tr>\n";
+    for (const std::string& region : region_names) {
+      for (const std::string& op : operator_names) {
+        html << "<tr><td>" << escape(region) << "</td><td>" << escape(op) << "</td>";
+        for (const RegionMetric& metric : kRegionMetrics) {
+          html << "<td>" << format(per_region[op][region][metric.key], 4) << "</td>";
+        }
+        html << "</tr>\n";
+      }
+    }
+    html << "</table>\n";
+  }
+  html << "<h2>Every run</h2>\n<table id=\"runs\"><tr><th>run</th><th>F@5cm</th><th>F@2cm</th>"
           "<th>final J</th><th>max ‖p̄−p̄_v‖ [m]</th><th>patches visited</th><th>wall [s]</th></tr>\n";
   for (const ExperimentRun& run : runs) {
     const recon::ReconMetrics* m = final_metrics(run);
@@ -355,6 +415,21 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   for (const ExperimentRun* run : shown) {
     html << "<h3>" << escape(run->name) << "</h3>\n<div class=\"row\">";
     for (int k = 0; k < 3; ++k) html << "<img src=\"" << escape(run->name) << "/model_view" << k << ".png\" alt=\"model\">";
+    html << "</div>\n";
+  }
+  html << "<h2>Distance to the truth (the paper's Fig. 9, measured)</h2>\n<p>Each final model coloured by the "
+          "distance of its surface to the ground truth (floaters red), and the ground truth coloured by its distance "
+          "to that model (what it missed red), from the same viewpoints.</p>\n"
+       << error_scale_svg() << "\n";
+  for (const ExperimentRun* run : shown) {
+    html << "<h3>" << escape(run->name) << ": model</h3>\n<div class=\"row\">";
+    for (int k = 0; k < 3; ++k) {
+      html << "<img src=\"" << escape(run->name) << "/model_error_view" << k << ".png\" alt=\"model by distance\">";
+    }
+    html << "</div>\n<h3>" << escape(run->name) << ": ground truth</h3>\n<div class=\"row\">";
+    for (int k = 0; k < 3; ++k) {
+      html << "<img src=\"" << escape(run->name) << "/scene_error_view" << k << ".png\" alt=\"truth by distance\">";
+    }
     html << "</div>\n";
   }
   html << "</body></html>\n";

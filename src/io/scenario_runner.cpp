@@ -135,6 +135,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
       {"drones", {{"initial", drones}}},
       {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
       {"reconstruction", {{"enabled", rc.enabled}, {"scene", rc.scene.string()},
+                          {"materials", to_string(rc.materials)},
                           {"capture_period", rc.capture_period},
                           {"camera", {{"width", rc.width}, {"height", rc.height}, {"hfov_deg", rc.hfov_deg}}},
                           {"noise", {{"model", to_string(rc.noise)}, {"seed", rc.noise_seed}}},

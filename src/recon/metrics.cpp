@@ -28,6 +28,11 @@ Eigen::Vector3d corner(const LabelledMesh& mesh, int triangle, int k) {
   return mesh.vertices[mesh.triangles[triangle][k]].cast<double>();
 }
 
+double triangle_area(const LabelledMesh& mesh, int triangle) {
+  const Eigen::Vector3d a = corner(mesh, triangle, 0);
+  return 0.5 * (corner(mesh, triangle, 1) - a).cross(corner(mesh, triangle, 2) - a).norm();
+}
+
 // Parameter t in [0, 1] of the point of segment ab closest to p.
 double closest_on_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                           const Eigen::Vector3d& b) {
@@ -87,7 +92,29 @@ struct DistanceTally {
   }
 };
 
+// Each of `total` model samples stands for model_area / total of the surface.
+FloaterMetrics floater_metrics(double model_area, std::size_t total, std::size_t in_region,
+                               std::size_t floating) {
+  FloaterMetrics f;
+  f.model_area_m2 = total ? model_area * double(in_region) / double(total) : 0.0;
+  f.floater_area_m2 = total ? model_area * double(floating) / double(total) : 0.0;
+  f.floater_fraction = fraction(floating, in_region);
+  return f;
+}
+
+nlohmann::json floater_json(const FloaterMetrics& f) {
+  return {{"model_area_m2", f.model_area_m2},
+          {"floater_area_m2", f.floater_area_m2},
+          {"floater_fraction", f.floater_fraction}};
+}
+
 }  // namespace
+
+double surface_area(const LabelledMesh& mesh) {
+  double total = 0;
+  for (int t = 0; t < int(mesh.triangles.size()); ++t) total += triangle_area(mesh, t);
+  return total;
+}
 
 SurfaceSamples sample_surface(const LabelledMesh& mesh, double points_per_m2, std::uint64_t seed) {
   if (!mesh.triangle_object.empty() && mesh.triangle_object.size() != mesh.triangles.size()) {
@@ -97,8 +124,7 @@ SurfaceSamples sample_surface(const LabelledMesh& mesh, double points_per_m2, st
   std::vector<double> cumulative;
   double total = 0;
   for (int t = 0; t < int(mesh.triangles.size()); ++t) {
-    const Eigen::Vector3d a = corner(mesh, t, 0);
-    const double area = 0.5 * (corner(mesh, t, 1) - a).cross(corner(mesh, t, 2) - a).norm();
+    const double area = triangle_area(mesh, t);
     if (area > 0) {
       total += area;
       candidates.push_back(t);
@@ -364,6 +390,25 @@ ReconMetrics evaluate_reconstruction(const LabelledMesh& model, const LabelledMe
   };
   m.at_5cm = score(accuracy.within_5cm, completeness.within_5cm);
   m.at_2cm = score(accuracy.within_2cm, completeness.within_2cm);
+  const double model_area = surface_area(model);
+  m.floaters = floater_metrics(model_area, accuracy.n, accuracy.n, accuracy.n - accuracy.within_5cm);
+  for (const Region& region : config.regions) {
+    std::size_t model_in = 0, floating = 0, gt_in = 0, recalled = 0;
+    for (std::size_t i = 0; i < model_samples.size(); ++i) {
+      if (!region.contains(model_samples.points[i])) continue;
+      ++model_in;
+      floating += to_gt[i].distance > 0.05;
+    }
+    for (std::size_t i = 0; i < gt_samples.size(); ++i) {
+      if (!region.contains(gt_samples.points[i])) continue;
+      ++gt_in;
+      recalled += to_model[i].distance <= 0.05;
+    }
+    m.regions.push_back({.name = region.name,
+                         .gt_samples = gt_in,
+                         .recall_5cm = fraction(recalled, gt_in),
+                         .floaters = floater_metrics(model_area, accuracy.n, model_in, floating)});
+  }
   for (int k = 0; k < objects; ++k) {
     const DistanceTally& acc = object_accuracy[k];
     const DistanceTally& comp = object_completeness[k];
@@ -398,10 +443,19 @@ void to_json(nlohmann::json& json, const ReconMetrics& m) {
                        {"precision_5cm", o.precision_5cm},
                        {"precision_2cm", o.precision_2cm}});
   }
+  nlohmann::json regions = nlohmann::json::array();
+  for (const RegionMetrics& r : m.regions) {
+    nlohmann::json region = floater_json(r.floaters);
+    region["name"] = r.name;
+    region["gt_samples"] = r.gt_samples;
+    region["recall_5cm"] = r.recall_5cm;
+    regions.push_back(std::move(region));
+  }
   json = {{"gt_samples", m.gt_samples}, {"model_samples", m.model_samples},
           {"accuracy", m.accuracy},     {"completeness", m.completeness},
           {"chamfer", m.chamfer},       {"at_5cm", score(m.at_5cm)},
-          {"at_2cm", score(m.at_2cm)},  {"objects", std::move(objects)}};
+          {"at_2cm", score(m.at_2cm)},  {"floaters", floater_json(m.floaters)},
+          {"objects", std::move(objects)}, {"regions", std::move(regions)}};
 }
 
 nlohmann::json to_json(const ReconMetrics& metrics) {
@@ -437,12 +491,16 @@ SurfaceSamples observable_samples(const SurfaceSamples& samples,
                                   const std::vector<Eigen::Vector3d>& viewpoints,
                                   const VisibilityOracle& visible,
                                   const ObservabilityConfig& config) {
-  const double cos_max = std::cos(config.max_incidence_deg * std::numbers::pi / 180.0);
+  const auto radians = [](double deg) { return deg * std::numbers::pi / 180.0; };
+  const double cos_max = std::cos(radians(config.max_incidence_deg));
+  // No bound at ±90°: there, rounding of the distance could reject a sample straight below.
+  const double sin_min_elevation =
+      config.min_elevation_deg > -90.0 ? std::sin(radians(config.min_elevation_deg)) : -kInf;
+  const double sin_max_elevation =
+      config.max_elevation_deg < 90.0 ? std::sin(radians(config.max_elevation_deg)) : kInf;
   const double range2 = config.max_range * config.max_range;
-  std::vector<std::size_t> pending;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (!config.region || config.region->contains(samples.points[i])) pending.push_back(i);
-  }
+  std::vector<std::size_t> pending(samples.size());
+  std::iota(pending.begin(), pending.end(), std::size_t(0));
   std::vector<char> keep(samples.size(), 0);
   std::vector<std::size_t> batch;
   std::vector<Eigen::Vector3d> targets;
@@ -455,7 +513,10 @@ SurfaceSamples observable_samples(const SurfaceSamples& samples,
       const Eigen::Vector3d& normal = samples.normals[i];
       const Eigen::Vector3d ray = view - p;
       const double d2 = ray.squaredNorm();
-      if (d2 > range2 || normal.dot(ray) <= cos_max * std::sqrt(d2)) continue;
+      const double distance = std::sqrt(d2);
+      if (d2 > range2 || normal.dot(ray) <= cos_max * distance) continue;
+      // The ray from the viewpoint to the sample is -ray.
+      if (-ray.z() < sin_min_elevation * distance || -ray.z() > sin_max_elevation * distance) continue;
       batch.push_back(i);
       targets.push_back(p + config.surface_offset * normal);
     }
@@ -465,15 +526,39 @@ SurfaceSamples observable_samples(const SurfaceSamples& samples,
     std::erase_if(pending, [&](std::size_t i) { return keep[i] != 0; });
     if (pending.empty()) break;
   }
+  return samples.subset(keep);
+}
+
+SurfaceSamples SurfaceSamples::subset(const std::vector<char>& keep) const {
+  if (keep.size() != size()) throw std::invalid_argument("SurfaceSamples::subset: one flag per sample");
   SurfaceSamples kept;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
+  for (std::size_t i = 0; i < size(); ++i) {
     if (!keep[i]) continue;
-    kept.points.push_back(samples.points[i]);
-    kept.normals.push_back(samples.normals[i]);
-    kept.triangle.push_back(samples.triangle[i]);
-    kept.object.push_back(samples.object[i]);
+    kept.points.push_back(points[i]);
+    kept.normals.push_back(normals[i]);
+    kept.triangle.push_back(triangle[i]);
+    kept.object.push_back(object[i]);
   }
   return kept;
+}
+
+Eigen::Vector3f heat_color(double fraction) {
+  const double f = std::isnan(fraction) ? 1.0 : std::clamp(fraction, 0.0, 1.0);
+  const auto channel = [f](double centre) { return float(std::clamp(1.5 - std::abs(4.0 * f - centre), 0.0, 1.0)); };
+  return {channel(3.0), channel(2.0), channel(1.0)};
+}
+
+LabelledMesh coloured_by_distance(const LabelledMesh& mesh, const LabelledMesh& truth, double full_scale) {
+  if (!(full_scale > 0)) throw std::invalid_argument("coloured_by_distance: full_scale must be positive");
+  std::vector<Eigen::Vector3d> points(mesh.vertices.size());
+  for (std::size_t i = 0; i < points.size(); ++i) points[i] = mesh.vertices[i].cast<double>();
+  const std::vector<NearestTriangle> nearest = TriangleBvh(truth).nearest(points);
+  LabelledMesh coloured = mesh;
+  coloured.vertex_colors.resize(mesh.vertices.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    coloured.vertex_colors[i] = heat_color(nearest[i].distance / full_scale);
+  }
+  return coloured;
 }
 
 void write_samples_ply(const std::string& path, const SurfaceSamples& samples,

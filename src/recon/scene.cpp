@@ -15,6 +15,60 @@ Eigen::Isometry3d world_from_box(const SceneObjectConfig& object, const SceneBox
   return pose;
 }
 
+namespace {
+
+Region region_over_object(const SceneConfig& config, const RegionConfig& region) {
+  const auto object = std::find_if(config.objects.begin(), config.objects.end(),
+                                   [&](const SceneObjectConfig& o) { return o.name == region.object; });
+  if (object == config.objects.end()) {
+    throw std::runtime_error("scene region '" + region.name + "': no object '" + region.object + "'");
+  }
+  Eigen::Isometry3d world_from_object = Eigen::Isometry3d::Identity();
+  world_from_object.translate(object->origin).rotate(Eigen::AngleAxisd(object->yaw, Eigen::Vector3d::UnitZ()));
+  Eigen::AlignedBox2d footprint;
+  for (const SceneBox& box : object->boxes) {
+    const Eigen::Isometry3d object_from_box = world_from_object.inverse() * world_from_box(*object, box);
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d corner =
+          (0.5 * box.size).cwiseProduct(Eigen::Vector3d((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1));
+      footprint.extend((object_from_box * corner).head<2>());
+    }
+  }
+  const Eigen::Vector2d grow = Eigen::Vector2d::Constant(region.margin);
+  const double frame_z = object->origin.z();
+  return {.name = region.name,
+          .frame_from_world = world_from_object.inverse(),
+          .box = Eigen::AlignedBox3d(Eigen::Vector3d((footprint.min() - grow).x(), (footprint.min() - grow).y(),
+                                                     region.z_min - frame_z),
+                                     Eigen::Vector3d((footprint.max() + grow).x(), (footprint.max() + grow).y(),
+                                                     region.z_max - frame_z))};
+}
+
+}  // namespace
+
+SceneConfig with_flat_furniture(SceneConfig config) {
+  std::map<std::string, std::string> flat_name;
+  for (SceneObjectConfig& object : config.objects) {
+    if (object.kind != ObjectKind::furniture) continue;
+    for (SceneBox& box : object.boxes) {
+      auto [it, inserted] = flat_name.try_emplace(box.material, box.material + " (flat)");
+      if (inserted) {
+        const auto source = std::find_if(config.materials.begin(), config.materials.end(),
+                                         [&](const Material& m) { return m.name == box.material; });
+        if (source == config.materials.end()) {
+          throw std::runtime_error("scene object '" + object.name + "': unknown material '" + box.material + "'");
+        }
+        Material flat = *source;
+        flat.name = it->second;
+        flat.texture = TextureKind::flat;
+        config.materials.push_back(std::move(flat));
+      }
+      box.material = it->second;
+    }
+  }
+  return config;
+}
+
 Scene Scene::from_config(const SceneConfig& config) {
   Scene scene;
   scene.materials_ = config.materials;
@@ -25,6 +79,7 @@ Scene Scene::from_config(const SceneConfig& config) {
   for (const SceneObjectConfig& object : config.objects) {
     const int object_id = static_cast<int>(mesh.object_names.size());
     mesh.object_names.push_back(object.name);
+    scene.object_scored_.push_back(object.scored);
     for (const SceneBox& box : object.boxes) {
       const auto material = material_index.find(box.material);
       if (material == material_index.end()) {
@@ -66,6 +121,7 @@ Scene Scene::from_config(const SceneConfig& config) {
       }
     }
   }
+  for (const RegionConfig& region : config.regions) scene.regions_.push_back(region_over_object(config, region));
   return scene;
 }
 
@@ -99,6 +155,7 @@ Scene Scene::from_mesh(LabelledMesh mesh) {
   }
   scene.materials_.push_back(material);
   scene.faces_.resize(mesh.triangles.size());
+  scene.object_scored_.assign(mesh.object_names.size(), 1);
   scene.mesh_ = std::move(mesh);
   return scene;
 }

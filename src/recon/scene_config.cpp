@@ -74,6 +74,12 @@ class ConfigReader {
     return value;
   }
 
+  bool boolean(const YAML::Node& node, const std::string& key) const {
+    bool value = false;
+    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value)) fail(key, node, "expected true or false");
+    return value;
+  }
+
   std::string text(const YAML::Node& node, const std::string& key) const {
     if (!node.IsScalar()) fail(key, node, "expected a string");
     return node.Scalar();
@@ -179,7 +185,7 @@ void check_furniture_box(const ConfigReader& reader, const SceneConfig& config, 
 
 SceneObjectConfig read_object(const ConfigReader& reader, const YAML::Node& node, const std::string& key,
                               const std::set<std::string>& materials) {
-  reader.check_keys(node, key, {"name", "kind", "origin", "yaw_deg", "boxes"});
+  reader.check_keys(node, key, {"name", "kind", "origin", "yaw_deg", "scored", "boxes"});
   SceneObjectConfig object;
   const YAML::Node name = reader.child(node, key, "name");
   object.name = reader.text(name, key + ".name");
@@ -195,6 +201,7 @@ SceneObjectConfig read_object(const ConfigReader& reader, const YAML::Node& node
   }
   if (node["origin"]) object.origin = position(reader, node["origin"], key + ".origin");
   object.yaw = yaw_rad(reader, node, key);
+  if (node["scored"]) object.scored = reader.boolean(node["scored"], key + ".scored");
   const YAML::Node boxes = reader.child(node, key, "boxes");
   if (!boxes.IsSequence() || boxes.size() == 0) reader.fail(key + ".boxes", boxes, "expected a non-empty list of boxes");
   for (std::size_t i = 0; i < boxes.size(); ++i) {
@@ -203,8 +210,30 @@ SceneObjectConfig read_object(const ConfigReader& reader, const YAML::Node& node
   return object;
 }
 
+RegionConfig read_region(const ConfigReader& reader, const YAML::Node& node, const std::string& key,
+                         const std::set<std::string>& objects) {
+  reader.check_keys(node, key, {"name", "object", "margin", "z"});
+  RegionConfig region;
+  const YAML::Node name = reader.child(node, key, "name");
+  region.name = reader.text(name, key + ".name");
+  if (region.name.empty()) reader.fail(key + ".name", name, "region names must not be empty");
+  const YAML::Node object = reader.child(node, key, "object");
+  region.object = reader.text(object, key + ".object");
+  if (!objects.contains(region.object)) reader.fail(key + ".object", object, "no such object under 'objects'");
+  region.margin = reader.number_in(reader.child(node, key, "margin"), key + ".margin", 0.0, 10.0, "margin lies in [0, 10] m");
+  const YAML::Node z = reader.child(node, key, "z");
+  const Eigen::VectorXd heights = reader.numbers(z, key + ".z", 2);
+  if (std::abs(heights.maxCoeff()) > kMaxCoordinate || std::abs(heights.minCoeff()) > kMaxCoordinate) {
+    reader.fail(key + ".z", z, "out of range: heights lie in [-100, 100] m");
+  }
+  if (!(heights[1] > heights[0])) reader.fail(key + ".z", z, "expected [z_min, z_max] with z_max > z_min");
+  region.z_min = heights[0];
+  region.z_max = heights[1];
+  return region;
+}
+
 SceneConfig parse(const ConfigReader& reader, const YAML::Node& root) {
-  reader.check_keys(root, "", {"furniture_footprint", "max_furniture_top", "materials", "objects"});
+  reader.check_keys(root, "", {"furniture_footprint", "max_furniture_top", "materials", "objects", "regions"});
   SceneConfig config;
 
   const YAML::Node footprint = reader.child(root, "", "furniture_footprint");
@@ -240,6 +269,17 @@ SceneConfig parse(const ConfigReader& reader, const YAML::Node& root) {
       }
     }
     config.objects.push_back(std::move(object));
+  }
+
+  if (const YAML::Node regions = root["regions"]) {
+    if (!regions.IsSequence()) reader.fail("regions", regions, "expected a list of regions");
+    std::set<std::string> region_names;
+    for (std::size_t i = 0; i < regions.size(); ++i) {
+      const std::string key = "regions[" + std::to_string(i) + "]";
+      RegionConfig region = read_region(reader, regions[i], key, object_names);
+      if (!region_names.insert(region.name).second) reader.fail(key + ".name", region.name, "duplicate region name");
+      config.regions.push_back(std::move(region));
+    }
   }
   return config;
 }

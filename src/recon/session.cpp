@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <limits>
 #include <numbers>
 #include <optional>
 #include <stdexcept>
@@ -27,9 +26,16 @@ double ms_since(Clock::time_point start) {
 // Periods passed by time t; the tolerance absorbs the rounding of t = k·dt.
 long periods_at(double t, double period) { return static_cast<long>(std::floor(t / period + 1e-9)); }
 
-Scene load_scene(const std::filesystem::path& path) {
+Scene load_scene(const std::filesystem::path& path, SceneMaterials materials) {
   const std::string extension = path.extension().string();
-  if (extension == ".yaml" || extension == ".yml") return Scene::from_yaml(path);
+  if (extension == ".yaml" || extension == ".yml") {
+    SceneConfig config = load_scene_config(path);
+    if (materials == SceneMaterials::flat_furniture) config = with_flat_furniture(std::move(config));
+    return Scene::from_config(config);
+  }
+  if (materials == SceneMaterials::flat_furniture) {
+    throw std::invalid_argument(path.string() + ": flat furniture materials need a scene YAML of boxes");
+  }
   return Scene::from_mesh_file(path);
 }
 
@@ -51,6 +57,12 @@ VisibilityOracle ray_cast_visibility(const RayTracer& tracer) {
     tracer.intersect(origins, directions, hits, 0.0f, 1.0f);
     for (std::size_t k = 0; k < targets.size(); ++k) visible[k] = !hits[k].hit();
   };
+}
+
+SurfaceSamples on_scored_objects(const SurfaceSamples& samples, const Scene& scene) {
+  std::vector<char> scored(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) scored[i] = scene.scored(samples.object[i]);
+  return samples.subset(scored);
 }
 
 // Cameras above three corners of P, a little outside it, looking at the centre of Q.
@@ -79,7 +91,7 @@ void write_png(const std::filesystem::path& path, const RgbdFrame& frame) {
   }
 }
 
-// The three pictures of one tracer's scene; a model without triangles gives black pictures.
+// The three pictures of one tracer's scene; no tracer gives black pictures.
 void write_pictures(const std::filesystem::path& out_dir, const std::string& stem, const RayTracer* tracer,
                     const std::vector<CameraPose>& poses) {
   const CameraIntrinsics intrinsics =
@@ -94,6 +106,22 @@ void write_pictures(const std::filesystem::path& out_dir, const std::string& ste
   }
 }
 
+// The pictures of a mesh in its vertex colours; a mesh without triangles gives black pictures.
+void write_mesh_pictures(const std::filesystem::path& out_dir, const std::string& stem, const LabelledMesh& mesh,
+                         const std::vector<CameraPose>& poses) {
+  if (mesh.triangles.empty()) {
+    write_pictures(out_dir, stem, nullptr, poses);
+    return;
+  }
+  const Scene scene = Scene::from_mesh(mesh);
+  const RayTracer tracer(scene);
+  write_pictures(out_dir, stem, &tracer, poses);
+}
+
+// Red in the error pictures: the distance at which a model point stops counting as precise and a
+// ground-truth point as recalled in F@5cm.
+constexpr double kErrorFullScale = 0.05;
+
 // Empty for a non-finite value: a metric that is undefined (a mean over no samples, a distance to
 // an empty model) is left blank rather than written as nan or inf.
 std::string csv_number(double value) { return std::isfinite(value) ? std::to_string(value) : ""; }
@@ -105,7 +133,7 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
                                              const core::GridSpec& region)
     : config_(config),
       metrics_config_{.points_per_m2 = config.sample_density},
-      scene_(load_scene(config.scene)),
+      scene_(load_scene(config.scene, config.materials)),
       tracer_(scene_),
       renderer_(tracer_, intrinsics_of(config)),
       noise_(DepthNoiseParams{.mode = config.noise, .seed = config.noise_seed}),
@@ -114,13 +142,16 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
       !(config.observable_spacing > 0)) {
     throw std::invalid_argument("ReconstructionSession: periods, spacing and density must be positive");
   }
-  // Q's footprint from the floor up to Q's top: the furniture and the floor under the drones are
-  // scored (the walls, outside the footprint, count for precision only).
-  Eigen::Vector3d scored_lo = region.lo;
-  scored_lo.z() = -std::numeric_limits<double>::infinity();
-  ObservabilityConfig observability{.max_range = config.observable_max_range,
-                                    .region = Eigen::AlignedBox3d(scored_lo, region.hi)};
-  const SurfaceSamples samples = sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed);
+  metrics_config_.regions = scene_.regions();
+  const CameraIntrinsics intrinsics = intrinsics_of(config);
+  const double half_vfov_deg = std::atan(0.5 * intrinsics.height / intrinsics.fy) * 180.0 / std::numbers::pi;
+  const double pitch_min_deg = flight.pitch_min * 180.0 / std::numbers::pi;
+  const double pitch_max_deg = flight.pitch_max * 180.0 / std::numbers::pi;
+  const ObservabilityConfig observability{.max_range = config.observable_max_range,
+                                          .min_elevation_deg = -(pitch_max_deg + half_vfov_deg),
+                                          .max_elevation_deg = half_vfov_deg - pitch_min_deg};
+  const SurfaceSamples samples =
+      on_scored_objects(sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed), scene_);
   observable_gt_ = observable_samples(
       samples,
       lattice_viewpoints(Eigen::AlignedBox3d(flight.flight_lo, flight.flight_hi), config.observable_spacing),
@@ -184,35 +215,44 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
 
   write_ply(model_, out_dir / "mesh.ply");
   // Texture baked into 5 cm triangles, as the renderer colours the scene.
-  write_ply(scene_.textured_mesh(0.05), out_dir / "scene.ply");
+  const LabelledMesh textured_scene = scene_.textured_mesh(0.05);
+  write_ply(textured_scene, out_dir / "scene.ply");
   write_samples_ply((out_dir / "observable_gt.ply").string(), observable_gt_, scene_.mesh().object_names);
 
   const std::filesystem::path csv_path = out_dir / "recon_metrics.csv";
   std::ofstream csv(csv_path);
   if (!csv) throw std::runtime_error(csv_path.string() + ": cannot open for writing");
   csv << "t,frames,accuracy_m,completeness_m,chamfer_m,precision_5cm,recall_5cm,f_score_5cm,"
-         "precision_2cm,recall_2cm,f_score_2cm\n";
+         "precision_2cm,recall_2cm,f_score_2cm,model_area_m2,floater_area_m2,floater_fraction";
+  for (const Region& region : scene_.regions()) {
+    csv << ',' << region.name << "_recall_5cm," << region.name << "_floater_area_m2";
+  }
+  csv << '\n';
   for (const ReconstructionSample& s : history_) {
     const ReconMetrics& m = s.metrics;
     csv << s.time << ',' << s.frames << ',' << csv_number(m.accuracy) << ',' << csv_number(m.completeness)
         << ',' << csv_number(m.chamfer) << ',' << m.at_5cm.precision << ',' << m.at_5cm.recall << ','
         << m.at_5cm.fscore << ',' << m.at_2cm.precision << ',' << m.at_2cm.recall << ','
-        << m.at_2cm.fscore << '\n';
+        << m.at_2cm.fscore << ',' << m.floaters.model_area_m2 << ',' << m.floaters.floater_area_m2 << ','
+        << m.floaters.floater_fraction;
+    for (const RegionMetrics& r : m.regions) csv << ',' << r.recall_5cm << ',' << r.floaters.floater_area_m2;
+    csv << '\n';
   }
   csv.close();
   if (!csv) throw std::runtime_error(csv_path.string() + ": write failed");
 
   write_pictures(out_dir, "scene", &tracer_, picture_poses_);
-  if (model_.triangles.empty()) {
-    write_pictures(out_dir, "model", nullptr, picture_poses_);
-  } else {
-    const Scene model_scene = Scene::from_mesh(model_);
-    const RayTracer model_tracer(model_scene);
-    write_pictures(out_dir, "model", &model_tracer, picture_poses_);
-  }
+  write_mesh_pictures(out_dir, "model", model_, picture_poses_);
+  // The model coloured by its distance to the truth (floaters red), and the truth by its distance
+  // to the model (what was missed red).
+  write_mesh_pictures(out_dir, "model_error", coloured_by_distance(model_, scene_.mesh(), kErrorFullScale),
+                      picture_poses_);
+  write_mesh_pictures(out_dir, "scene_error", coloured_by_distance(textured_scene, model_, kErrorFullScale),
+                      picture_poses_);
 
   // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.
   const ReconMetrics& m = history_.back().metrics;
+  const nlohmann::json metrics_json = to_json(m);
   return {{"f_score_5cm", m.at_5cm.fscore},
           {"f_score_2cm", m.at_2cm.fscore},
           {"precision_5cm", m.at_5cm.precision},
@@ -222,7 +262,11 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"accuracy_m", m.accuracy},
           {"completeness_m", m.completeness},
           {"chamfer_m", m.chamfer},
-          {"per_object", to_json(m)["objects"]},
+          {"model_area_m2", m.floaters.model_area_m2},
+          {"floater_area_m2", m.floaters.floater_area_m2},
+          {"floater_fraction", m.floaters.floater_fraction},
+          {"per_object", metrics_json["objects"]},
+          {"per_region", metrics_json["regions"]},
           {"frames", fusion_.frames_integrated()},
           {"evaluations", history_.size()},
           {"observable_gt_points", observable_gt_.size()},

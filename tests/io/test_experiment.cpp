@@ -128,7 +128,7 @@ TEST_F(ReducedPaperRoom, SummaryHoldsEveryRunAndMeanAndSdPerOperator) {
   for (const char* op : kOperators) {
     const nlohmann::json& aggregate = summary["aggregate"][op];
     for (const char* metric : {"accuracy_mm", "completeness_mm", "chamfer_mm", "precision_5cm", "recall_5cm",
-                               "f_score_5cm", "f_score_2cm"}) {
+                               "f_score_5cm", "f_score_2cm", "floater_area_m2", "floater_fraction"}) {
       ASSERT_TRUE(aggregate[metric]["mean"].is_number()) << op << " " << metric;
       EXPECT_EQ(aggregate[metric]["n"], 2) << op << " " << metric;
       EXPECT_TRUE(aggregate[metric]["sd"].is_number()) << op << " " << metric;
@@ -141,6 +141,9 @@ TEST_F(ReducedPaperRoom, SummaryHoldsEveryRunAndMeanAndSdPerOperator) {
     for (const char* object : {"floor", "wardrobe", "table", "sofa_1", "sofa_2"}) {
       EXPECT_TRUE(summary["aggregate_per_object"][op].contains(object)) << op << " " << object;
     }
+    for (const char* region : {"over_sofa_1", "over_sofa_2", "over_table", "wardrobe_top"}) {
+      EXPECT_TRUE(summary["aggregate_per_region"][op][region]["floater_area_m2"]["mean"].is_number()) << op << " " << region;
+    }
   }
   // Different seeds start differently (jitter) and see different noise.
   EXPECT_NE(summary["runs"]["none-seed1"]["final_J"], summary["runs"]["none-seed2"]["final_J"]);
@@ -149,7 +152,7 @@ TEST_F(ReducedPaperRoom, SummaryHoldsEveryRunAndMeanAndSdPerOperator) {
 TEST_F(ReducedPaperRoom, ReportHasTablesPlotsMapsModelsAndPath) {
   ASSERT_EQ(status_, 0) << output_;
   const std::string html = read(out_ / "report.html");
-  for (const char* id : {"id=\"overall\"", "id=\"per-object\"", "id=\"runs\""}) {
+  for (const char* id : {"id=\"overall\"", "id=\"per-object\"", "id=\"per-region\"", "id=\"runs\""}) {
     EXPECT_NE(html.find(id), std::string::npos) << id;
   }
   // Every file the page shows exists beside it.
@@ -159,8 +162,9 @@ TEST_F(ReducedPaperRoom, ReportHasTablesPlotsMapsModelsAndPath) {
     EXPECT_TRUE(fs::is_regular_file(out_ / (*it)[1].str())) << (*it)[1].str();
     ++images;
   }
-  // J(t), F(t), 3 operators × 3 maps, the path, 3 ground-truth and 3 × 3 model pictures.
-  EXPECT_EQ(images, 2 + 9 + 1 + 3 + 9);
+  // J(t), F(t), 3 operators × 3 maps, the path, 3 ground-truth and 3 × 3 model pictures, and per
+  // operator 3 pictures of its model and 3 of the truth coloured by distance.
+  EXPECT_EQ(images, 2 + 9 + 1 + 3 + 9 + 3 * 6);
   for (const char* op : kOperators) {
     for (const char* t : {"0000", "0010", "0040"}) {
       const std::string svg = read(out_ / ("importance_" + std::string(op) + "-seed1_t" + t + ".svg"));

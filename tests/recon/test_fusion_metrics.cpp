@@ -339,6 +339,99 @@ TEST(Metrics, RejectsBadObjectIds) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Floaters and regions
+
+TEST(Floaters, ModelOnTheTruthHasNone) {
+  LabelledMesh gt, model;
+  append_plane(gt, -1, 1, -1, 1, 0, 4, "floor");
+  append_plane(model, -1, 1, -1, 1, 0.02, 8, "model");  // 2 cm off: inaccurate, not floating
+  const ReconMetrics m = evaluate_reconstruction(model, gt, {.points_per_m2 = 5000});
+  EXPECT_NEAR(m.floaters.model_area_m2, 4.0, 1e-9);
+  EXPECT_EQ(m.floaters.floater_area_m2, 0.0);
+  EXPECT_EQ(m.floaters.floater_fraction, 0.0);
+  const ReconMetrics empty = evaluate_reconstruction(LabelledMesh{}, gt, {.points_per_m2 = 5000});
+  EXPECT_EQ(empty.floaters.model_area_m2, 0.0);
+  EXPECT_EQ(empty.floaters.floater_fraction, 0.0);
+}
+
+// GT: the floor [-1, 1]^2. Model: the floor, plus a 0.5 m × 0.4 m patch floating 30 cm above it
+// and a 0.3 m square 4 cm above it (inside the 5 cm tolerance). Two regions: the air over the
+// floating patch (a box turned by 45° about z that holds it), and a box over the far corner.
+TEST(Floaters, FloatingPatchIsItsAreaAndLandsInItsRegion) {
+  LabelledMesh gt, model;
+  append_plane(gt, -1, 1, -1, 1, 0, 4, "floor");
+  append_plane(model, -1, 1, -1, 1, 0, 8, "floor");
+  append_plane(model, 0.1, 0.6, 0.1, 0.5, 0.3, 3, "floater");
+  append_plane(model, -0.8, -0.5, -0.8, -0.5, 0.04, 2, "low");
+  const double floating = 0.5 * 0.4, low = 0.3 * 0.3, total = 4 + floating + low;
+
+  Region over_patch{.name = "over_patch"};
+  // Turned by 45°: a box of half-diagonal 0.45 around the patch centre (0.35, 0.3).
+  over_patch.frame_from_world = Eigen::AngleAxisd(-std::numbers::pi / 4, Vector3d::UnitZ()) *
+                                Eigen::Translation3d(-0.35, -0.3, 0);
+  over_patch.box = Eigen::AlignedBox3d(Vector3d(-0.45, -0.45, 0.1), Vector3d(0.45, 0.45, 0.5));
+  EXPECT_TRUE(over_patch.contains(Vector3d(0.35 + 0.3, 0.3 + 0.3, 0.3)));   // along the turned x axis
+  EXPECT_FALSE(over_patch.contains(Vector3d(0.35 + 0.4, 0.3 - 0.4, 0.3)));  // 0.57 m along its y axis
+  EXPECT_FALSE(over_patch.contains(Vector3d(0.35, 0.3, 0.0)));               // the floor under it
+  const Region far_corner{.name = "far_corner",
+                          .box = Eigen::AlignedBox3d(Vector3d(0.5, -1, -0.1), Vector3d(1, -0.5, 1))};
+
+  const double density = 20000;
+  const ReconMetrics m =
+      evaluate_reconstruction(model, gt, {.points_per_m2 = density, .regions = {over_patch, far_corner}});
+  // The area of k of n samples has a binomial sd of total·sqrt(p(1 − p)/n): about 0.003 m² here.
+  const double tolerance = 0.012;
+  EXPECT_NEAR(m.floaters.model_area_m2, total, 1e-6);  // float vertices
+  EXPECT_NEAR(m.floaters.floater_area_m2, floating, tolerance);
+  EXPECT_NEAR(m.floaters.floater_fraction, floating / total, tolerance / total);
+  EXPECT_NEAR(1 - m.at_5cm.precision, m.floaters.floater_fraction, 1e-12);
+
+  ASSERT_EQ(m.regions.size(), 2u);
+  const RegionMetrics& patch = m.regions[0];
+  EXPECT_EQ(patch.name, "over_patch");
+  EXPECT_NEAR(patch.floaters.floater_area_m2, floating, tolerance);
+  EXPECT_NEAR(patch.floaters.model_area_m2, floating, tolerance);  // the floor is below the box
+  EXPECT_GT(patch.floaters.floater_fraction, 0.95);
+  EXPECT_EQ(patch.gt_samples, 0u);
+  EXPECT_EQ(patch.recall_5cm, 0.0);
+
+  const RegionMetrics& corner = m.regions[1];
+  EXPECT_EQ(corner.floaters.floater_area_m2, 0.0);
+  EXPECT_NEAR(corner.floaters.model_area_m2, 0.25, tolerance);
+  EXPECT_NEAR(double(corner.gt_samples), 0.25 * density, 4 * std::sqrt(0.25 * density));
+  EXPECT_EQ(corner.recall_5cm, 1.0);
+
+  const nlohmann::json j = to_json(m);
+  EXPECT_NEAR(j.at("floaters").at("floater_area_m2").get<double>(), m.floaters.floater_area_m2, 1e-12);
+  EXPECT_EQ(j.at("regions").at(1).at("name"), "far_corner");
+  EXPECT_EQ(j.at("regions").at(1).at("recall_5cm").get<double>(), 1.0);
+}
+
+// Jet-like: dark blue at 0, green-cyan-yellow through the middle, dark red from 1 (and NaN) on.
+TEST(ErrorColours, VerticesAreColouredByTheirDistanceToTheTruth) {
+  EXPECT_TRUE(heat_color(0).isApprox(Vector3f(0, 0, 0.5f)));
+  EXPECT_TRUE(heat_color(0.5).isApprox(Vector3f(0.5f, 1, 0.5f)));
+  EXPECT_TRUE(heat_color(1).isApprox(Vector3f(0.5f, 0, 0)));
+  EXPECT_EQ(heat_color(7), heat_color(1));
+  EXPECT_EQ(heat_color(std::numeric_limits<double>::quiet_NaN()), heat_color(1));
+  EXPECT_EQ(heat_color(-1), heat_color(0));
+
+  LabelledMesh truth, mesh;
+  append_plane(truth, -1, 1, -1, 1, 0, 2, "floor");
+  append(mesh, {{0, 0, 0}, {0.5, 0, 0.025}, {0, 0.5, 0.05}, {0.5, 0.5, -0.2}}, {{0, 1, 2}, {1, 3, 2}}, "model");
+  const LabelledMesh coloured = coloured_by_distance(mesh, truth, 0.05);
+  EXPECT_EQ(coloured.vertices, mesh.vertices);
+  EXPECT_EQ(coloured.triangles, mesh.triangles);
+  ASSERT_EQ(coloured.vertex_colors.size(), 4u);
+  EXPECT_TRUE(coloured.vertex_colors[0].isApprox(heat_color(0)));
+  EXPECT_TRUE(coloured.vertex_colors[1].isApprox(heat_color(0.5), 1e-5f));
+  EXPECT_TRUE(coloured.vertex_colors[2].isApprox(heat_color(1), 1e-5f));
+  EXPECT_EQ(coloured.vertex_colors[3], heat_color(1));
+  for (const Vector3f& c : coloured_by_distance(mesh, LabelledMesh{}, 0.05).vertex_colors) EXPECT_EQ(c, heat_color(1));
+  EXPECT_THROW(coloured_by_distance(mesh, truth, 0), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------------------------
 // Observable ground truth
 
 // Segment test against the open box (touching its surface does not block).
@@ -412,12 +505,6 @@ TEST(ObservableGt, BoxOnFloorSeenFromAbove) {
   EXPECT_GT(tally["floor under box"][1], 100);
   EXPECT_GT(tally["side"][1], 100);
 
-  ObservabilityConfig in_q;
-  in_q.region = Eigen::AlignedBox3d(Vector3d(0, -3, -1), Vector3d(3, 3, 1));
-  const SurfaceSamples half = observable_samples(samples, viewpoints, visible, in_q);
-  EXPECT_NEAR(double(half.size()) / double(kept.size()), 0.5, 0.03);
-  for (const Vector3d& p : half.points) EXPECT_GE(p.x(), 0.0);
-
   ObservabilityConfig short_range;
   short_range.max_range = 1.4;  // the lattice is at least 1.5 m above every surface
   EXPECT_EQ(observable_samples(samples, viewpoints, visible, short_range).size(), 0u);
@@ -432,6 +519,35 @@ TEST(ObservableGt, BoxOnFloorSeenFromAbove) {
   const auto body_start = in.tellg();
   in.seekg(0, std::ios::end);
   EXPECT_EQ(std::size_t(in.tellg() - body_start), kept.size() * 28);
+}
+
+// A 4 m high wall strip in the plane x = 0 facing +x, seen from one viewpoint 2 m in front of it at
+// 2 m height: the ray to height z rises atan((z − 2) / 2), so an elevation band [atan(−1/2), 30°]
+// keeps exactly the heights [1, 2 + 2 tan 30°].
+TEST(ObservableGt, ElevationBandOfTheCamerasBoundsWhatIsSeen) {
+  LabelledMesh wall;
+  append(wall, {{0, -0.005, 0}, {0, 0.005, 0}, {0, 0.005, 4}, {0, -0.005, 4}}, {{0, 1, 2}, {0, 2, 3}},
+         "wall");
+  const SurfaceSamples samples = sample_surface(wall, 1e6, 3);  // 40 000 samples
+  ASSERT_NEAR(samples.normals[0].x(), 1.0, 1e-12);
+  const VisibilityOracle nothing_blocks = [](const Vector3d&, std::span<const Vector3d>,
+                                             std::span<char> seen) {
+    std::fill(seen.begin(), seen.end(), 1);
+  };
+  const std::vector<Vector3d> viewpoint = {Vector3d(2, 0, 2)};
+  EXPECT_EQ(observable_samples(samples, viewpoint, nothing_blocks).size(), samples.size());
+
+  const double z_lo = 1.0, z_hi = 2 + 2 * std::tan(std::numbers::pi / 6);
+  ObservabilityConfig band;
+  band.min_elevation_deg = std::atan(-0.5) * 180 / std::numbers::pi;
+  band.max_elevation_deg = 30;
+  const SurfaceSamples kept = observable_samples(samples, viewpoint, nothing_blocks, band);
+  // The strip is 1 cm wide: the horizontal distance varies by < 1e-5 m, the heights by less.
+  for (const Vector3d& p : kept.points) {
+    EXPECT_GE(p.z(), z_lo - 1e-4);
+    EXPECT_LE(p.z(), z_hi + 1e-4);
+  }
+  EXPECT_NEAR(double(kept.size()) / double(samples.size()), (z_hi - z_lo) / 4, 0.01);
 }
 
 TEST(ObservableGt, LatticeFillsTheBox) {

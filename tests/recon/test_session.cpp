@@ -48,7 +48,8 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
 
   for (const char* name : {"summary.json", "timeseries.csv", "mesh.ply", "scene.ply", "observable_gt.ply",
                            "recon_metrics.csv", "model_view0.png", "model_view1.png", "model_view2.png",
-                           "scene_view0.png", "scene_view1.png", "scene_view2.png"}) {
+                           "scene_view0.png", "scene_view1.png", "scene_view2.png", "model_error_view0.png",
+                           "model_error_view2.png", "scene_error_view0.png", "scene_error_view2.png"}) {
     EXPECT_TRUE(fs::is_regular_file(dir / name) && fs::file_size(dir / name) > 0) << name;
   }
 
@@ -57,6 +58,8 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line.rfind("t,frames,accuracy_m,", 0), 0u) << line;
+  EXPECT_NE(line.find(",floater_area_m2,floater_fraction,"), std::string::npos) << line;
+  EXPECT_NE(line.find(",wardrobe_top_recall_5cm,wardrobe_top_floater_area_m2"), std::string::npos) << line;
   int rows = 0;
   while (std::getline(csv, line)) rows += !line.empty();
   EXPECT_EQ(rows, 3);
@@ -67,7 +70,8 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
   const nlohmann::json& recon = summary["reconstruction"];
   for (const char* key : {"f_score_5cm", "f_score_2cm", "precision_5cm", "recall_5cm", "accuracy_m",
                           "completeness_m", "chamfer_m", "render_ms_median", "integrate_ms_median",
-                          "extract_ms_median", "observable_gt_points", "frames"}) {
+                          "extract_ms_median", "observable_gt_points", "frames", "model_area_m2",
+                          "floater_area_m2", "floater_fraction"}) {
     ASSERT_TRUE(recon.contains(key) && recon[key].is_number()) << key;
     EXPECT_TRUE(std::isfinite(recon[key].get<double>())) << key;
   }
@@ -79,12 +83,17 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
   }
   EXPECT_GT(recon["f_score_5cm"].get<double>(), 0.0);
   EXPECT_TRUE(recon["per_object"].is_array() && !recon["per_object"].empty());
+  ASSERT_TRUE(recon["per_region"].is_array());
+  EXPECT_EQ(recon["per_region"].size(), 4u);  // the scene file's regions
+  EXPECT_EQ(summary["parameters"]["reconstruction"]["materials"], "textured");
   EXPECT_TRUE(summary["parameters"]["reconstruction"]["enabled"].get<bool>());
   fs::remove_all(dir);
 }
 
 // Noise-free views from all around the room, fused, reach F@5cm ≥ 0.99 against the observable
-// ground truth: what every camera in P could see is what the pipeline reconstructs.
+// ground truth: what every camera in P could see is what the pipeline reconstructs. The views reach
+// P's edges and the gimbal's least pitch, as the observability lattice does: parts of the
+// wardrobe (its top, 1.86 m, and its back towards the wall) are observable only from there.
 TEST(ReconstructionSession, NoiseFreeViewsAllAroundTheRoomReconstructIt) {
   const io::ScenarioConfig config = parse(kScenario);
   recon::ReconstructionConfig recon_config = config.reconstruction;
@@ -92,10 +101,10 @@ TEST(ReconstructionSession, NoiseFreeViewsAllAroundTheRoomReconstructIt) {
   const core::SafetyParams& flight = config.simulation.controller.safety;
   recon::ReconstructionSession session(recon_config, flight, config.simulation.grid);
   std::vector<Vector5> poses;
-  for (double x : {-3.5, -1.75, 0.0, 1.75, 3.5}) {
-    for (double y : {-3.5, -1.75, 0.0, 1.75, 3.5}) {
+  for (double x : {-4.0, -2.0, 0.0, 2.0, 4.0}) {
+    for (double y : {-4.0, -2.0, 0.0, 2.0, 4.0}) {
       for (int heading = 0; heading < 6; ++heading) {
-        for (double pitch : {0.6, 1.0, 1.45}) {
+        for (double pitch : {0.1, 0.7, 1.3}) {
           poses.push_back((Vector5() << x, y, 2.2, -std::numbers::pi + (heading + 0.5) * std::numbers::pi / 3.0, pitch).finished());
         }
       }
@@ -141,6 +150,9 @@ TEST(ReconstructionConfig, BadKeysAndValuesAreRejectedNamingTheKey) {
   expect_rejected("reconstruction.scene", "missing.yaml");
   expect_rejected("reconstruction.colour", "3");
   expect_rejected("reconstruction.fusion.voxels", "0.02");
+  expect_rejected("reconstruction.materials", "glossy");
+  EXPECT_EQ(parse(kScenario, {io::parse_override("reconstruction.materials=flat_furniture")}).reconstruction.materials,
+            recon::SceneMaterials::flat_furniture);
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -27,6 +26,8 @@ struct SurfaceSamples {
   std::vector<int> object;
 
   std::size_t size() const { return points.size(); }
+  // The samples i with keep[i] != 0, in order (keep has one entry per sample).
+  SurfaceSamples subset(const std::vector<char>& keep) const;
 };
 
 // round(area * points_per_m2) points, independently uniform by area, ordered by triangle index.
@@ -76,9 +77,31 @@ class TriangleBvh {
   std::vector<int> triangle_id_;            // leaf order -> mesh triangle index
 };
 
+// Total area of the mesh's triangles (m²).
+double surface_area(const LabelledMesh& mesh);
+
 struct MetricsConfig {
   double points_per_m2 = 10000;  // sampling density of both surfaces (1 cm mean spacing)
   std::uint64_t seed = 1;        // ground-truth samples use seed, model samples seed + 1
+  std::vector<Region> regions;   // scored apart as well: recall and floaters inside each
+};
+
+// Model surface farther than 5 cm from every ground-truth surface: geometry in the air (wrong
+// stereo matches in front of the surface) or displaced surface. The model samples are uniform by
+// area, so an area is the model's area times the fraction of its samples, and overall
+// floater_fraction = 1 − precision@5cm.
+struct FloaterMetrics {
+  double model_area_m2 = 0;    // model area (inside the region, for a region)
+  double floater_area_m2 = 0;  // of it, farther than 5 cm from the ground truth
+  double floater_fraction = 0; // floater / model area; 0 without model area
+};
+
+// One MetricsConfig region: the ground-truth samples in it and the model surface in it.
+struct RegionMetrics {
+  std::string name;
+  std::size_t gt_samples = 0;
+  double recall_5cm = 0;  // 0 without ground-truth samples
+  FloaterMetrics floaters;
 };
 
 struct PrecisionRecall {
@@ -114,7 +137,9 @@ struct ReconMetrics {
   double chamfer = 0;
   PrecisionRecall at_5cm;
   PrecisionRecall at_2cm;
+  FloaterMetrics floaters;
   std::vector<ObjectMetrics> objects;  // one per gt.object_names entry, same order
+  std::vector<RegionMetrics> regions;  // one per MetricsConfig region, same order
 };
 
 // Samples both surfaces with config and scores model against gt.
@@ -142,20 +167,32 @@ struct ObservabilityConfig {
   double max_incidence_deg = 80.0;  // angle between the sample normal and the ray to the viewpoint
   double surface_offset = 1e-3;     // the oracle's target is the sample lifted this far along its
                                     // normal, so that its own surface cannot block it
-  std::optional<Eigen::AlignedBox3d> region;  // Q: keep only samples inside it
+  // Elevation of the ray from the viewpoint to the sample above its horizon: a camera with no roll
+  // and gimbal pitch in [θv_min, θv_max] sees elevations from −(θv_max + half vertical field of
+  // view) to half vertical field of view − θv_min, in any yaw.
+  double min_elevation_deg = -90.0;
+  double max_elevation_deg = 90.0;
 };
 
 // Regular lattice filling box with the given spacing (at least one point per axis, centred in the
 // box along axes it does not fill exactly), in x-fastest order.
 std::vector<Eigen::Vector3d> lattice_viewpoints(const Eigen::AlignedBox3d& box, double spacing);
 
-// The samples that at least one viewpoint sees within range and from the front side. Keeps the
+// The samples that at least one viewpoint sees within range, within the elevation band and from
+// the front side. Keeps the
 // input order; deterministic when the oracle is. Viewpoints are visited in order and a sample is
 // not asked about again once some viewpoint has seen it.
 SurfaceSamples observable_samples(const SurfaceSamples& samples,
                                   const std::vector<Eigen::Vector3d>& viewpoints,
                                   const VisibilityOracle& visible,
                                   const ObservabilityConfig& config = {});
+
+// Blue (0) → cyan → green → yellow → red (1 and above; NaN too), the colormap of the figures.
+Eigen::Vector3f heat_color(double fraction);
+
+// The mesh with each vertex coloured by its distance to `truth` (heat_color of distance /
+// full_scale): the paper's Fig. 9 made measurable. Every vertex is red when truth is empty.
+LabelledMesh coloured_by_distance(const LabelledMesh& mesh, const LabelledMesh& truth, double full_scale);
 
 // Binary little-endian PLY: float x y z nx ny nz, int object; object names as comment lines.
 // Throws std::runtime_error when the file cannot be written.

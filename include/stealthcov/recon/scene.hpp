@@ -45,10 +45,22 @@ struct SceneObjectConfig {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   double yaw = 0.0;
   std::vector<SceneBox> boxes;
+  bool scored = true;  // false: its surface is not part of the ground truth scored for recall
 };
 
 // Box frame to world: the object's origin and yaw, then the box's centre and yaw in the object frame.
 Eigen::Isometry3d world_from_box(const SceneObjectConfig& object, const SceneBox& box);
+
+// The air over one object, scored apart (recall, floaters): the object's footprint (the bounding
+// rectangle of its boxes in the object frame, so it turns with the object) grown by margin, between
+// two world heights.
+struct RegionConfig {
+  std::string name;
+  std::string object;
+  double margin = 0.0;  // metres
+  double z_min = 0.0;   // metres, world
+  double z_max = 0.0;
+};
 
 struct SceneConfig {
   Eigen::Vector2d furniture_min{-4.0, -4.0};  // footprint every furniture box lies in
@@ -56,17 +68,25 @@ struct SceneConfig {
   double max_furniture_top = 1.9;  // metres; every furniture box ends below this height
   std::vector<Material> materials;
   std::vector<SceneObjectConfig> objects;
+  std::vector<RegionConfig> regions;
 };
 
+// The ablation without texture: every furniture box gets a flat copy of its material (its main
+// colour); structure (floor, walls) keeps its own. Geometry is unchanged.
+SceneConfig with_flat_furniture(SceneConfig config);
+enum class SceneMaterials { textured, flat_furniture };
+
 // Reads and validates a scene YAML (the format is documented in configs/scenes/paper_room.yaml).
-// Unknown keys, wrong types, out-of-range values, unknown materials and furniture outside the
-// footprint or above the height limit throw std::runtime_error naming the file, key and value.
+// Unknown keys, wrong types, out-of-range values, unknown materials or region objects and
+// furniture outside the footprint or above the height limit throw std::runtime_error naming the
+// file, key and value.
 SceneConfig load_scene_config(const std::filesystem::path& path);
 
 // Immutable once built. Object ids index mesh().object_names.
 class Scene {
  public:
-  // One closed 12-triangle box per SceneBox. Throws std::runtime_error for an unknown material.
+  // One closed 12-triangle box per SceneBox. Throws std::runtime_error for an unknown material or
+  // region object.
   static Scene from_config(const SceneConfig& config);
   static Scene from_yaml(const std::filesystem::path& path);
   // Takes the mesh as it is, coloured by its vertex colours (uniform grey where it has none).
@@ -76,9 +96,14 @@ class Scene {
   static Scene from_mesh_file(const std::filesystem::path& path);
 
   const LabelledMesh& mesh() const { return mesh_; }
+  // The config's regions in world coordinates (none for a scene read from a mesh).
+  const std::vector<Region>& regions() const { return regions_; }
   const std::vector<Material>& materials() const { return materials_; }
   int triangle_material(int triangle) const { return faces_[triangle].material; }
   int object_id(const std::string& name) const;  // -1 if there is no such object
+  // Whether the object's surface is scored for recall and completeness (every object of a mesh
+  // file is); model surface near it still counts as precise.
+  bool scored(int object) const { return object_scored_[object]; }
 
   // Surface colour at `point` on `triangle`, whose barycentric coordinates there are
   // (1 − b1 − b2, b1, b2) with respect to its vertices (as Embree reports u, v).
@@ -98,6 +123,8 @@ class Scene {
   LabelledMesh mesh_;
   std::vector<Material> materials_;
   std::vector<FaceTexture> faces_;  // one per triangle
+  std::vector<Region> regions_;
+  std::vector<char> object_scored_;  // one per object
 };
 
 // Binary PLY with vertex colours (when the mesh has them), written through Open3D. Object labels

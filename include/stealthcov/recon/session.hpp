@@ -1,7 +1,7 @@
 #pragma once
 // Live reconstruction during a run: every capture period each drone's camera view of the scene is
 // rendered, noised and fused; every metrics period the fused mesh is scored against the part of the
-// ground truth that the flight field can see.
+// ground truth that cameras in the flight field can see.
 #include <cstdint>
 #include <filesystem>
 #include <vector>
@@ -23,6 +23,7 @@ namespace stealthcov::recon {
 struct ReconstructionConfig {
   bool enabled = false;
   std::filesystem::path scene;  // scene YAML (.yaml/.yml) or any mesh file Open3D reads
+  SceneMaterials materials = SceneMaterials::textured;  // flat_furniture: scene YAML only
   double capture_period = 1.0;  // seconds between captures (every drone once per capture)
   int width = 320;
   int height = 240;
@@ -49,9 +50,10 @@ struct ReconstructionSample {
 // Not copyable or movable: the tracer and renderer keep the scene's address.
 class ReconstructionSession {
  public:
-  // flight.flight_lo/hi is P, the box of the observability viewpoints; region.lo/hi is Q, the part
-  // of the ground truth that is scored for recall and completeness. Loads the scene and computes
-  // the observable ground truth.
+  // flight.flight_lo/hi is P, the box of the observability viewpoints, and flight.pitch_min/max
+  // the gimbal limits that bound what a camera there can look at; the pictures aim at the centre
+  // of region (Q). Loads the scene and computes the observable ground truth: every surface sample
+  // some viewpoint sees, whatever its height or object.
   ReconstructionSession(const ReconstructionConfig& config, const core::SafetyParams& flight,
                         const core::GridSpec& region);
   ReconstructionSession(const ReconstructionSession&) = delete;
@@ -64,8 +66,10 @@ class ReconstructionSession {
   bool maybe_evaluate(double t);
 
   // Evaluates once more (unless nothing was fused since the last evaluation) and writes into
-  // out_dir: mesh.ply, scene.ply, observable_gt.ply, recon_metrics.csv, model_view{0,1,2}.png and
-  // scene_view{0,1,2}.png. Returns the summary of the final evaluation and the timings.
+  // out_dir: mesh.ply, scene.ply, observable_gt.ply, recon_metrics.csv, and from the same three
+  // viewpoints model_view{0,1,2}.png, scene_view{0,1,2}.png, model_error_view{0,1,2}.png (the model
+  // coloured by distance to the truth, red from 5 cm) and scene_error_view{0,1,2}.png (the truth by
+  // distance to the model). Returns the summary of the final evaluation and the timings.
   nlohmann::json finish(const std::filesystem::path& out_dir);
 
   // The mesh of the last evaluation (empty before the first) and every evaluation so far.

@@ -19,6 +19,16 @@ struct LabelledMesh {
   std::vector<std::string> object_names;
 };
 
+// A box in its own frame, e.g. the air over one object, turned with it: p lies in the region when
+// frame_from_world · p lies in box.
+struct Region {
+  std::string name;
+  Eigen::Isometry3d frame_from_world = Eigen::Isometry3d::Identity();
+  Eigen::AlignedBox3d box;
+
+  bool contains(const Eigen::Vector3d& p) const { return box.contains(frame_from_world * p); }
+};
+
 // Pinhole intrinsics; pixel (u, v) has its centre at (u + 0.5, v + 0.5).
 struct CameraIntrinsics {
   int width = 320;
