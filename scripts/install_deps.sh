@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libeigen3-dev libyaml-cpp-dev libzstd-dev zlib1g-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   libembree-dev libopen3d-dev libboost-dev
   chromium
@@ -42,11 +42,14 @@ if [ "$node_major" -lt 20 ] && [ ! -x "$node_bin" ]; then
   echo "install_deps: installed Node $("$node_bin" --version) into .tools/node (the system's is $(node --version))"
 fi
 
-# npm ci only when web/node_modules is older than the lockfile (npm writes its own copy there).
-if [ ! web/node_modules/.package-lock.json -nt web/package-lock.json ]; then
-  (cd web && npm ci --no-audit --no-fund)
-  echo "install_deps: installed web/node_modules from web/package-lock.json"
-else
-  echo "install_deps: web/node_modules up to date"
-fi
+# npm ci only where node_modules is older than the lockfile (npm writes its own copy there): the
+# page's packages (web/) and Foxglove's MCAP reader that checks our recordings (tests/mcap/).
+for dir in web tests/mcap; do
+  if [ ! $dir/node_modules/.package-lock.json -nt $dir/package-lock.json ]; then
+    (cd $dir && npm ci --no-audit --no-fund)
+    echo "install_deps: installed $dir/node_modules from $dir/package-lock.json"
+  else
+    echo "install_deps: $dir/node_modules up to date"
+  fi
+done
 (cd web && npm run --silent vendor)

@@ -1,7 +1,12 @@
+find_package(zstd REQUIRED)
+find_package(ZLIB REQUIRED)
+
 add_library(stealthcov_io STATIC
   config.cpp
   experiment.cpp
   report.cpp
+  mcap_reader.cpp
+  mcap_writer.cpp
   mission.cpp
   scenario_runner.cpp
   step_benchmark.cpp
@@ -9,4 +14,4 @@ add_library(stealthcov_io STATIC
   svg_plot.cpp
 )
 target_include_directories(stealthcov_io PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(stealthcov_io PUBLIC stealthcov_sim stealthcov_recon stealthcov_operators yaml-cpp nlohmann_json::nlohmann_json PRIVATE TBB::tbb)
+target_link_libraries(stealthcov_io PUBLIC stealthcov_sim stealthcov_recon stealthcov_operators yaml-cpp nlohmann_json::nlohmann_json PRIVATE TBB::tbb zstd::libzstd_shared ZLIB::ZLIB)

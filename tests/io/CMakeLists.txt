@@ -14,3 +14,4 @@ set_tests_properties(ReducedPaperRoom PROPERTIES TIMEOUT 600)
 target_compile_definitions(test_experiment PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                    STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_experiment stealthcov)
+stealthcov_add_test(test_mcap SOURCES test_mcap.cpp LIBS stealthcov_io)
