@@ -8,38 +8,57 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# The controller library (qp, core, sim) needs Eigen and oneTBB only; everything above it is optional.
+option(STEALTHCOV_WITH_RECON "Reconstruction (Open3D, Embree), operator models, the run layer and the stealthcov program" ON)
+option(STEALTHCOV_WITH_SERVE "The live server (Boost.Beast); needs STEALTHCOV_WITH_RECON" ON)
+option(STEALTHCOV_WITH_PYTHON "The Python module (pybind11, NumPy); needs STEALTHCOV_WITH_RECON" ON)
 option(STEALTHCOV_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(STEALTHCOV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(STEALTHCOV_BUILD_BENCHMARKS "Build the Google Benchmark programs (needs STEALTHCOV_WITH_RECON)" ON)
+option(STEALTHCOV_BUILD_EXAMPLES "Build the numbered examples in examples/" ON)
+if(STEALTHCOV_WITH_SERVE AND NOT STEALTHCOV_WITH_RECON)
+  message(FATAL_ERROR "STEALTHCOV_WITH_SERVE needs STEALTHCOV_WITH_RECON (the live server runs whole missions)")
+endif()
 
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(yaml-cpp REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3.11 REQUIRED)
-find_package(Threads REQUIRED)
-find_package(TBB REQUIRED)
-find_package(Boost 1.74 REQUIRED)
+include(GNUInstallDirs)
+if(STEALTHCOV_BUILD_TESTS)
+  enable_testing()  # before any directory that adds tests (python/, examples/, tests/)
+endif()
 
 # Designated initialisers that leave members at their defaults are intended.
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
 
-# One library per layer; each layer links only the ones below it.
+# One library per layer; each links only layers below it:
+# apps → serve → io → operators → {recon, sim} → core → qp. Each finds its own dependencies.
 add_subdirectory(src/qp)
 add_subdirectory(src/core)
 add_subdirectory(src/sim)
-add_subdirectory(src/io)
-add_subdirectory(src/serve)
-add_subdirectory(src/recon)
-add_subdirectory(src/operators)
-add_subdirectory(apps/stealthcov)
+if(STEALTHCOV_WITH_RECON)
+  add_subdirectory(src/recon)
+  add_subdirectory(src/operators)
+  add_subdirectory(src/io)
+  if(STEALTHCOV_WITH_SERVE)
+    add_subdirectory(src/serve)
+    # The program offers every command, `serve` included.
+    add_subdirectory(apps/stealthcov)
+  endif()
+  if(STEALTHCOV_WITH_PYTHON)
+    add_subdirectory(python)
+  endif()
+endif()
 
 if(STEALTHCOV_BUILD_TESTS)
-  enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
 
-if(STEALTHCOV_BUILD_BENCHMARKS)
+if(STEALTHCOV_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+if(STEALTHCOV_BUILD_BENCHMARKS AND TARGET stealthcov)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
   add_subdirectory(bench/recon)
 endif()
+
+include(cmake/install.cmake)

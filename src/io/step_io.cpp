@@ -49,6 +49,24 @@ Vector5 read_five(const nlohmann::json& value, const std::string& source, const 
   return result;
 }
 
+core::ImportanceField field_from_values(std::span<const double> values, std::int64_t num_cells,
+                                        const std::string& source, const std::string& key,
+                                        const nlohmann::json& shown) {
+  if (static_cast<std::int64_t>(values.size()) != num_cells) {
+    fail(source, key, "must hold m = " + std::to_string(num_cells) + " values, found " + std::to_string(values.size()),
+         shown);
+  }
+  core::ImportanceField field;
+  field.values.resize(values.size());
+  for (std::size_t j = 0; j < values.size(); ++j) {
+    if (!(values[j] >= 0.0 && values[j] <= 1.0)) {
+      fail(source, key, "value " + std::to_string(j) + " is outside [0, 1]", shown);
+    }
+    field.values[j] = static_cast<float>(values[j]);
+  }
+  return field;
+}
+
 core::ImportanceField read_phi(const nlohmann::json& value, std::int64_t num_cells,
                                const std::string& source, const std::filesystem::path& base_dir) {
   if (value.is_number()) {
@@ -71,28 +89,28 @@ core::ImportanceField read_phi(const nlohmann::json& value, std::int64_t num_cel
          value["file"]);
   }
   in.seekg(0);
-  core::ImportanceField field;
-  field.values.resize(static_cast<std::size_t>(num_cells));
   std::vector<unsigned char> buffer(static_cast<std::size_t>(bytes));
   in.read(reinterpret_cast<char*>(buffer.data()), bytes);
+  std::vector<double> values(static_cast<std::size_t>(num_cells));
   for (std::int64_t j = 0; j < num_cells; ++j) {
     std::uint64_t bits = 0;
     for (int b = 7; b >= 0; --b) bits = (bits << 8) | buffer[static_cast<std::size_t>(8 * j + b)];
-    const double phi = std::bit_cast<double>(bits);
-    if (!(phi >= 0.0 && phi <= 1.0)) {
-      fail(source, "phi.file", "value " + std::to_string(j) + " is outside [0, 1]", value["file"]);
-    }
-    field.values[static_cast<std::size_t>(j)] = static_cast<float>(phi);
+    values[static_cast<std::size_t>(j)] = std::bit_cast<double>(bits);
   }
-  return field;
+  return field_from_values(values, num_cells, source, "phi.file", value["file"]);
 }
 
 nlohmann::json vec_json(const Vector& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
 }  // namespace
 
+ScenarioConfig scenario_from_json(const nlohmann::json& config, const std::string& source,
+                                  const std::filesystem::path& base_dir) {
+  return parse_scenario(to_yaml(config), source, base_dir);
+}
+
 nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& source,
-                             const std::filesystem::path& base_dir) {
+                             const std::filesystem::path& base_dir, std::span<const double> phi_values) {
   if (!request.is_object()) fail(source, "(top level)", "must be an object", request);
   for (const auto& [key, value] : request.items()) {
     if (key != "drones" && key != "u_h" && key != "phi" && key != "config") {
@@ -114,13 +132,18 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
     drones.push_back(vec_json(read_five(request["drones"][i], source, "drones[" + std::to_string(i) + "]")));
   }
   config_json["drones"] = {{"initial", drones}};
-  const ScenarioConfig scenario = parse_scenario(to_yaml(config_json), source + " (config)", base_dir);
+  const ScenarioConfig scenario = scenario_from_json(config_json, source + " (config)", base_dir);
   const sim::SimulationConfig& sim = scenario.simulation;
 
   const core::CellGrid grid(sim.grid);
+  if (!phi_values.empty() && request.contains("phi")) {
+    fail(source, "phi", "is given twice (in the request and as values)", request["phi"]);
+  }
   core::ImportanceField phi =
-      read_phi(request.value("phi", nlohmann::json(sim.coverage.importance.initial)),
-               grid.num_cells(), source, base_dir);
+      phi_values.empty() ? read_phi(request.value("phi", nlohmann::json(sim.coverage.importance.initial)),
+                                    grid.num_cells(), source, base_dir)
+                         : field_from_values(phi_values, grid.num_cells(), source, "phi",
+                                             "(" + std::to_string(phi_values.size()) + " values)");
   const core::Swarm swarm = core::Swarm::from_poses(sim.initial_poses);
   const core::AveragePose average = core::average_pose(swarm);
   const core::VirtualDrone virtual_drone = core::VirtualDrone::from_average(average);

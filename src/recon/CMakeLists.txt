@@ -3,6 +3,9 @@
 find_package(TBB REQUIRED GLOBAL)
 find_package(embree 3 REQUIRED GLOBAL)
 find_package(Open3D REQUIRED GLOBAL)
+# The scene files and the metrics' JSON; io uses them too.
+find_package(yaml-cpp REQUIRED GLOBAL)
+find_package(nlohmann_json 3.11 REQUIRED GLOBAL)
 
 add_library(stealthcov_recon STATIC
   camera.cpp

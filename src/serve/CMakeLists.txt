@@ -1,3 +1,6 @@
+find_package(Boost 1.74 REQUIRED GLOBAL)
+find_package(Threads REQUIRED GLOBAL)
+
 add_library(stealthcov_serve STATIC
   frames.cpp
   live_mission.cpp

@@ -2,9 +2,12 @@
 // `stealthcov step STATE.json`: one controller step evaluated from a JSON state, for checking
 // the math from outside.
 #include <filesystem>
+#include <span>
 #include <string>
 
 #include <nlohmann/json.hpp>
+
+#include "stealthcov/io/config.hpp"
 
 namespace stealthcov::io {
 
@@ -12,7 +15,13 @@ namespace stealthcov::io {
 // "config": {overrides, same keys as the YAML}}; the φ file holds m little-endian float64 values
 // in cell index order, relative paths resolved against base_dir. Throws ConfigError naming
 // `source`, the key and the value on bad input.
+// phi_values: φ given as m values in cell index order instead of the request's "phi" (which must
+// then be absent), e.g. from a NumPy array; each must lie in [0, 1].
 nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& source,
-                             const std::filesystem::path& base_dir);
+                             const std::filesystem::path& base_dir, std::span<const double> phi_values = {});
+
+// A scenario from the JSON form of its YAML keys (the `step` request's "config", a Python dict).
+ScenarioConfig scenario_from_json(const nlohmann::json& config, const std::string& source,
+                                  const std::filesystem::path& base_dir);
 
 }  // namespace stealthcov::io
