@@ -14,6 +14,7 @@ launcher=()
 if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 CXX=clang++-14 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
   -DSTEALTHCOV_BUILD_TESTS=OFF -DSTEALTHCOV_BUILD_BENCHMARKS=OFF \
+  -DSTEALTHCOV_WITH_PYTHON=OFF -DSTEALTHCOV_BUILD_EXAMPLES=OFF \
   -DSTEALTHCOV_BUILD_FUZZERS=ON -DSTEALTHCOV_SANITIZE=address,undefined >/dev/null
 cmake --build build-fuzz --parallel "$(nproc)" --target "${targets[@]}"
 

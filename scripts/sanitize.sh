@@ -11,7 +11,7 @@ if [ "$(id -u)" -eq 0 ]; then bash scripts/install_deps.sh; fi
 launcher=()
 if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
-  -DSTEALTHCOV_BUILD_BENCHMARKS=OFF -DSTEALTHCOV_SANITIZE=address,undefined >/dev/null
+  -DSTEALTHCOV_BUILD_BENCHMARKS=OFF -DSTEALTHCOV_WITH_PYTHON=OFF -DSTEALTHCOV_SANITIZE=address,undefined >/dev/null
 cmake --build build-asan --parallel "$(nproc)"
 
 export ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1
