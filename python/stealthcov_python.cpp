@@ -143,6 +143,7 @@ class PySimulation {
     d["axis_dev"] = r.axis_deviation;
     d["axis_drift"] = r.axis_drift;
     d["u_h"] = copy(r.human_command);
+    d["u_h_applied"] = copy(r.u_h_applied);
     d["u_a"] = copy(r.decision.autonomous_input).attr("reshape")(-1, 5);
     d["u"] = copy(r.decision.total_input()).attr("reshape")(-1, 5);
     d["slacks"] = copy(r.decision.slacks);
@@ -152,6 +153,7 @@ class PySimulation {
     d["kkt_residual"] = r.decision.kkt_residual;
     d["deadman"] = r.deadman;
     d["command_saturated"] = r.command_saturated;
+    d["human_clipped"] = r.decision.human_clipped;
     d["degenerate_axis"] = r.decision.degenerate_axis;
     d["orientation_rank"] = r.decision.orientation_rank;
     return d;

@@ -108,6 +108,9 @@ def test_a_short_e_circle_from_python_equals_the_cpp_run():
             for k, field in enumerate(["x", "y", "z", "yaw", "pitch"]):
                 assert record["state"][i, k] == pytest.approx(float(row[f"d{i}_{field}"]), abs=1e-12)
                 assert record["u_a"][i, k] == pytest.approx(float(row[f"d{i}_ua_{['x', 'y', 'z', 'yaw', 'pitch'][k]}"]), abs=1e-12)
+        for k, field in enumerate(["vx", "vy", "vz", "wh", "wv"]):
+            assert record["u_h"][k] == pytest.approx(float(row[f"uh_{field}"]), abs=1e-12)
+            assert record["u_h_applied"][k] == pytest.approx(float(row[f"uha_{field}"]), abs=1e-12)
         assert record["outcome"] == row["outcome"]
     assert simulation.finished
     state = simulation.state
