@@ -9,7 +9,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
-  libembree-dev libopen3d-dev libboost-dev
+  libembree-dev libopen3d-dev libboost-dev libopencv-dev
   chromium
 )
 # The browser tests need Node >= 20 (playwright-core). Debian's npm conflicts with a Node that came

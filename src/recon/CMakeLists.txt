@@ -3,6 +3,7 @@
 find_package(TBB REQUIRED GLOBAL)
 find_package(embree 3 REQUIRED GLOBAL)
 find_package(Open3D REQUIRED GLOBAL)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 
 add_library(stealthcov_recon STATIC
   camera.cpp
@@ -14,13 +15,19 @@ add_library(stealthcov_recon STATIC
   scene.cpp
   scene_config.cpp
   session.cpp
+  stereo.cpp
+  stereo_image.cpp
+  stereo_keyframes.cpp
+  stereo_matching.cpp
+  stereo_pairs.cpp
+  stereo_prior.cpp
   texture.cpp
 )
 target_include_directories(stealthcov_recon PUBLIC ${PROJECT_SOURCE_DIR}/include)
 # Only Eigen and (session.hpp) the core types appear in the public headers.
 target_link_libraries(stealthcov_recon
   PUBLIC Eigen3::Eigen stealthcov_core
-  PRIVATE yaml-cpp embree Open3D::Open3D TBB::tbb
+  PRIVATE yaml-cpp embree Open3D::Open3D TBB::tbb opencv_core opencv_imgproc opencv_calib3d
 )
 # metrics.hpp declares to_json(nlohmann::json&, ...) through <nlohmann/json_fwd.hpp>.
 target_link_libraries(stealthcov_recon PUBLIC nlohmann_json::nlohmann_json)

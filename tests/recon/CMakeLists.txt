@@ -4,3 +4,5 @@ target_compile_definitions(test_recon_render PRIVATE STEALTHCOV_SCENE_DIR="${_re
 stealthcov_add_test(test_recon_metrics SOURCES test_fusion_metrics.cpp LIBS stealthcov_recon)
 stealthcov_add_test(test_recon_session SOURCES test_session.cpp LIBS stealthcov_io)
 target_compile_definitions(test_recon_session PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
+stealthcov_add_test(test_recon_stereo SOURCES test_stereo.cpp LIBS stealthcov_recon)
+target_compile_definitions(test_recon_stereo PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")

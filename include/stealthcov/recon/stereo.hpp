@@ -1,0 +1,68 @@
+#pragma once
+// The rgb_stereo capture path: drones' images → keyframes → up to two sources per new reference
+// keyframe → two-view depth per source → the two depth maps made consistent → a depth frame in
+// the reference view for the TSDF fusion. Only images and poses enter it (CameraImage has no
+// depth); the expected depth comes from the current model or the flight geometry.
+#include <cstddef>
+#include <vector>
+
+#include "stealthcov/recon/stereo_image.hpp"
+#include "stealthcov/recon/stereo_keyframes.hpp"
+#include "stealthcov/recon/stereo_matching.hpp"
+#include "stealthcov/recon/stereo_pairs.hpp"
+#include "stealthcov/recon/stereo_prior.hpp"
+#include "stealthcov/recon/types.hpp"
+
+namespace stealthcov::recon {
+
+struct StereoConfig {
+  ImageFormationParams image;
+  KeyframeParams keyframes;
+  PairSelectionParams pairs;
+  DepthRangeParams depth_range;
+  MatchingParams matching;
+  // Where two sources both give a depth, they must agree within this fraction of the nearer one
+  // (else the pixel is a hole); where only one does, its depth is kept.
+  double consistency = 0.03;
+};
+
+struct StereoStatistics {
+  long images = 0;            // offered
+  long keyframes = 0;         // kept as keyframes
+  long references_fused = 0;  // keyframes that had a source and gave a depth frame
+  long pairs_matched = 0;
+  long pixels_with_depth = 0;  // over the depth frames given out
+  long pixels_inconsistent = 0;  // both sources matched but disagreed
+};
+
+// Not thread-safe.
+class StereoPipeline {
+ public:
+  explicit StereoPipeline(const StereoConfig& config);
+
+  // The images of one capture (image i from drone i, all at `time`): each becomes a keyframe if
+  // its drone moved enough; then each new keyframe is matched against up to two sources. Returns
+  // one depth frame (the stereo depth, the image's colour) per new keyframe that had a source.
+  std::vector<RgbdFrame> process(double time, std::vector<CameraImage> images, const ModelDepthPrior& prior);
+
+  const StereoStatistics& statistics() const { return stats_; }
+  // Milliseconds per depth frame given out: rectification and matching of its sources and their
+  // combination.
+  const std::vector<double>& match_ms() const { return match_ms_; }
+  const KeyframeBuffer& keyframes() const { return buffer_; }
+  const StereoConfig& config() const { return config_; }
+
+ private:
+  StereoConfig config_;
+  KeyframeBuffer buffer_;
+  StereoMatcher matcher_;
+  std::vector<float> first_, second_;  // depth from each source, reused
+  StereoStatistics stats_;
+  std::vector<double> match_ms_;
+};
+
+// Both sources' depth maps combined as StereoConfig::consistency says; returns the pixels that
+// disagreed. first is overwritten with the result.
+long combine_sources(std::vector<float>& first, const std::vector<float>& second, double consistency);
+
+}  // namespace stealthcov::recon

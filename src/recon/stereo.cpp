@@ -1,0 +1,65 @@
+#include "stealthcov/recon/stereo.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace stealthcov::recon {
+
+long combine_sources(std::vector<float>& first, const std::vector<float>& second, double consistency) {
+  if (first.size() != second.size()) throw std::invalid_argument("combine_sources: depth maps differ in size");
+  long inconsistent = 0;
+  for (std::size_t p = 0; p < first.size(); ++p) {
+    const float a = first[p], b = second[p];
+    if (b <= 0) continue;
+    if (a <= 0) {
+      first[p] = b;
+    } else if (std::abs(a - b) <= consistency * std::min(a, b)) {
+      first[p] = 0.5f * (a + b);
+    } else {
+      first[p] = 0;
+      ++inconsistent;
+    }
+  }
+  return inconsistent;
+}
+
+StereoPipeline::StereoPipeline(const StereoConfig& config)
+    : config_(config), buffer_(config.keyframes), matcher_(config.matching, config.depth_range) {
+  if (!(config.consistency > 0)) throw std::invalid_argument("StereoPipeline: consistency must be positive");
+}
+
+std::vector<RgbdFrame> StereoPipeline::process(double time, std::vector<CameraImage> images,
+                                               const ModelDepthPrior& prior) {
+  std::vector<long> new_keyframes;
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    ++stats_.images;
+    if (const auto id = buffer_.offer(int(i), time, std::move(images[i]))) new_keyframes.push_back(*id);
+  }
+  stats_.keyframes += long(new_keyframes.size());
+
+  std::vector<RgbdFrame> frames;
+  for (const long id : new_keyframes) {
+    const Keyframe* reference = buffer_.find(id);
+    if (!reference) continue;  // dropped by the history bound within this capture
+    const auto start = std::chrono::steady_clock::now();
+    const CameraImage& image = reference->image;
+    const DepthPrior expected = prior.estimate(image.intrinsics, image.pose);
+    const std::vector<const Keyframe*> sources = select_sources(buffer_, *reference, expected, config_.pairs);
+    if (sources.empty()) continue;
+    matcher_.match(image, sources[0]->image, expected, first_);
+    if (sources.size() > 1) {
+      matcher_.match(image, sources[1]->image, expected, second_);
+      stats_.pixels_inconsistent += combine_sources(first_, second_, config_.consistency);
+    }
+    stats_.pairs_matched += long(sources.size());
+    ++stats_.references_fused;
+    stats_.pixels_with_depth += std::count_if(first_.begin(), first_.end(), [](float z) { return z > 0; });
+    frames.push_back({.intrinsics = image.intrinsics, .pose = image.pose, .depth = first_, .rgb = image.rgb});
+    match_ms_.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  return frames;
+}
+
+}  // namespace stealthcov::recon
