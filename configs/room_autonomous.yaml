@@ -23,10 +23,21 @@ operator:
 
 reconstruction:
   enabled: true
+  # The model is built from the drones' images by stereo matching; `--set reconstruction.mode=depth`
+  # fuses the rendered depth with depth-sensor noise instead (the control condition).
+  mode: rgb_stereo
   scene: scenes/paper_room.yaml
   capture_period: 1.0  # s
   camera: {width: 320, height: 240, hfov_deg: 87}
-  noise: {model: nguyen2012, seed: 0}
+  noise: {model: nguyen2012, seed: 0}   # the depth noise of mode depth; the seed also seeds the image noise
+  stereo:
+    noise_sigma: 3                      # grey levels of image noise
+    keyframe: {translation: 0.05, rotation_deg: 5, history: 64}
+    pairs: {target_ratio: 0.12, min_ratio: 0.05, max_ratio: 0.3, max_rotation_deg: 25, min_overlap: 0.5, sources: 2}
+    min_depth: 0.5                      # m
+    sgbm: {block_size: 5, uniqueness: 10, speckle_window: 100, speckle_range: 2, max_disparities: 128}
+    texture_threshold: 2                # grey levels of noise-free local contrast
+    consistency: 0.03                   # relative depth agreement of the two sources
   fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0}
   metrics_period: 60   # s
   observable: {spacing: 0.5, max_range: 4.0}

@@ -281,6 +281,58 @@ void parse_guidance(Section& guidance, const sim::SimulationConfig& sim, Guidanc
 }
 const std::map<std::string, recon::DepthNoiseMode> kNoiseModels{
     {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
+const std::map<std::string, recon::ReconstructionMode> kReconstructionModes{
+    {"depth", recon::ReconstructionMode::depth}, {"rgb_stereo", recon::ReconstructionMode::rgb_stereo}};
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+// reconstruction.stereo (README: configuration keys). depth_max is reconstruction.fusion.depth_max.
+void parse_stereo(Section& stereo, recon::StereoConfig& sc, double depth_max) {
+  sc.image.noise_sigma = stereo.number("noise_sigma", sc.image.noise_sigma, Range{0.0, 64.0});
+  sc.image.blur_sigma = stereo.number("blur_sigma", sc.image.blur_sigma, Range{0.0, 10.0});
+  Section keyframe = stereo.section("keyframe");
+  sc.keyframes.min_translation = keyframe.number("translation", sc.keyframes.min_translation, kPositive);
+  sc.keyframes.min_rotation =
+      keyframe.number("rotation_deg", sc.keyframes.min_rotation / kDegree, Range{0.0, 180.0, true, false}) * kDegree;
+  sc.keyframes.max_keyframes = keyframe.integer("history", sc.keyframes.max_keyframes, 2, 100000);
+  keyframe.finish();
+  Section pairs = stereo.section("pairs");
+  sc.pairs.target_ratio = pairs.number("target_ratio", sc.pairs.target_ratio, kPositive);
+  sc.pairs.min_ratio = pairs.number("min_ratio", sc.pairs.min_ratio, kNonNegative);
+  sc.pairs.max_ratio = pairs.number("max_ratio", sc.pairs.max_ratio, kPositive);
+  if (!(sc.pairs.min_ratio <= sc.pairs.target_ratio && sc.pairs.target_ratio <= sc.pairs.max_ratio)) {
+    pairs.fail("target_ratio", "must lie in [min_ratio, max_ratio]");
+  }
+  sc.pairs.max_rotation =
+      pairs.number("max_rotation_deg", sc.pairs.max_rotation / kDegree, Range{0.0, 180.0, true, false}) * kDegree;
+  sc.pairs.min_overlap = pairs.number("min_overlap", sc.pairs.min_overlap, Range{0.0, 1.0});
+  sc.pairs.max_sources = pairs.integer("sources", sc.pairs.max_sources, 1, 2);
+  pairs.finish();
+  sc.depth_range.min_depth = stereo.number("min_depth", sc.depth_range.min_depth, Range{0.0, depth_max, true, true});
+  Section prior = stereo.section("prior");
+  sc.depth_range.min_model_coverage = prior.number("model_coverage", sc.depth_range.min_model_coverage, Range{0.0, 1.0});
+  sc.depth_range.model_margin = prior.number("margin", sc.depth_range.model_margin, Range{0.0, 10.0});
+  prior.finish();
+  Section sgbm = stereo.section("sgbm");
+  recon::MatchingParams& m = sc.matching;
+  m.block_size = sgbm.integer("block_size", m.block_size, 1, 11);
+  if (m.block_size % 2 == 0) sgbm.fail("block_size", "must be odd");
+  m.p1 = sgbm.integer("p1", m.p1, 0, 1000000);
+  m.p2 = sgbm.integer("p2", m.p2, 0, 1000000);
+  const int area = m.block_size * m.block_size;
+  if ((m.p2 > 0 ? m.p2 : 32 * area) <= (m.p1 > 0 ? m.p1 : 8 * area)) sgbm.fail("p2", "must exceed p1");
+  m.uniqueness = sgbm.integer("uniqueness", m.uniqueness, 0, 100);
+  m.speckle_window = sgbm.integer("speckle_window", m.speckle_window, 0, 100000);
+  m.speckle_range = sgbm.integer("speckle_range", m.speckle_range, 0, 64);
+  m.left_right_tolerance = sgbm.integer("left_right_tolerance", m.left_right_tolerance, 0, 64);
+  m.pre_filter_cap = sgbm.integer("pre_filter_cap", m.pre_filter_cap, 1, 63);
+  m.max_disparities = sgbm.integer("max_disparities", m.max_disparities, 16, 512);
+  if (m.max_disparities % 16 != 0) sgbm.fail("max_disparities", "must be a multiple of 16");
+  sgbm.finish();
+  m.texture_threshold = stereo.number("texture_threshold", m.texture_threshold, Range{0.0, 255.0});
+  sc.consistency = stereo.number("consistency", sc.consistency, Range{0.0, 1.0, true, false});
+  stereo.finish();
+}
 
 Vector3 as3(const Vector& v) { return v.head<3>(); }
 
@@ -330,6 +382,10 @@ const char* to_string(core::OrientationBasis basis) {
 }
 const char* to_string(recon::DepthNoiseMode mode) {
   for (const auto& [name, value] : kNoiseModels) if (value == mode) return name.c_str();
+  return "unknown";
+}
+const char* to_string(recon::ReconstructionMode mode) {
+  for (const auto& [name, value] : kReconstructionModes) if (value == mode) return name.c_str();
   return "unknown";
 }
 const char* to_string(InputKind kind) {
@@ -539,6 +595,9 @@ ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& s
   }
   rc.fusion.depth_max = fusion.number("depth_max", rc.fusion.depth_max, kPositive);
   fusion.finish();
+  rc.mode = recon_section.choice("mode", rc.mode, kReconstructionModes);
+  Section stereo = recon_section.section("stereo");
+  parse_stereo(stereo, rc.stereo, rc.fusion.depth_max);
   rc.metrics_period = recon_section.number("metrics_period", rc.metrics_period, kPositive);
   Section observable = recon_section.section("observable");
   rc.observable_spacing = observable.number("spacing", rc.observable_spacing, Range{0.01, kInf, false, true});

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <optional>
 
 #include "stealthcov/core/geometry.hpp"
@@ -25,6 +26,27 @@ nlohmann::json guidance_json(const GuidanceSpec& g) {
           {"position_gain", p.pilot.position_gain}, {"angle_gain", p.pilot.angle_gain},
           {"patch_size", g.oracle.patch_size}, {"threshold", g.oracle.threshold},
           {"saturation_weight", g.confidence.saturation_weight}};
+}
+
+// The keys of reconstruction.stereo as parse_scenario reads them.
+nlohmann::json stereo_json(const recon::StereoConfig& sc) {
+  constexpr double degree = std::numbers::pi / 180.0;
+  const recon::MatchingParams& m = sc.matching;
+  return {{"noise_sigma", sc.image.noise_sigma}, {"blur_sigma", sc.image.blur_sigma},
+          {"keyframe", {{"translation", sc.keyframes.min_translation},
+                        {"rotation_deg", sc.keyframes.min_rotation / degree},
+                        {"history", sc.keyframes.max_keyframes}}},
+          {"pairs", {{"target_ratio", sc.pairs.target_ratio}, {"min_ratio", sc.pairs.min_ratio},
+                     {"max_ratio", sc.pairs.max_ratio}, {"max_rotation_deg", sc.pairs.max_rotation / degree},
+                     {"min_overlap", sc.pairs.min_overlap}, {"sources", sc.pairs.max_sources}}},
+          {"min_depth", sc.depth_range.min_depth},
+          {"prior", {{"model_coverage", sc.depth_range.min_model_coverage}, {"margin", sc.depth_range.model_margin}}},
+          {"sgbm", {{"block_size", m.block_size}, {"p1", m.p1}, {"p2", m.p2}, {"uniqueness", m.uniqueness},
+                    {"speckle_window", m.speckle_window}, {"speckle_range", m.speckle_range},
+                    {"left_right_tolerance", m.left_right_tolerance}, {"pre_filter_cap", m.pre_filter_cap},
+                    {"max_disparities", m.max_disparities}}},
+          {"texture_threshold", m.texture_threshold},
+          {"consistency", sc.consistency}};
 }
 
 }  // namespace
@@ -134,7 +156,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                     {"guidance", guidance_json(config.input.guidance)}}},
       {"drones", {{"initial", drones}}},
       {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
-      {"reconstruction", {{"enabled", rc.enabled}, {"scene", rc.scene.string()},
+      {"reconstruction", {{"enabled", rc.enabled}, {"mode", to_string(rc.mode)}, {"scene", rc.scene.string()},
                           {"capture_period", rc.capture_period},
                           {"camera", {{"width", rc.width}, {"height", rc.height}, {"hfov_deg", rc.hfov_deg}}},
                           {"noise", {{"model", to_string(rc.noise)}, {"seed", rc.noise_seed}}},
@@ -143,7 +165,8 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                           {"metrics_period", rc.metrics_period},
                           {"observable", {{"spacing", rc.observable_spacing},
                                           {"max_range", rc.observable_max_range}}},
-                          {"sample_density", rc.sample_density}}}};
+                          {"sample_density", rc.sample_density},
+                          {"stereo", stereo_json(rc.stereo)}}}};
 }
 
 nlohmann::json summary_header(const ScenarioConfig& config) {

@@ -1,4 +1,5 @@
 // Meshes through Open3D: file input and output, and the simplified copy for display.
+#include <fstream>
 #include <stdexcept>
 #include <utility>
 
@@ -48,6 +49,14 @@ Scene Scene::from_mesh_file(const std::filesystem::path& path) {
 }
 
 void write_ply(const LabelledMesh& mesh, const std::filesystem::path& path) {
+  // Open3D refuses to write a mesh without vertices (a stereo model before its first depth frame).
+  if (mesh.vertices.empty()) {
+    std::ofstream out(path);
+    out << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
+           "element face 0\nproperty list uchar int vertex_indices\nend_header\n";
+    if (!out) throw std::runtime_error(path.string() + ": cannot write the PLY file");
+    return;
+  }
   if (!open3d::io::WriteTriangleMeshToPLY(path.string(), to_open3d(mesh), /*write_ascii=*/false, /*compressed=*/false,
                                           /*write_vertex_normals=*/false, /*write_vertex_colors=*/true,
                                           /*write_triangle_uvs=*/false, /*print_progress=*/false)) {

@@ -33,6 +33,15 @@ Scene load_scene(const std::filesystem::path& path) {
   return Scene::from_mesh_file(path);
 }
 
+// The stereo settings with the values they share with the rest of the configuration.
+StereoConfig stereo_config(const ReconstructionConfig& config) {
+  StereoConfig stereo = config.stereo;
+  stereo.image.seed = config.noise_seed;
+  stereo.depth_range.max_depth = config.fusion.depth_max;
+  stereo.matching.noise_sigma = stereo.image.noise_sigma;
+  return stereo;
+}
+
 CameraIntrinsics intrinsics_of(const ReconstructionConfig& config) {
   return CameraIntrinsics::from_horizontal_fov(config.width, config.height,
                                                config.hfov_deg * std::numbers::pi / 180.0);
@@ -109,7 +118,10 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
       tracer_(scene_),
       renderer_(tracer_, intrinsics_of(config)),
       noise_(DepthNoiseParams{.mode = config.noise, .seed = config.noise_seed}),
-      fusion_(config.fusion) {
+      fusion_(config.fusion),
+      image_formation_(stereo_config(config).image),
+      stereo_(stereo_config(config)),
+      depth_prior_(stereo_config(config).depth_range) {
   if (!(config.capture_period > 0) || !(config.metrics_period > 0) || !(config.sample_density > 0) ||
       !(config.observable_spacing > 0)) {
     throw std::invalid_argument("ReconstructionSession: periods, spacing and density must be positive");
@@ -133,6 +145,15 @@ bool ReconstructionSession::maybe_capture(double t, const core::Swarm& swarm) {
   const long periods = periods_at(t, config_.capture_period);
   if (periods <= captures_) return false;
   captures_ = periods;
+  if (stereo()) {
+    capture_stereo(t, swarm);
+  } else {
+    capture_depth(swarm);
+  }
+  return true;
+}
+
+void ReconstructionSession::capture_depth(const core::Swarm& swarm) {
   for (Index i = 0; i < swarm.size(); ++i) {
     const auto render_start = Clock::now();
     const RenderOutput& view =
@@ -153,7 +174,25 @@ bool ReconstructionSession::maybe_capture(double t, const core::Swarm& swarm) {
     fusion_.integrate(*frame);
     integrate_ms_.push_back(ms_since(integrate_start));
   }
-  return true;
+}
+
+// Only the rendered RGB leaves the renderer here: the stereo pipeline measures depth from images.
+void ReconstructionSession::capture_stereo(double t, const core::Swarm& swarm) {
+  std::vector<CameraImage> images;
+  for (Index i = 0; i < swarm.size(); ++i) {
+    const auto render_start = Clock::now();
+    const CameraPose pose = CameraPose::from_drone_state(swarm.position(i), swarm.yaw(i), swarm.pitch(i));
+    const RenderOutput& view = renderer_.render(pose);
+    render_ms_.push_back(ms_since(render_start));
+    const auto image_start = Clock::now();
+    images.push_back(image_formation_.form(view.frame.intrinsics, pose, view.frame.rgb));
+    noise_ms_.push_back(ms_since(image_start));
+  }
+  for (const RgbdFrame& frame : stereo_.process(t, std::move(images), depth_prior_)) {
+    const auto integrate_start = Clock::now();
+    fusion_.integrate(frame);
+    integrate_ms_.push_back(ms_since(integrate_start));
+  }
 }
 
 bool ReconstructionSession::maybe_evaluate(double t) {
@@ -168,6 +207,11 @@ void ReconstructionSession::evaluate(double t) {
   const auto extract_start = Clock::now();
   model_ = fusion_.extract_mesh();
   extract_ms_.push_back(ms_since(extract_start));
+  if (stereo()) {
+    const auto prior_start = Clock::now();
+    depth_prior_.set_model(model_);
+    prior_ms_.push_back(ms_since(prior_start));
+  }
   history_.push_back({.time = t,
                       .frames = fusion_.frames_integrated(),
                       .metrics = evaluate_reconstruction(model_, scene_.mesh(), observable_gt_, metrics_config_)});
@@ -213,7 +257,8 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
 
   // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.
   const ReconMetrics& m = history_.back().metrics;
-  return {{"f_score_5cm", m.at_5cm.fscore},
+  nlohmann::json summary = {{"mode", stereo() ? "rgb_stereo" : "depth"},
+          {"f_score_5cm", m.at_5cm.fscore},
           {"f_score_2cm", m.at_2cm.fscore},
           {"precision_5cm", m.at_5cm.precision},
           {"recall_5cm", m.at_5cm.recall},
@@ -230,6 +275,20 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"noise_ms_median", median(noise_ms_)},
           {"integrate_ms_median", median(integrate_ms_)},
           {"extract_ms_median", median(extract_ms_)}};
+  if (stereo()) {
+    const StereoStatistics& st = stereo_.statistics();
+    const double pixels = double(config_.width) * double(config_.height);
+    summary["stereo"] = {
+        {"images", st.images},
+        {"keyframes", st.keyframes},
+        {"depth_frames", st.references_fused},
+        {"pairs_matched", st.pairs_matched},
+        {"depth_pixel_fraction", st.references_fused ? double(st.pixels_with_depth) / (pixels * double(st.references_fused)) : 0.0},
+        {"inconsistent_pixel_fraction", st.references_fused ? double(st.pixels_inconsistent) / (pixels * double(st.references_fused)) : 0.0},
+        {"match_ms_median", median(stereo_.match_ms())},
+        {"prior_update_ms_median", median(prior_ms_)}};
+  }
+  return summary;
 }
 
 }  // namespace stealthcov::recon

@@ -143,5 +143,36 @@ TEST(ReconstructionConfig, BadKeysAndValuesAreRejectedNamingTheKey) {
   expect_rejected("reconstruction.fusion.voxels", "0.02");
 }
 
+TEST(ReconstructionConfig, StereoKeysAreReadAndBadValuesRejectedNamingTheKey) {
+  EXPECT_EQ(parse(kScenario).reconstruction.mode, recon::ReconstructionMode::depth);
+  const io::ScenarioConfig config = parse(
+      kScenario, {io::parse_override("reconstruction.mode=rgb_stereo"),
+                  io::parse_override("reconstruction.stereo={noise_sigma: 2, keyframe: {rotation_deg: 10}, "
+                                     "pairs: {target_ratio: 0.1, sources: 1}, sgbm: {block_size: 7, max_disparities: 64}}")});
+  const recon::ReconstructionConfig& rc = config.reconstruction;
+  EXPECT_EQ(rc.mode, recon::ReconstructionMode::rgb_stereo);
+  EXPECT_DOUBLE_EQ(rc.stereo.image.noise_sigma, 2.0);
+  EXPECT_NEAR(rc.stereo.keyframes.min_rotation, 10.0 * std::numbers::pi / 180.0, 1e-12);
+  EXPECT_DOUBLE_EQ(rc.stereo.keyframes.min_translation, 0.05);
+  EXPECT_DOUBLE_EQ(rc.stereo.pairs.target_ratio, 0.1);
+  EXPECT_EQ(rc.stereo.pairs.max_sources, 1);
+  EXPECT_EQ(rc.stereo.matching.block_size, 7);
+  EXPECT_EQ(rc.stereo.matching.max_disparities, 64);
+
+  expect_rejected("reconstruction.mode", "stereo");
+  expect_rejected("reconstruction.stereo.noise_sigma", "-1");
+  expect_rejected("reconstruction.stereo.keyframe.translation", "0");
+  expect_rejected("reconstruction.stereo.keyframe.history", "1");
+  expect_rejected("reconstruction.stereo.pairs.target_ratio", "0.5");  // above max_ratio
+  expect_rejected("reconstruction.stereo.pairs.sources", "3");
+  expect_rejected("reconstruction.stereo.pairs.min_overlap", "1.5");
+  expect_rejected("reconstruction.stereo.min_depth", "5");  // beyond fusion.depth_max
+  expect_rejected("reconstruction.stereo.sgbm.block_size", "4");
+  expect_rejected("reconstruction.stereo.sgbm.max_disparities", "100");
+  expect_rejected("reconstruction.stereo.sgbm.p2", "10");
+  expect_rejected("reconstruction.stereo.consistency", "0");
+  expect_rejected("reconstruction.stereo.sgbm.window", "5");
+}
+
 }  // namespace
 }  // namespace stealthcov

@@ -5,14 +5,20 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <numbers>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "stealthcov/core/swarm.hpp"
 #include "stealthcov/recon/renderer.hpp"
 #include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/session.hpp"
 #include "stealthcov/recon/stereo.hpp"
 
 namespace sr = stealthcov::recon;
@@ -425,4 +431,77 @@ TEST(StereoInThePaperRoom, FlatMaterialsDegradeIt) {
                 100.0 * textured.objects[name].fraction(), 100.0 * flat.objects[name].fraction());
     EXPECT_LE(flat.objects[name].fraction(), 0.5 * textured.objects[name].fraction()) << name;
   }
+}
+
+// --- the rgb_stereo capture path of the session ---------------------------------------------------
+
+// Nothing of the renderer's depth can reach the stereo pipeline: it takes images without depth,
+// and no frame with depth converts into one.
+static_assert(!std::is_constructible_v<sr::CameraImage, sr::RgbdFrame>);
+static_assert(!std::is_constructible_v<sr::CameraImage, sr::RenderOutput>);
+static_assert(std::is_invocable_v<decltype(&sr::StereoPipeline::process), sr::StereoPipeline&, double,
+                                  std::vector<sr::CameraImage>, const sr::ModelDepthPrior&>);
+static_assert(!std::is_invocable_v<decltype(&sr::StereoPipeline::process), sr::StereoPipeline&, double,
+                                   std::vector<sr::RgbdFrame>, const sr::ModelDepthPrior&>);
+
+namespace {
+
+sr::ReconstructionConfig session_config(sr::ReconstructionMode mode) {
+  sr::ReconstructionConfig config;
+  config.enabled = true;
+  config.mode = mode;
+  config.scene = kRoomYaml;
+  config.noise = sr::DepthNoiseMode::none;
+  config.observable_spacing = 2.0;  // a cheap observable ground truth: only the frames matter here
+  config.sample_density = 100;
+  return config;
+}
+
+stealthcov::core::Swarm three_drones(double x_offset) {
+  std::vector<stealthcov::Vector5> poses;
+  for (const double y : {-1.5, 0.0, 1.5}) poses.push_back((stealthcov::Vector5() << x_offset, y, 2.2, kPi / 2, 1.0).finished());
+  return stealthcov::core::Swarm::from_poses(poses);
+}
+
+}  // namespace
+
+// The rendered depth would fuse a frame per drone and capture; stereo fuses nothing while the
+// drones hover (no baseline), and fuses depth once they have moved sideways far enough.
+TEST(StereoSession, FusesDepthOnlyWhereTheImagesGiveABaseline) {
+  const stealthcov::core::SafetyParams flight;
+  const stealthcov::core::GridSpec region;
+  sr::ReconstructionSession depth(session_config(sr::ReconstructionMode::depth), flight, region);
+  sr::ReconstructionSession stereo(session_config(sr::ReconstructionMode::rgb_stereo), flight, region);
+  for (const double t : {1.0, 2.0, 3.0}) {
+    ASSERT_TRUE(depth.maybe_capture(t, three_drones(0.0)));
+    ASSERT_TRUE(stereo.maybe_capture(t, three_drones(0.0)));
+  }
+  EXPECT_EQ(depth.fusion().frames_integrated(), 9u);
+  EXPECT_EQ(stereo.fusion().frames_integrated(), 0u);
+
+  // Yaw π/2: the camera's x axis is world −x, so moving in x is a sideways baseline. 6 cm per
+  // capture: every capture makes a keyframe, and from x = 0.18 m on (the fourth) one has a source
+  // far enough away: baseline/depth ≥ 0.05 needs 13 cm at the 2.6 m the flight geometry expects
+  // (2.2 m above the floor, pitched 1 rad down). Four references per drone.
+  for (int k = 1; k <= 6; ++k) ASSERT_TRUE(stereo.maybe_capture(3.0 + k, three_drones(0.06 * k)));
+  EXPECT_EQ(stereo.fusion().frames_integrated(), 12u);
+  EXPECT_GT(stereo.fusion().allocated_blocks(), 0u);
+}
+
+// A stereo run that never got a baseline finishes with an empty model and writes every output.
+TEST(StereoSession, ARunWithoutDepthFramesFinishesWithAnEmptyModel) {
+  sr::ReconstructionSession session(session_config(sr::ReconstructionMode::rgb_stereo), stealthcov::core::SafetyParams{},
+                                    stealthcov::core::GridSpec{});
+  ASSERT_TRUE(session.maybe_capture(1.0, three_drones(0.0)));
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "stealthcov_stereo_empty_model_test";
+  std::filesystem::remove_all(dir);
+  const nlohmann::json result = session.finish(dir);
+  EXPECT_EQ(result["frames"].get<int>(), 0);
+  EXPECT_EQ(result["f_score_5cm"].get<double>(), 0.0);
+  EXPECT_EQ(result["mode"], "rgb_stereo");
+  EXPECT_EQ(result["stereo"]["keyframes"].get<int>(), 3);
+  for (const char* name : {"mesh.ply", "recon_metrics.csv", "model_view0.png"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir / name)) << name;
+  }
+  std::filesystem::remove_all(dir);
 }

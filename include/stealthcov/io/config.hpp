@@ -94,5 +94,6 @@ const char* to_string(core::ObserverRule rule);
 const char* to_string(core::OrientationBasis basis);
 const char* to_string(InputKind kind);
 const char* to_string(recon::DepthNoiseMode mode);
+const char* to_string(recon::ReconstructionMode mode);
 
 }  // namespace stealthcov::io

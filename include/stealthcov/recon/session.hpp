@@ -1,7 +1,9 @@
 #pragma once
 // Live reconstruction during a run: every capture period each drone's camera view of the scene is
-// rendered, noised and fused; every metrics period the fused mesh is scored against the part of the
-// ground truth that the flight field can see.
+// rendered and turned into depth, either the rendered depth with sensor noise (mode depth) or
+// stereo depth from the rendered images alone (mode rgb_stereo, stereo.hpp), and fused; every
+// metrics period the fused mesh is scored against the part of the ground truth that the flight
+// field can see.
 #include <cstdint>
 #include <filesystem>
 #include <vector>
@@ -17,18 +19,26 @@
 #include "stealthcov/recon/metrics.hpp"
 #include "stealthcov/recon/renderer.hpp"
 #include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/stereo.hpp"
 
 namespace stealthcov::recon {
 
+// Where the fused depth comes from: the renderer's depth with depth-sensor noise, or stereo
+// matching of the renderer's images (the renderer's depth then goes to the scorer only).
+enum class ReconstructionMode { depth, rgb_stereo };
+
 struct ReconstructionConfig {
   bool enabled = false;
+  ReconstructionMode mode = ReconstructionMode::depth;
   std::filesystem::path scene;  // scene YAML (.yaml/.yml) or any mesh file Open3D reads
   double capture_period = 1.0;  // seconds between captures (every drone once per capture)
   int width = 320;
   int height = 240;
   double hfov_deg = 87.0;
-  DepthNoiseMode noise = DepthNoiseMode::nguyen2012;
-  std::uint64_t noise_seed = 0;
+  DepthNoiseMode noise = DepthNoiseMode::nguyen2012;  // mode depth
+  std::uint64_t noise_seed = 0;  // seeds the depth noise (mode depth) or the image noise (rgb_stereo)
+  // Mode rgb_stereo; its image.seed is noise_seed and its depth_range.max_depth fusion.depth_max.
+  StereoConfig stereo;
   FusionConfig fusion;
   double metrics_period = 60.0;       // seconds between evaluations; the end of the run is always one
   double observable_spacing = 0.5;    // metres between the viewpoints of the lattice over P
@@ -60,6 +70,7 @@ class ReconstructionSession {
   // Captures every drone's view when t reaches the next multiple of the capture period (t is the
   // time of the poses in swarm). Returns whether it captured.
   bool maybe_capture(double t, const core::Swarm& swarm);
+  bool stereo() const { return config_.mode == ReconstructionMode::rgb_stereo; }
   // Scores the model when t reaches the next multiple of the metrics period.
   bool maybe_evaluate(double t);
 
@@ -82,6 +93,8 @@ class ReconstructionSession {
 
  private:
   void evaluate(double t);
+  void capture_depth(const core::Swarm& swarm);
+  void capture_stereo(double t, const core::Swarm& swarm);
 
   ReconstructionConfig config_;
   MetricsConfig metrics_config_;
@@ -92,13 +105,16 @@ class ReconstructionSession {
   TsdfFusion fusion_;
   SurfaceSamples observable_gt_;
   RgbdFrame noisy_frame_;  // reused by every noised capture
+  ImageFormation image_formation_;
+  StereoPipeline stereo_;
+  ModelDepthPrior depth_prior_;  // the last evaluation's model
   LabelledMesh model_;     // the mesh of the last evaluation
   std::vector<CameraPose> picture_poses_;
   long captures_ = 0;      // capture periods passed
   long evaluations_ = 0;   // metrics periods passed
   double last_time_ = 0;
   std::vector<ReconstructionSample> history_;
-  std::vector<double> render_ms_, noise_ms_, integrate_ms_, extract_ms_;
+  std::vector<double> render_ms_, noise_ms_, integrate_ms_, extract_ms_, prior_ms_;
 };
 
 }  // namespace stealthcov::recon
