@@ -4,3 +4,6 @@ cmake_path(SET _recon_scene_dir NORMALIZE "${CMAKE_CURRENT_SOURCE_DIR}/../../con
 target_compile_definitions(bench_recon_render PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
 add_executable(bench_recon_fusion bench_fusion.cpp)
 target_link_libraries(bench_recon_fusion PRIVATE stealthcov_recon benchmark::benchmark)
+add_executable(bench_recon_stereo bench_recon_stereo.cpp)
+target_link_libraries(bench_recon_stereo PRIVATE stealthcov_recon benchmark::benchmark TBB::tbb opencv_core)
+target_compile_definitions(bench_recon_stereo PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")

@@ -3,7 +3,7 @@
 find_package(TBB REQUIRED GLOBAL)
 find_package(embree 3 REQUIRED GLOBAL)
 find_package(Open3D REQUIRED GLOBAL)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d GLOBAL)
 
 add_library(stealthcov_recon STATIC
   camera.cpp

@@ -155,7 +155,9 @@ MatchStatistics StereoMatcher::match(const CameraImage& reference, const CameraI
   stats.min_disparity = std::max(0, int(std::floor(lowest)) - 1);
   stats.num_disparities =
       std::clamp((int(std::ceil(highest)) + 2 - stats.min_disparity + 15) / 16 * 16, 16, params_.max_disparities);
-  const int pad = stats.min_disparity + stats.num_disparities;
+  // SGBM leaves the first min_disparity + num_disparities columns of its left image unmatched;
+  // reference columns left of min_disparity cannot match inside the source anyway.
+  const int pad = stats.num_disparities;
 
   cv::copyMakeBorder(b.left, b.padded_left, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::copyMakeBorder(b.right, b.padded_right, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));

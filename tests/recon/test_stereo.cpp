@@ -157,6 +157,23 @@ TEST_P(TexturedPlanePair, DisparityWithinAPixelAndDepthWithinItsExpectedError) {
   std::vector<float> depth;
   const sr::MatchStatistics stats = matcher.match(ref_image, src_image, flight_geometry_prior(k, reference), depth);
   const sr::Rectification rect = sr::rectify(k, reference, source);
+  ASSERT_GT(stats.num_disparities, 0);
+
+  // The padding: reference pixels whose match lies inside the source but that SGBM, unpadded,
+  // leaves unmatched (canonical x below min_disparity + num_disparities) get depths as well.
+  long near_left_edge = 0, near_left_edge_with_depth = 0;
+  for (int v = 0; v < k.height; ++v) {
+    for (int u = 0; u < k.width; ++u) {
+      const std::size_t p = std::size_t(v) * std::size_t(k.width) + std::size_t(u);
+      const double x = rect.canonical_from_original(false, {u + 0.5, v + 0.5}, k).x();
+      if (x > rect.focal * rect.baseline / truth[p] + 3 && x < stats.min_disparity + stats.num_disparities) {
+        ++near_left_edge;
+        near_left_edge_with_depth += depth[p] > 0;
+      }
+    }
+  }
+  ASSERT_GT(near_left_edge, 1000) << c.name;
+  EXPECT_GT(double(near_left_edge_with_depth) / double(near_left_edge), 0.6) << c.name;
 
   std::vector<double> disparity_error, depth_error;
   for (std::size_t p = 0; p < depth.size(); ++p) {

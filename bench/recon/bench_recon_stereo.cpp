@@ -1,0 +1,122 @@
+// Per-keyframe time of the rgb_stereo capture path on the paper room at 320×240: a drone at 2.2 m,
+// its camera pitched 1.2 rad down and facing outward, moves 6 cm sideways per image around a
+// 2.5 m circle, so every image is a keyframe matched against two earlier ones. One keyframe per
+// repetition (median reported):
+//   BM_StereoKeyframe: pair selection, rectification and SGBM of both sources, their
+//     combination and the TSDF fusion of the depth frame, with the expected depth from the flight
+//     geometry (model_prior:0, the widest disparity range) or from the model of one lap before
+//     (model_prior:1, as in a run once the model covers the view);
+//   BM_StereoMatchPair: one source alone (rectification + SGBM + triangulation).
+// The argument `threads` caps OpenCV's and TBB's worker threads.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <vector>
+
+// OpenCV 4.6's headers mix enumeration types in arithmetic, which C++20 deprecates.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-enum-enum-conversion"
+#include <opencv2/core/utility.hpp>
+#pragma GCC diagnostic pop
+#include <tbb/global_control.h>
+
+#include "stealthcov/recon/fusion.hpp"
+#include "stealthcov/recon/renderer.hpp"
+#include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/stereo.hpp"
+
+namespace sr = stealthcov::recon;
+
+namespace {
+
+constexpr int kImages = 200;
+
+sr::CameraPose circle_pose(int image) {
+  const double angle = 0.06 * image / 2.5;
+  const Eigen::Vector3d position(2.5 * std::cos(angle), 2.5 * std::sin(angle), 2.2);
+  return sr::CameraPose::from_drone_state(position, angle, 1.2);
+}
+
+const std::vector<sr::CameraImage>& images() {
+  static const std::vector<sr::CameraImage> all = [] {
+    const sr::Scene scene = sr::Scene::from_yaml(STEALTHCOV_SCENE_DIR "/paper_room.yaml");
+    const sr::RayTracer tracer(scene);
+    sr::Renderer renderer(tracer);
+    sr::ImageFormation formation(sr::ImageFormationParams{});
+    std::vector<sr::CameraImage> out;
+    for (int i = 0; i < kImages; ++i) {
+      const sr::CameraPose pose = circle_pose(i);
+      out.push_back(formation.form(renderer.intrinsics(), pose, renderer.render(pose).frame.rgb));
+    }
+    return out;
+  }();
+  return all;
+}
+
+struct StereoRun {
+  sr::StereoPipeline pipeline{sr::StereoConfig{}};
+  sr::ModelDepthPrior prior{sr::DepthRangeParams{}};
+  sr::TsdfFusion fusion;
+  int next = 0;
+
+  // One image through the pipeline and its depth frame (if any) into the volume.
+  std::size_t step() {
+    const sr::CameraImage& image = images()[std::size_t(next % kImages)];
+    const std::vector<sr::RgbdFrame> frames = pipeline.process(double(next), {image}, prior);
+    for (const sr::RgbdFrame& frame : frames) fusion.integrate(frame);
+    ++next;
+    return frames.size();
+  }
+};
+
+StereoRun& run(bool model_prior) {
+  static std::unique_ptr<StereoRun> runs[2];
+  std::unique_ptr<StereoRun>& r = runs[model_prior];
+  if (!r) {
+    r = std::make_unique<StereoRun>();
+    // The first images have no source far enough away yet; with the model prior, a whole lap
+    // builds the model the prior casts rays into.
+    const int warm_up = model_prior ? kImages : 8;
+    while (r->next < warm_up) r->step();
+    if (model_prior) r->prior.set_model(r->fusion.extract_mesh());
+  }
+  return *r;
+}
+
+void BM_StereoKeyframe(benchmark::State& state) {
+  const tbb::global_control tbb_threads(tbb::global_control::max_allowed_parallelism, std::size_t(state.range(1)));
+  cv::setNumThreads(int(state.range(1)));
+  StereoRun& r = run(state.range(0) != 0);
+  std::size_t frames = 0;
+  for (auto _ : state) frames += r.step();
+  state.counters["depth_frames"] = double(frames);
+}
+BENCHMARK(BM_StereoKeyframe)
+    ->ArgNames({"model_prior", "threads"})
+    ->ArgsProduct({{0, 1}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(60)
+    ->ReportAggregatesOnly(true);
+
+void BM_StereoMatchPair(benchmark::State& state) {
+  cv::setNumThreads(int(state.range(0)));
+  const tbb::global_control tbb_threads(tbb::global_control::max_allowed_parallelism, std::size_t(state.range(0)));
+  sr::StereoMatcher matcher(sr::MatchingParams{}, sr::DepthRangeParams{});
+  const sr::ModelDepthPrior no_model{sr::DepthRangeParams{}};
+  const sr::CameraImage& reference = images()[10];
+  const sr::CameraImage& source = images()[5];  // 30 cm away: baseline/depth ≈ 0.13
+  const sr::DepthPrior prior = no_model.estimate(reference.intrinsics, reference.pose);
+  std::vector<float> depth;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(matcher.match(reference, source, prior, depth).pixels_with_depth);
+  }
+}
+BENCHMARK(BM_StereoMatchPair)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
