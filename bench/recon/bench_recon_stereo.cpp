@@ -57,8 +57,10 @@ const std::vector<sr::CameraImage>& images() {
 
 struct StereoRun {
   sr::StereoPipeline pipeline{sr::StereoConfig{}};
-  sr::ModelDepthPrior prior{sr::DepthRangeParams{}};
   sr::TsdfFusion fusion;
+  sr::ModelDepthPrior prior;
+
+  explicit StereoRun(bool model_prior) : prior(sr::DepthRangeParams{}, model_prior ? &fusion : nullptr) {}
   int next = 0;
 
   // One image through the pipeline and its depth frame (if any) into the volume.
@@ -75,12 +77,11 @@ StereoRun& run(bool model_prior) {
   static std::unique_ptr<StereoRun> runs[2];
   std::unique_ptr<StereoRun>& r = runs[model_prior];
   if (!r) {
-    r = std::make_unique<StereoRun>();
+    r = std::make_unique<StereoRun>(model_prior);
     // The first images have no source far enough away yet; with the model prior, a whole lap
     // builds the model the prior casts rays into.
     const int warm_up = model_prior ? kImages : 8;
     while (r->next < warm_up) r->step();
-    if (model_prior) r->prior.set_model(r->fusion.extract_mesh());
   }
   return *r;
 }

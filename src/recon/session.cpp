@@ -121,7 +121,7 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
       fusion_(config.fusion),
       image_formation_(stereo_config(config).image),
       stereo_(stereo_config(config)),
-      depth_prior_(stereo_config(config).depth_range) {
+      depth_prior_(stereo_config(config).depth_range, &fusion_) {
   if (!(config.capture_period > 0) || !(config.metrics_period > 0) || !(config.sample_density > 0) ||
       !(config.observable_spacing > 0)) {
     throw std::invalid_argument("ReconstructionSession: periods, spacing and density must be positive");
@@ -207,11 +207,7 @@ void ReconstructionSession::evaluate(double t) {
   const auto extract_start = Clock::now();
   model_ = fusion_.extract_mesh();
   extract_ms_.push_back(ms_since(extract_start));
-  if (stereo()) {
-    const auto prior_start = Clock::now();
-    depth_prior_.set_model(model_);
-    prior_ms_.push_back(ms_since(prior_start));
-  }
+
   history_.push_back({.time = t,
                       .frames = fusion_.frames_integrated(),
                       .metrics = evaluate_reconstruction(model_, scene_.mesh(), observable_gt_, metrics_config_)});
@@ -282,11 +278,11 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
         {"images", st.images},
         {"keyframes", st.keyframes},
         {"depth_frames", st.references_fused},
+        {"model_prior_frames", st.model_priors},
         {"pairs_matched", st.pairs_matched},
         {"depth_pixel_fraction", st.references_fused ? double(st.pixels_with_depth) / (pixels * double(st.references_fused)) : 0.0},
         {"inconsistent_pixel_fraction", st.references_fused ? double(st.pixels_inconsistent) / (pixels * double(st.references_fused)) : 0.0},
-        {"match_ms_median", median(stereo_.match_ms())},
-        {"prior_update_ms_median", median(prior_ms_)}};
+        {"match_ms_median", median(stereo_.match_ms())}};
   }
   return summary;
 }

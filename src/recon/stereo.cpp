@@ -55,6 +55,7 @@ std::vector<RgbdFrame> StereoPipeline::process(double time, std::vector<CameraIm
     }
     stats_.pairs_matched += long(sources.size());
     ++stats_.references_fused;
+    stats_.model_priors += expected.from_model;
     stats_.pixels_with_depth += std::count_if(first_.begin(), first_.end(), [](float z) { return z > 0; });
     frames.push_back({.intrinsics = image.intrinsics, .pose = image.pose, .depth = first_, .rgb = image.rgb});
     match_ms_.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());

@@ -4,8 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "stealthcov/recon/renderer.hpp"
-#include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/fusion.hpp"
 
 namespace stealthcov::recon {
 namespace {
@@ -21,21 +20,33 @@ double median_of(std::vector<double> values) {
 
 }  // namespace
 
-ModelDepthPrior::ModelDepthPrior(const DepthRangeParams& params) : params_(params) {
+ModelDepthPrior::ModelDepthPrior(const DepthRangeParams& params, const TsdfFusion* model)
+    : params_(params), model_(model) {
   if (!(params.min_depth > 0) || !(params.max_depth > params.min_depth) ||
       !(params.min_model_coverage >= 0 && params.min_model_coverage <= 1) || !(params.model_margin >= 0)) {
     throw std::invalid_argument("ModelDepthPrior: need 0 < min_depth < max_depth, coverage in [0, 1], margin >= 0");
   }
 }
 
-ModelDepthPrior::~ModelDepthPrior() = default;
-
-void ModelDepthPrior::set_model(const LabelledMesh& model) {
-  tracer_.reset();
-  model_.reset();
-  if (model.triangles.empty()) return;
-  model_ = std::make_unique<Scene>(Scene::from_mesh(model));
-  tracer_ = std::make_unique<RayTracer>(*model_);
+double ModelDepthPrior::first_surface(const Eigen::Vector3d& origin, const Eigen::Vector3d& ray) const {
+  // Steps of half the truncation distance cannot jump the ±truncation band around a surface.
+  const double step = 0.5 * model_->config().sdf_trunc / ray.norm();
+  double previous_t = 0, previous_tsdf = 0;
+  bool previous_in_front = false;
+  for (double t = params_.min_depth; t <= params_.max_depth; t += step) {
+    const VoxelObservation voxel = model_->voxel_at(origin + t * ray);
+    if (voxel.weight <= 0) {
+      previous_in_front = false;
+      continue;
+    }
+    if (voxel.tsdf <= 0 && previous_in_front) {
+      return previous_t + (t - previous_t) * previous_tsdf / (previous_tsdf - voxel.tsdf);
+    }
+    previous_in_front = voxel.tsdf > 0;
+    previous_t = t;
+    previous_tsdf = voxel.tsdf;
+  }
+  return 0;
 }
 
 DepthPrior ModelDepthPrior::estimate(const CameraIntrinsics& intrinsics, const CameraPose& pose) const {
@@ -58,14 +69,11 @@ DepthPrior ModelDepthPrior::estimate(const CameraIntrinsics& intrinsics, const C
   std::vector<double> nearest(rays.size(), lo), farthest(rays.size(), hi);
 
   DepthPrior prior;
-  if (tracer_) {
-    std::vector<Eigen::Vector3f> origins(rays.size(), origin.cast<float>()), directions(rays.size());
-    for (std::size_t k = 0; k < rays.size(); ++k) directions[k] = rays[k].cast<float>();
-    std::vector<RayHit> hits(rays.size());
-    tracer_->intersect(origins, directions, hits, float(lo), float(hi));
-    std::vector<double> model_depths;
-    for (const RayHit& hit : hits) {
-      if (hit.hit()) model_depths.push_back(hit.distance);
+  if (model_) {
+    std::vector<double> surface(rays.size()), model_depths;
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      surface[k] = first_surface(origin, rays[k]);
+      if (surface[k] > 0) model_depths.push_back(surface[k]);
     }
     prior.model_coverage = double(model_depths.size()) / double(rays.size());
     if (prior.model_coverage >= params_.min_model_coverage && !model_depths.empty()) {
@@ -75,7 +83,7 @@ DepthPrior ModelDepthPrior::estimate(const CameraIntrinsics& intrinsics, const C
       const double model_far = std::min(hi, *max_it * (1 + params_.model_margin));
       const double model_median = median_of(model_depths);
       for (std::size_t k = 0; k < rays.size(); ++k) {
-        expected[k] = hits[k].hit() ? hits[k].distance : model_median;
+        expected[k] = surface[k] > 0 ? surface[k] : model_median;
         nearest[k] = model_near;
         farthest[k] = model_far;
       }

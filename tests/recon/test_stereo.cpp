@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/core/swarm.hpp"
+#include "stealthcov/recon/fusion.hpp"
 #include "stealthcov/recon/renderer.hpp"
 #include "stealthcov/recon/scene.hpp"
 #include "stealthcov/recon/session.hpp"
@@ -204,6 +205,35 @@ INSTANTIATE_TEST_SUITE_P(
                           false, false},
         RectificationCase{"flipped", {-0.24, 0, 0}, Eigen::AngleAxisd(0, Eigen::Vector3d::UnitY()), false, true}),
     [](const auto& info) { return info.param.name; });
+
+// --- the expected depth -----------------------------------------------------------------------
+
+// Rays marched through a volume that holds the plane z = 0 find it at the camera's height; where
+// the volume has nothing, the flight geometry (the floor plane z = 0) stands in.
+TEST(ModelDepthPrior, RaysThroughTheVolumeFindTheModelElseTheFlightGeometry) {
+  const sr::Scene scene = textured_plane();
+  const sr::RayTracer tracer(scene);
+  sr::Renderer renderer(tracer);
+  const sr::CameraIntrinsics k = renderer.intrinsics();
+  sr::TsdfFusion model;
+  model.integrate(renderer.render(look({0, 0, 2.0}, {0, 0, -1}, {1, 0, 0})).frame);
+  const sr::ModelDepthPrior prior(sr::DepthRangeParams{}, &model);
+
+  const sr::DepthPrior above = prior.estimate(k, look({0.1, 0.05, 1.5}, {0, 0, -1}, {1, 0, 0}));
+  EXPECT_TRUE(above.from_model);
+  EXPECT_GT(above.model_coverage, 0.95);
+  EXPECT_NEAR(above.median_depth, 1.5, 0.01);
+  for (std::size_t r = 0; r < above.expected.size(); ++r) EXPECT_NEAR(above.expected[r].z(), 0.0, 0.01);
+  // The range: the model's depths widened by the margin.
+  EXPECT_NEAR(above.nearest.front().z(), 1.5 - 0.75 * 1.5, 0.02);
+
+  // Beside the fused patch: the volume has nothing there, the floor plane gives the depth.
+  const sr::DepthPrior beside = prior.estimate(k, look({5.5, 0, 1.5}, {0, 0, -1}, {1, 0, 0}));
+  EXPECT_FALSE(beside.from_model);
+  EXPECT_LT(beside.model_coverage, 0.5);
+  EXPECT_NEAR(beside.median_depth, 1.5, 1e-9);
+  EXPECT_NEAR(beside.nearest.front().z(), 1.5 - 0.5, 1e-9);  // min_depth
+}
 
 // --- pair selection -------------------------------------------------------------------------------
 

@@ -107,14 +107,14 @@ class ReconstructionSession {
   RgbdFrame noisy_frame_;  // reused by every noised capture
   ImageFormation image_formation_;
   StereoPipeline stereo_;
-  ModelDepthPrior depth_prior_;  // the last evaluation's model
+  ModelDepthPrior depth_prior_;  // casts rays into fusion_
   LabelledMesh model_;     // the mesh of the last evaluation
   std::vector<CameraPose> picture_poses_;
   long captures_ = 0;      // capture periods passed
   long evaluations_ = 0;   // metrics periods passed
   double last_time_ = 0;
   std::vector<ReconstructionSample> history_;
-  std::vector<double> render_ms_, noise_ms_, integrate_ms_, extract_ms_, prior_ms_;
+  std::vector<double> render_ms_, noise_ms_, integrate_ms_, extract_ms_;
 };
 
 }  // namespace stealthcov::recon

@@ -30,6 +30,7 @@ struct StereoStatistics {
   long images = 0;            // offered
   long keyframes = 0;         // kept as keyframes
   long references_fused = 0;  // keyframes that had a source and gave a depth frame
+  long model_priors = 0;      // of those, with the disparity range from the model
   long pairs_matched = 0;
   long pixels_with_depth = 0;  // over the depth frames given out
   long pixels_inconsistent = 0;  // both sources matched but disagreed

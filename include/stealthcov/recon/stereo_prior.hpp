@@ -1,10 +1,9 @@
 #pragma once
 // The depth a reference view is expected to see, which sets the disparity range the matcher
 // searches and the baseline a source needs. It comes from what the drones know, never from the
-// ground truth: the current model (a ray cast of the mesh extracted from the TSDF) where it covers
-// the view, otherwise the flight geometry (the camera's height above the floor plane z = 0 and the
-// configured depth bounds).
-#include <memory>
+// ground truth: the current model (rays marched through the live TSDF volume to its first
+// zero crossing) where it covers the view, otherwise the flight geometry (the camera's height above
+// the floor plane z = 0 and the configured depth bounds).
 #include <vector>
 
 #include <Eigen/Core>
@@ -13,8 +12,7 @@
 
 namespace stealthcov::recon {
 
-class RayTracer;
-class Scene;
+class TsdfFusion;
 
 struct DepthRangeParams {
   double min_depth = 0.5;  // metres, nearest z-depth the matcher looks for
@@ -35,24 +33,21 @@ struct DepthPrior {
 
 class ModelDepthPrior {
  public:
-  // Throws std::invalid_argument unless 0 < min_depth < max_depth.
-  explicit ModelDepthPrior(const DepthRangeParams& params);
-  ~ModelDepthPrior();
-  ModelDepthPrior(const ModelDepthPrior&) = delete;
-  ModelDepthPrior& operator=(const ModelDepthPrior&) = delete;
-
-  // Ray casts use this mesh from now on (an empty one: none, the flight geometry only).
-  void set_model(const LabelledMesh& model);
-  bool has_model() const { return tracer_ != nullptr; }
+  // model: the volume to cast rays into (it must outlive this), or null for the flight geometry
+  // alone. Throws std::invalid_argument unless 0 < min_depth < max_depth.
+  explicit ModelDepthPrior(const DepthRangeParams& params, const TsdfFusion* model = nullptr);
 
   DepthPrior estimate(const CameraIntrinsics& intrinsics, const CameraPose& pose) const;
 
   const DepthRangeParams& params() const { return params_; }
 
  private:
+  // Ray parameter of the model's first surface along origin + t·ray, t in [min_depth, max_depth],
+  // or 0 where the ray meets none.
+  double first_surface(const Eigen::Vector3d& origin, const Eigen::Vector3d& ray) const;
+
   DepthRangeParams params_;
-  std::unique_ptr<Scene> model_;
-  std::unique_ptr<RayTracer> tracer_;
+  const TsdfFusion* model_;
 };
 
 }  // namespace stealthcov::recon
