@@ -28,6 +28,9 @@ long combine_sources(std::vector<float>& first, const std::vector<float>& second
 StereoPipeline::StereoPipeline(const StereoConfig& config)
     : config_(config), buffer_(config.keyframes), matcher_(config.matching, config.depth_range) {
   if (!(config.consistency > 0)) throw std::invalid_argument("StereoPipeline: consistency must be positive");
+  if (config.pairs.max_sources < 1 || config.pairs.max_sources > 2) {
+    throw std::invalid_argument("StereoPipeline: one or two sources per reference");
+  }
 }
 
 std::vector<RgbdFrame> StereoPipeline::process(double time, std::vector<CameraImage> images,

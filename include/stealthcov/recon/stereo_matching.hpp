@@ -3,9 +3,9 @@
 // pair's relative pose, initUndistortRectifyMap + remap, then StereoSGBM (3-way) on the pair
 // turned so that the reference is the left image of a horizontal rig (transposed for a vertical
 // baseline, mirrored when the reference is on the right), padded on the left by the disparity
-// count so that no column of the reference that can match is lost. Matches are kept only where SGBM's left–right
-// check, uniqueness test and speckle filter pass and the reference has texture; each kept
-// reference pixel is triangulated along its own ray. Rejected pixels are holes (depth 0).
+// count so that no reference column that can match is lost. Matches are kept only where SGBM's
+// left–right check, uniqueness test and speckle filter pass and the reference has texture; each
+// kept reference pixel is triangulated along its own ray. Rejected pixels are holes (depth 0).
 #include <memory>
 #include <vector>
 

@@ -18,7 +18,7 @@ struct PairSelectionParams {
   double max_ratio = 0.3;      // above: rejected (views too different to match)
   double max_rotation = 25.0 * 0.017453292519943295;  // radians between the two orientations
   double min_overlap = 0.5;    // fraction of the reference's expected points the source sees
-  int max_sources = 2;
+  int max_sources = 2;  // 1 or 2 (StereoPipeline combines at most two)
 };
 
 enum class PairVerdict { accepted, baseline_too_short, baseline_too_long, rotation_too_large, epipole_in_image, too_little_overlap };
