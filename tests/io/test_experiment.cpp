@@ -65,6 +65,8 @@ class ReducedPaperRoom : public ::testing::Test {
         " --set reconstruction.fusion.voxel=0.05 --set reconstruction.fusion.truncation=0.15"
         " --set reconstruction.metrics_period=10 --set reconstruction.observable.spacing=1.0"
         " --set reconstruction.sample_density=200 --set experiment.seeds=[1,2]"
+        // The experiment machinery on the depth pipeline; rgb_stereo has its own tests (test_recon_stereo).
+        " --set reconstruction.mode=depth"
         " --set experiment.snapshots=[0,10,40] --set output.record_every=1";
     status_ = run(arguments, output_);
   }
