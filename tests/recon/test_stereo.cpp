@@ -341,7 +341,7 @@ TEST(CombineSources, AgreeingDepthsAreAveragedDisagreeingOnesBecomeHolesSingleOn
   EXPECT_EQ(first[4], 0.0f);
 }
 
-TEST(ImageFormation, GreyIsTheLuminancePlusSeededNoiseOfTheGivenSigma) {
+TEST(ImageFormation, GreyIsTheBlurredLuminancePlusSeededNoiseOfTheGivenSigma) {
   const sr::CameraIntrinsics k = sr::CameraIntrinsics::from_horizontal_fov(64, 48, 1.0);
   const std::vector<std::uint8_t> rgb(std::size_t(3) * 64 * 48, 128);
   sr::ImageFormation a(sr::ImageFormationParams{.noise_sigma = 3, .seed = 7});
@@ -359,6 +359,15 @@ TEST(ImageFormation, GreyIsTheLuminancePlusSeededNoiseOfTheGivenSigma) {
   EXPECT_NEAR(std::sqrt(sum_sq / n - mean * mean), 3.0, 0.2);
   sr::ImageFormation clean(sr::ImageFormationParams{.noise_sigma = 0});
   for (const std::uint8_t g : clean.form(k, {}, rgb).grey) ASSERT_EQ(g, 128);
+  // Blur: a one-pixel checkerboard of 0 and 255 comes out nearly uniform grey.
+  std::vector<std::uint8_t> checker(rgb.size());
+  for (std::size_t p = 0; p < checker.size(); ++p) checker[p] = ((p / 3) % 64 + (p / 3) / 64) % 2 ? 255 : 0;
+  sr::ImageFormation blurred(sr::ImageFormationParams{.noise_sigma = 0, .blur_sigma = 1.5});
+  const sr::CameraImage smooth = blurred.form(k, {}, checker);
+  EXPECT_EQ(clean.form(k, {}, checker).grey[64], 255);  // pixel (0, 1)
+  for (int v = 8; v < 40; ++v) {
+    for (int u = 8; u < 56; ++u) ASSERT_NEAR(smooth.grey[std::size_t(v) * 64 + std::size_t(u)], 127.5, 3.0);
+  }
   EXPECT_THROW(a.form(k, {}, std::vector<std::uint8_t>(10)), std::invalid_argument);
   EXPECT_THROW(sr::ImageFormation(sr::ImageFormationParams{.noise_sigma = -1}), std::invalid_argument);
 }
