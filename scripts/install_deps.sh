@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libzstd-dev zlib1g-dev libcli11-dev nlohmann-json3-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
-  libembree-dev libopen3d-dev libboost-dev
+  libembree-dev libopen3d-dev libboost-dev libopencv-dev
   clang-14 libclang-rt-14-dev
   chromium
 )

@@ -6,3 +6,5 @@ stealthcov_add_test(test_recon_session SOURCES test_session.cpp LIBS stealthcov_
 target_compile_definitions(test_recon_session PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
 stealthcov_add_test(test_recon_scoring SOURCES test_scoring.cpp LIBS stealthcov_recon)
 target_compile_definitions(test_recon_scoring PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
+stealthcov_add_test(test_recon_stereo SOURCES test_stereo.cpp LIBS stealthcov_recon)
+target_compile_definitions(test_recon_stereo PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
