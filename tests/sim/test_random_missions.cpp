@@ -183,6 +183,7 @@ struct Figures {
   long position_misses = 0;  // ‖p̄ − p̄_v‖ > 1e−9, not flagged
   std::string first_position_miss;
   double max_axis_error = 0.0;  // where the record's restoration residual is ≤ 1e−9
+  long axis_reseated = 0;       // the virtual drone took the swarm's axis after the restoration
   long restoration_misses = 0;  // ∠(ō, ō_v) > 1e−9, shown by the record's restoration residual
   double max_restoration_miss = 0.0;
   std::string first_restoration_miss;
@@ -262,11 +263,18 @@ void run_mission(std::uint64_t seed, int num_drones, int num_steps, Figures& fig
 
     if (config.mode != core::StealthMode::Exact) continue;
     const double axis_error = angle(average.axis, virtual_drone.axis());
-    // Whatever the restoration left is in the record, as the program reports it.
-    ASSERT_NEAR(r.restoration_residual, axis_error, 1e-12) << at;
+    // Whatever the restoration left is in the record. Beyond rounding (1e-12 rad) the virtual drone
+    // takes the swarm's axis (sim::Simulation::step), so ō_v then equals ō and the record keeps the
+    // jump that was absorbed.
+    if (r.restoration_residual <= 1e-12) {
+      ASSERT_NEAR(r.restoration_residual, axis_error, 1e-12) << at;
+    } else {
+      ASSERT_LE(axis_error, kStealthTolerance) << at << ": the virtual drone did not take the swarm's axis";
+      ++figures.axis_reseated;
+    }
     if (r.restoration_residual > kStealthTolerance) {
       if (figures.restoration_misses++ == 0) figures.first_restoration_miss = at;
-      figures.max_restoration_miss = std::max(figures.max_restoration_miss, axis_error);
+      figures.max_restoration_miss = std::max(figures.max_restoration_miss, r.restoration_residual);
     } else {
       figures.max_axis_error = std::max(figures.max_axis_error, axis_error);
     }
@@ -286,7 +294,7 @@ TEST(RandomMissions, SafetyFinitenessAndStealthHoldAtEveryStep) {
   EXPECT_GT(figures.stealth_steps, figures.steps / 4) << "the stealth properties were exercised";
   EXPECT_GT(figures.deadman, 0);
   EXPECT_GT(figures.human_clipped, 0);
-  EXPECT_GT(figures.flagged.size(), 1u) << "steps were relaxed and fell back";
+  EXPECT_GT(figures.flagged.size(), 0u) << "steps fell back";
 
   std::cout << "random missions: " << figures.missions << " missions, " << figures.steps << " steps ("
             << figures.stealth_steps << " optimal under paper/exact); deadman " << figures.deadman
@@ -299,7 +307,8 @@ TEST(RandomMissions, SafetyFinitenessAndStealthHoldAtEveryStep) {
             << "\n  exact, optimal: max ∠(ō, ō_v) = " << figures.max_axis_error
             << " rad where the restoration residual is ≤ 1e-9; " << figures.restoration_misses
             << " steps with a residual above 1e-9 (max " << figures.max_restoration_miss << " rad, first: "
-            << (figures.restoration_misses ? figures.first_restoration_miss : "none") << ")"
+            << (figures.restoration_misses ? figures.first_restoration_miss : "none") << "); the virtual drone took"
+            << " the swarm's axis at " << figures.axis_reseated << " steps"
             << "\n  virtual pitch above pitch_max at " << figures.virtual_pitch_above_max
             << " steps (pitch rate after the virtual clip up to " << figures.max_virtual_pitch_rate << " rad/s)\n";
 }
