@@ -108,13 +108,13 @@ class ReconstructionWorker {
     while (true) {
       wake_.wait(lock, [this] { return !jobs_.empty() || draining_; });
       if (abandon_ || error_ || jobs_.empty()) return;
-      const auto [t, swarm] = std::move(jobs_.front());
+      const auto job = std::move(jobs_.front());  // (time, swarm): clang 14 cannot capture a structured binding
       jobs_.pop_front();
       lock.unlock();
       try {
         arena_.execute([&] {
-          reconstruct_after_step(session_, t, swarm);
-          if (observer_) observer_(session_, t);
+          reconstruct_after_step(session_, job.first, job.second);
+          if (observer_) observer_(session_, job.first);
         });
       } catch (...) {
         lock.lock();
