@@ -373,36 +373,22 @@ void apply_override(YAML::Node& root, const Override& change) {
   chain.back()[parts.back()] = value;
 }
 
+// The name a value has in one of the tables above ("unknown" for a value no table names).
+template <typename Value>
+const char* name_of(const std::map<std::string, Value>& names, Value value) {
+  for (const auto& [name, entry] : names) if (entry == value) return name.c_str();
+  return "unknown";
+}
+
 }  // namespace
 
-const char* to_string(core::StealthMode mode) {
-  for (const auto& [name, value] : kModes) if (value == mode) return name.c_str();
-  return "unknown";
-}
-const char* to_string(core::ObserverRule rule) {
-  for (const auto& [name, value] : kObservers) if (value == rule) return name.c_str();
-  return "unknown";
-}
-const char* to_string(core::OrientationBasis basis) {
-  for (const auto& [name, value] : kBases) if (value == basis) return name.c_str();
-  return "unknown";
-}
-const char* to_string(recon::DepthNoiseMode mode) {
-  for (const auto& [name, value] : kNoiseModels) if (value == mode) return name.c_str();
-  return "unknown";
-}
-const char* to_string(recon::SceneMaterials materials) {
-  for (const auto& [name, value] : kSceneMaterials) if (value == materials) return name.c_str();
-  return "unknown";
-}
-const char* to_string(recon::ReconstructionMode mode) {
-  for (const auto& [name, value] : kReconstructionModes) if (value == mode) return name.c_str();
-  return "unknown";
-}
-const char* to_string(InputKind kind) {
-  for (const auto& [name, value] : kInputs) if (value == kind) return name.c_str();
-  return "unknown";
-}
+const char* to_string(core::StealthMode mode) { return name_of(kModes, mode); }
+const char* to_string(core::ObserverRule rule) { return name_of(kObservers, rule); }
+const char* to_string(core::OrientationBasis basis) { return name_of(kBases, basis); }
+const char* to_string(recon::DepthNoiseMode mode) { return name_of(kNoiseModels, mode); }
+const char* to_string(recon::SceneMaterials materials) { return name_of(kSceneMaterials, materials); }
+const char* to_string(recon::ReconstructionMode mode) { return name_of(kReconstructionModes, mode); }
+const char* to_string(InputKind kind) { return name_of(kInputs, kind); }
 
 Override parse_override(const std::string& text) {
   const auto equals = text.find('=');
