@@ -50,6 +50,7 @@ if(STEALTHCOV_WITH_RECON)
   add_subdirectory(src/recon)
   add_subdirectory(src/operators)
   add_subdirectory(src/io)
+  add_subdirectory(src/run)
   if(STEALTHCOV_WITH_SERVE)
     add_subdirectory(src/serve)
     # The program offers every command, `serve` included.

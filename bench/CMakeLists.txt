@@ -1,3 +1,3 @@
 add_executable(bench_step bench_step.cpp)
-target_link_libraries(bench_step PRIVATE stealthcov_io benchmark::benchmark)
+target_link_libraries(bench_step PRIVATE stealthcov_run benchmark::benchmark)
 set_target_properties(bench_step PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

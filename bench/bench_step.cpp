@@ -4,13 +4,13 @@
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
-#include "stealthcov/io/step_benchmark.hpp"
+#include "stealthcov/run/step_benchmark.hpp"
 
 namespace {
 
 using namespace stealthcov;
 
-void step(benchmark::State& state, const io::BenchmarkCase& benchmark) {
+void step(benchmark::State& state, const run::BenchmarkCase& benchmark) {
   sim::SimulationConfig config = benchmark.config;
   config.coverage.evaluation.threads = static_cast<int>(state.range(0));
   sim::Simulation simulation(config, std::make_unique<sim::ZeroInput>());
@@ -18,11 +18,11 @@ void step(benchmark::State& state, const io::BenchmarkCase& benchmark) {
   state.counters["m"] = static_cast<double>(simulation.grid().num_cells());
 }
 
-void BM_PaperStep(benchmark::State& state) { step(state, io::paper_benchmark_case()); }
-void BM_LargeStep(benchmark::State& state) { step(state, io::large_benchmark_case()); }
+void BM_PaperStep(benchmark::State& state) { step(state, run::paper_benchmark_case()); }
+void BM_LargeStep(benchmark::State& state) { step(state, run::large_benchmark_case()); }
 
 void BM_PaperReferencePass(benchmark::State& state) {
-  const io::BenchmarkCase benchmark = io::paper_benchmark_case();
+  const run::BenchmarkCase benchmark = run::paper_benchmark_case();
   const core::CellGrid grid(benchmark.config.grid);
   const core::Swarm swarm = core::Swarm::from_poses(benchmark.config.initial_poses);
   std::vector<double> phi(static_cast<std::size_t>(grid.num_cells()), 1.0);
@@ -35,7 +35,7 @@ void BM_PaperReferencePass(benchmark::State& state) {
 
 // The QP at n = 32 (160 inputs, the 5 of the applied command and 32 slacks), warm-started.
 void BM_Qp32Drones(benchmark::State& state) {
-  io::BenchmarkCase benchmark = io::large_benchmark_case();
+  run::BenchmarkCase benchmark = run::large_benchmark_case();
   benchmark.config.coverage.evaluation.threads = 0;
   sim::Simulation simulation(benchmark.config, std::make_unique<sim::ZeroInput>());
   for (int k = 0; k < 3; ++k) simulation.step();

@@ -11,7 +11,7 @@
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/io/config.hpp"
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 #include "stealthcov/io/step_io.hpp"
 
 namespace py = pybind11;
@@ -83,14 +83,14 @@ py::object step(const py::array_t<double, py::array::c_style | py::array::forcec
   return to_python(out);
 }
 
-// A scenario run step by step: io::Mission, the loop `stealthcov run` uses.
+// A scenario run step by step: run::Mission, the loop `stealthcov run` uses.
 class PySimulation {
  public:
   PySimulation(const py::object& config, const std::string& mode) {
     io::ScenarioConfig scenario =
         io::scenario_from_json(to_json(config), "stealthcov.Simulation", std::filesystem::current_path());
     const core::StealthMode chosen = mode.empty() ? scenario.variants.front() : parse_mode(mode);
-    mission_ = std::make_unique<io::Mission>(scenario, chosen);
+    mission_ = std::make_unique<run::Mission>(scenario, chosen);
   }
 
   // Steps `count` times; returns the record of the last step.
@@ -159,7 +159,7 @@ class PySimulation {
     return d;
   }
 
-  std::unique_ptr<io::Mission> mission_;
+  std::unique_ptr<run::Mission> mission_;
 };
 
 }  // namespace

@@ -13,6 +13,7 @@ add_subdirectory(core)
 add_subdirectory(sim)
 if(TARGET stealthcov)  # the rest needs the whole program
   add_subdirectory(io)
+  add_subdirectory(run)
   add_subdirectory(recon)
   add_subdirectory(serve)
   add_subdirectory(operators)

@@ -11,11 +11,11 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
-#include "stealthcov/io/experiment.hpp"
-#include "stealthcov/io/scenario_runner.hpp"
-#include "stealthcov/io/step_benchmark.hpp"
+#include "stealthcov/run/experiment.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
+#include "stealthcov/run/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
-#include "stealthcov/io/summarize.hpp"
+#include "stealthcov/run/summarize.hpp"
 #include "stealthcov/serve/server.hpp"
 
 namespace {
@@ -23,17 +23,17 @@ namespace {
 using namespace stealthcov;
 
 int experiment_command(const io::ScenarioConfig& config, const std::string& out_dir) {
-  io::ExperimentProgress progress;
+  run::ExperimentProgress progress;
   if (isatty(STDERR_FILENO)) {
     progress = [](const std::string& run, double fraction) {
       std::fprintf(stderr, "\r%-20s %5.1f%%", run.c_str(), 100.0 * fraction);
       if (fraction >= 1.0) std::fputc('\n', stderr);
     };
   }
-  const std::vector<io::ExperimentRun> runs = io::run_experiment(config, out_dir, progress);
+  const std::vector<run::ExperimentRun> runs = run::run_experiment(config, out_dir, progress);
   std::printf("%s: %zu run(s), report in %s/report.html\n", config.name.c_str(), runs.size(), out_dir.c_str());
   std::printf("%-22s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
-  for (const io::ExperimentRun& run : runs) {
+  for (const run::ExperimentRun& run : runs) {
     const auto& history = run.result.reconstruction_history;
     const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
     const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
@@ -50,7 +50,7 @@ int run_command(const std::string& config_path, const std::string& out_dir,
   const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
   if (config.experiment.enabled) return experiment_command(config, out_dir);
 
-  io::ProgressCallback progress;
+  run::ProgressCallback progress;
   if (isatty(STDERR_FILENO)) {
     progress = [&config](std::size_t variant, double fraction) {
       constexpr int kWidth = 40;
@@ -61,11 +61,11 @@ int run_command(const std::string& config_path, const std::string& out_dir,
       if (fraction >= 1.0) std::fputc('\n', stderr);
     };
   }
-  const std::vector<io::RunFigures> runs = io::run_scenario(config, out_dir, progress);
+  const std::vector<run::RunFigures> runs = run::run_scenario(config, out_dir, progress);
   std::printf("%s: %zu variant(s), results in %s\n", config.name.c_str(), runs.size(), out_dir.c_str());
   std::printf("%-7s %7s %9s %13s %14s %15s %8s %9s %10s\n", "variant", "steps", "wall_s",
               "max_pos_dev_m", "max_axis_dev", "max_axis_drift", "relaxed", "fallback", "final_J");
-  for (const io::RunFigures& f : runs) {
+  for (const run::RunFigures& f : runs) {
     std::printf("%-7s %7ld %9.2f %13.3e %14.3e %15.3e %8ld %9ld %10.6f\n", f.name.c_str(), f.steps,
                 f.wall_s, f.max_pos_dev_m, f.max_axis_dev_rad, f.max_axis_drift_rad, f.relaxed_steps,
                 f.fallback_steps, f.final_J);
@@ -108,7 +108,7 @@ int serve_command(const std::string& config_path, serve::ServeOptions options,
 }
 
 int summarize_command(const std::filesystem::path& run_dir) {
-  const io::RebuiltSummary rebuilt = io::rebuild_summary(run_dir);
+  const run::RebuiltSummary rebuilt = run::rebuild_summary(run_dir);
   io::write_json(run_dir / "summary.json", rebuilt.summary);
   std::printf("%s: summary.json rebuilt from %s\n", run_dir.c_str(), rebuilt.summary["rebuilt"]["from"].dump().c_str());
   for (const std::string& note : rebuilt.notes) std::printf("note: %s\n", note.c_str());
@@ -135,24 +135,24 @@ int step_command(const std::string& state_path) {
 }
 
 int bench_command(const std::vector<std::string>& cases, int threads, bool json, int steps) {
-  std::vector<io::BenchmarkResult> results;
+  std::vector<run::BenchmarkResult> results;
   for (const std::string& name : cases) {
-    io::BenchmarkCase benchmark;
+    run::BenchmarkCase benchmark;
     if (name == "paper") {
-      benchmark = io::paper_benchmark_case();
+      benchmark = run::paper_benchmark_case();
     } else if (name == "large") {
-      benchmark = io::large_benchmark_case();
+      benchmark = run::large_benchmark_case();
     } else {
       throw io::ConfigError("--cases: unknown case '" + name + "' (known: paper, large)");
     }
     if (steps > 0) benchmark.steps = steps;
     if (!json) std::fprintf(stderr, "running %s ...\n", name.c_str());
-    results.push_back(io::run_benchmark(benchmark, threads));
+    results.push_back(run::run_benchmark(benchmark, threads));
   }
   if (json) {
-    std::cout << io::benchmark_json(results).dump(2) << '\n';
+    std::cout << run::benchmark_json(results).dump(2) << '\n';
   } else {
-    std::cout << io::benchmark_table(results);
+    std::cout << run::benchmark_table(results);
   }
   return 0;
 }

@@ -257,8 +257,6 @@ const std::map<std::string, InputKind> kExperimentOperators{{"none", InputKind::
                                                             {"confidence", InputKind::Confidence},
                                                             {"replay", InputKind::Replay}};
 
-bool looks_at_the_model(InputKind kind) { return kind == InputKind::Oracle || kind == InputKind::Confidence; }
-
 void parse_guidance(Section& guidance, const sim::SimulationConfig& sim, GuidanceSpec& spec) {
   operators::PatchOperatorParams& patrol = spec.patrol;
   patrol.start_time = guidance.number("start", patrol.start_time, kNonNegative);
@@ -710,29 +708,6 @@ std::vector<sim::HumanCommand> read_command_csv(const std::filesystem::path& pat
     commands.push_back(command);
   }
   return commands;
-}
-
-std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
-                                                        const recon::ReconstructionSession* reconstruction) {
-  if (looks_at_the_model(spec.kind) && !reconstruction) {
-    throw std::invalid_argument(std::string("the ") + to_string(spec.kind) +
-                                " operator looks at the live model: the run needs a reconstruction");
-  }
-  switch (spec.kind) {
-    case InputKind::Zero: return std::make_unique<sim::ZeroInput>();
-    case InputKind::Constant: return std::make_unique<sim::ConstantInput>(spec.value);
-    case InputKind::Circle:
-      return std::make_unique<sim::CircleInput>(spec.angular_frequency, spec.angular_rate);
-    case InputKind::Waypoints: return std::make_unique<sim::WaypointInput>(spec.waypoints);
-    case InputKind::Replay: return std::make_unique<sim::ReplayInput>(spec.commands);
-    case InputKind::Oracle:
-      return std::make_unique<operators::PatchOperator>(
-          spec.guidance.patrol, operators::oracle_scorer(*reconstruction, spec.guidance.oracle));
-    case InputKind::Confidence:
-      return std::make_unique<operators::PatchOperator>(
-          spec.guidance.patrol, operators::confidence_scorer(*reconstruction, spec.guidance.confidence));
-  }
-  return std::make_unique<sim::ZeroInput>();
 }
 
 }  // namespace stealthcov::io

@@ -13,6 +13,6 @@ add_library(stealthcov_serve STATIC
   server.cpp
 )
 target_include_directories(stealthcov_serve PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(stealthcov_serve PUBLIC stealthcov_io PRIVATE Boost::headers Threads::Threads)
+target_link_libraries(stealthcov_serve PUBLIC stealthcov_run PRIVATE Boost::headers Threads::Threads)
 # The page's files in the source tree; `serve --web-root` overrides it.
 target_compile_definitions(stealthcov_serve PRIVATE STEALTHCOV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web")

@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "stealthcov/core/importance_map.hpp"
-#include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 #include "stealthcov/recon/display_mesh.hpp"
 #include "stealthcov/serve/frames.hpp"
 
@@ -47,18 +47,18 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       f_score_5cm_(std::numeric_limits<double>::quiet_NaN()),
       next_model_(WallClock::now() + kModelPeriod) {
   std::filesystem::create_directories(out_dir_);
-  io::write_summary(out_dir_, io::summary_header(config_), false);
+  run::write_summary(out_dir_, run::summary_header(config_), false);
   timeseries_.emplace(out_dir_ / "timeseries.csv",
-                      io::RunRecorder::header(static_cast<Index>(config_.simulation.initial_poses.size())));
+                      run::RunRecorder::header(static_cast<Index>(config_.simulation.initial_poses.size())));
   // Each command reaches the file at once: a crashed live mission still replays.
   commands_.emplace(out_dir_ / "commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero());
   states_.emplace(out_dir_ / "state.jsonl", "");
   auto input = std::make_unique<LiveInput>(link_, speed_);
   input_ = input.get();
-  mission_ = std::make_unique<io::Mission>(
-      config_, mode_, std::move(input), io::ReconstructionThread::Background,
+  mission_ = std::make_unique<run::Mission>(
+      config_, mode_, std::move(input), run::ReconstructionThread::Background,
       [this](recon::ReconstructionSession& session, double time) { observe_reconstruction(session, time); });
-  recorder_ = std::make_unique<io::RunRecorder>(*timeseries_, io::to_string(mode_), mission_->simulation(),
+  recorder_ = std::make_unique<run::RunRecorder>(*timeseries_, io::to_string(mode_), mission_->simulation(),
                                                 config_.record_every);
 }
 
@@ -200,9 +200,9 @@ void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, 
 
 void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
   link_.close();
-  const io::RunFigures figures = recorder_->finish(mission_->simulation(), wall_s);
-  nlohmann::json summary = io::summary_header(config_);
-  summary["runs"][figures.name] = io::to_json(figures);
+  const run::RunFigures figures = recorder_->finish(mission_->simulation(), wall_s);
+  nlohmann::json summary = run::summary_header(config_);
+  summary["runs"][figures.name] = run::to_json(figures);
   const nlohmann::json reconstruction = mission_->finish_reconstruction(out_dir_);
   if (!reconstruction.is_null()) {
     summary["reconstruction"] = reconstruction;
@@ -211,7 +211,7 @@ void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
   }
   timeseries_->close();
   commands_->close();
-  io::write_summary(out_dir_, summary, true);
+  run::write_summary(out_dir_, summary, true);
   // The final state is the last line of state.jsonl, so it is written after the summary.
   if (last) publish_state(*last, true);
   states_->close();

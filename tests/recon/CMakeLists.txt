@@ -2,7 +2,7 @@ stealthcov_add_test(test_recon_render SOURCES test_scene_render.cpp LIBS stealth
 cmake_path(SET _recon_scene_dir NORMALIZE "${CMAKE_CURRENT_SOURCE_DIR}/../../configs/scenes")
 target_compile_definitions(test_recon_render PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
 stealthcov_add_test(test_recon_metrics SOURCES test_fusion_metrics.cpp LIBS stealthcov_recon)
-stealthcov_add_test(test_recon_session SOURCES test_session.cpp LIBS stealthcov_io)
+stealthcov_add_test(test_recon_session SOURCES test_session.cpp LIBS stealthcov_run)
 target_compile_definitions(test_recon_session PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
 stealthcov_add_test(test_recon_scoring SOURCES test_scoring.cpp LIBS stealthcov_recon)
 target_compile_definitions(test_recon_scoring PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")

@@ -1,4 +1,4 @@
-// A short run with reconstruction through io::run_scenario, and the config's reconstruction keys.
+// A short run with reconstruction through run::run_scenario, and the config's reconstruction keys.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "stealthcov/io/config.hpp"
-#include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 #include "stealthcov/recon/session.hpp"
 
 namespace stealthcov {
@@ -44,7 +44,7 @@ TEST(ReconstructionSession, ShortRunWritesEveryOutput) {
   const io::ScenarioConfig config = parse(kScenario);
   const fs::path dir = fs::temp_directory_path() / "stealthcov_recon_session_test";
   fs::remove_all(dir);
-  io::run_scenario(config, dir);
+  run::run_scenario(config, dir);
 
   for (const char* name : {"summary.json", "timeseries.csv", "mesh.ply", "scene.ply", "observable_gt.ply",
                            "recon_metrics.csv", "model_view0.png", "model_view1.png", "model_view2.png",

@@ -26,7 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -619,7 +619,7 @@ TEST_F(LiveServerTest, RecordingReplaysTheLiveRun) {
 
   io::ScenarioConfig replay = small_config(
       {{"operator.input", "{type: replay, file: " + (out_dir_ / "commands.csv").string() + "}"}});
-  io::Mission mission(replay, core::StealthMode::Exact);
+  run::Mission mission(replay, core::StealthMode::Exact);
   const sim::StepRecord* record = nullptr;
   for (long k = 0; k < steps; ++k) record = &mission.step();
   ASSERT_TRUE(record);

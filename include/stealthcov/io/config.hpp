@@ -25,6 +25,9 @@ class ConfigError : public std::runtime_error {
 // Zero is written `none` (autonomous only); `zero` is accepted as its alias.
 enum class InputKind { Zero, Constant, Circle, Waypoints, Replay, Oracle, Confidence };
 
+// The operators that look at the live model (and so need a reconstruction).
+inline bool looks_at_the_model(InputKind kind) { return kind == InputKind::Oracle || kind == InputKind::Confidence; }
+
 // The patch-seeking operator models (oracle, confidence): operator.guidance.
 struct GuidanceSpec {
   operators::PatchOperatorParams patrol;  // pilot limits, flight field and D are filled from the scenario
@@ -80,11 +83,6 @@ ScenarioConfig load_scenario(const std::filesystem::path& path,
 ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
                               const std::filesystem::path& base_dir,
                               const std::vector<Override>& overrides = {});
-
-// The operator input a spec describes; the operators that look at the model need the run's
-// reconstruction (null when it has none).
-std::unique_ptr<sim::OperatorInput> make_operator_input(const OperatorInputSpec& spec,
-                                                        const recon::ReconstructionSession* reconstruction);
 
 // Replay commands from CSV with the header t,vx,vy,vz,wh,wv. A last line without its '\n' that is
 // not a row (a recording killed mid-write) is ignored with a warning on stderr.

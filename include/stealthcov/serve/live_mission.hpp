@@ -1,5 +1,5 @@
 #pragma once
-// The mission of `stealthcov serve`: io::Mission stepped in wall-clock pace with the live operator,
+// The mission of `stealthcov serve`: run::Mission stepped in wall-clock pace with the live operator,
 // its frames handed to the network, and the same recording as `stealthcov run` (plus the commands
 // applied and the state frames sent). The reconstruction works on a thread of its own, so that
 // the steps never wait for it.
@@ -11,7 +11,7 @@
 #include <string>
 
 #include "stealthcov/io/config.hpp"
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 #include "stealthcov/io/record_file.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
@@ -57,8 +57,8 @@ class LiveMission {
   std::size_t evaluations_seen_ = 0, frames_at_extract_ = 0;
   WallClock::time_point next_model_;
   const LiveInput* input_ = nullptr;  // owned by the mission
-  std::unique_ptr<io::Mission> mission_;
-  std::unique_ptr<io::RunRecorder> recorder_;
+  std::unique_ptr<run::Mission> mission_;
+  std::unique_ptr<run::RunRecorder> recorder_;
   double achieved_speed_ = 0.0;
   // commands.csv: what the last row logged.
   long logged_generation_ = 0;

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 
 struct ExperimentRun {
   std::string name;           // its directory: <operator> or <operator>-seed<k>
@@ -18,17 +18,17 @@ struct ExperimentRun {
 };
 
 // The scenario of one run: config with the operator, the noise seed and the jittered start.
-ScenarioConfig experiment_run_config(const ScenarioConfig& config, InputKind operator_kind, int seed);
+io::ScenarioConfig experiment_run_config(const io::ScenarioConfig& config, io::InputKind operator_kind, int seed);
 
 // Called with the run's name and the fraction of it done.
 using ExperimentProgress = std::function<void(const std::string&, double)>;
 
 // Runs config.experiment (config.experiment.enabled must be set) into out_dir and writes the report.
-std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const std::filesystem::path& out_dir,
+std::vector<ExperimentRun> run_experiment(const io::ScenarioConfig& config, const std::filesystem::path& out_dir,
                                           const ExperimentProgress& progress = {});
 
 // Writes out_dir/summary.json and out_dir/report.html with its figures beside it.
-void write_experiment_report(const ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
+void write_experiment_report(const io::ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
                              const std::filesystem::path& out_dir);
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

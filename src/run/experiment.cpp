@@ -1,9 +1,9 @@
-#include "stealthcov/io/experiment.hpp"
+#include "stealthcov/run/experiment.hpp"
 
 #include <algorithm>
 #include <cstdint>
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 // SplitMix64: a fixed, portable stream of numbers for the start jitter.
@@ -22,20 +22,20 @@ class Jitter {
   std::uint64_t state_;
 };
 
-std::string run_name(const ScenarioConfig& config, InputKind kind, int seed) {
-  std::string name = to_string(kind);
+std::string run_name(const io::ScenarioConfig& config, io::InputKind kind, int seed) {
+  std::string name = io::to_string(kind);
   if (config.experiment.seeds.size() > 1) name += "-seed" + std::to_string(seed);
   return name;
 }
 
 // One row per patch the operator chose: when, where, how bad, and how it was left.
 void write_visits_csv(const std::filesystem::path& path, const std::vector<operators::PatchVisit>& visits) {
-  RecordFile csv(path,
+  io::RecordFile csv(path,
                  "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
                  "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch");
   for (const operators::PatchVisit& v : visits) {
     const operators::ScoredPatch& p = v.patch;
-    std::ostringstream row = record_stream();
+    std::ostringstream row = io::record_stream();
     row << v.chosen_at << ',' << v.arrived_at << ',' << v.left_at << ',' << p.key.object << ',' << p.centre.x()
         << ',' << p.centre.y() << ',' << p.centre.z() << ',' << p.normal.x() << ',' << p.normal.y() << ','
         << p.normal.z() << ',' << p.area << ',' << p.badness << ',' << v.badness_when_left << ','
@@ -48,8 +48,8 @@ void write_visits_csv(const std::filesystem::path& path, const std::vector<opera
 
 }  // namespace
 
-ScenarioConfig experiment_run_config(const ScenarioConfig& config, InputKind operator_kind, int seed) {
-  ScenarioConfig run = config;
+io::ScenarioConfig experiment_run_config(const io::ScenarioConfig& config, io::InputKind operator_kind, int seed) {
+  io::ScenarioConfig run = config;
   run.input.kind = operator_kind;
   run.reconstruction.noise_seed = static_cast<std::uint64_t>(seed);
   run.experiment = {};
@@ -66,19 +66,19 @@ ScenarioConfig experiment_run_config(const ScenarioConfig& config, InputKind ope
   return run;
 }
 
-std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const std::filesystem::path& out_dir,
+std::vector<ExperimentRun> run_experiment(const io::ScenarioConfig& config, const std::filesystem::path& out_dir,
                                           const ExperimentProgress& progress) {
   if (!config.experiment.enabled) throw std::invalid_argument("run_experiment: the scenario has no experiment");
   std::filesystem::create_directories(out_dir);
   std::vector<ExperimentRun> runs;
   for (int seed : config.experiment.seeds) {
-    for (InputKind kind : config.experiment.operators) {
-      const ScenarioConfig run_config = experiment_run_config(config, kind, seed);
+    for (io::InputKind kind : config.experiment.operators) {
+      const io::ScenarioConfig run_config = experiment_run_config(config, kind, seed);
       const std::string name = run_name(config, kind, seed);
       const std::filesystem::path run_dir = out_dir / name;
       std::filesystem::create_directories(run_dir);
       write_summary(run_dir, summary_header(run_config), false);
-      RecordFile csv(run_dir / "timeseries.csv",
+      io::RecordFile csv(run_dir / "timeseries.csv",
                      RunRecorder::header(static_cast<Index>(run_config.simulation.initial_poses.size())));
 
       Mission mission(run_config, run_config.variants.front());
@@ -94,11 +94,11 @@ std::vector<ExperimentRun> run_experiment(const ScenarioConfig& config, const st
       if (!result.visits.empty()) write_visits_csv(run_dir / "operator_visits.csv", result.visits);
       if (run_config.plots) write_run_plots(run_dir, name, {name}, {result.trace});
       write_summary(run_dir, summary, true);  // last: "finished" means every file is there
-      runs.push_back({.name = name, .operator_name = to_string(kind), .seed = seed, .result = std::move(result)});
+      runs.push_back({.name = name, .operator_name = io::to_string(kind), .seed = seed, .result = std::move(result)});
     }
   }
   write_experiment_report(config, runs, out_dir);
   return runs;
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

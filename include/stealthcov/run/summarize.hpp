@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 
 struct RebuiltSummary {
   nlohmann::json summary;             // with "rebuilt": {"from", "missing", "notes"}
@@ -21,4 +21,4 @@ struct RebuiltSummary {
 // the time series' header), or naming file and line when a file is not what the run writes.
 RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir);
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

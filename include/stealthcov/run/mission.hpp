@@ -14,9 +14,14 @@
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/record_file.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 
 class ReconstructionWorker;
+
+// The operator input a spec describes; the operators that look at the model need the run's
+// reconstruction (null when it has none).
+std::unique_ptr<sim::OperatorInput> make_operator_input(const io::OperatorInputSpec& spec,
+                                                        const recon::ReconstructionSession* reconstruction);
 
 // Where a mission's reconstruction work (the captures and evaluations due after each step) runs:
 // on the mission's thread, as the batch run needs (its operators look at the model between
@@ -33,7 +38,7 @@ class Mission {
   using ReconstructionObserver = std::function<void(recon::ReconstructionSession&, double time)>;
 
   // input: the operator; null builds the one config.input describes.
-  Mission(const ScenarioConfig& config, core::StealthMode mode,
+  Mission(const io::ScenarioConfig& config, core::StealthMode mode,
           std::unique_ptr<sim::OperatorInput> input = nullptr,
           ReconstructionThread thread = ReconstructionThread::Inline, ReconstructionObserver observer = {});
   ~Mission();
@@ -51,7 +56,7 @@ class Mission {
   double time() const { return simulation_.time(); }
   long total_steps() const { return total_steps_; }  // duration / dt
   bool finished() const { return simulation_.steps() >= total_steps_; }
-  const ScenarioConfig& config() const { return config_; }
+  const io::ScenarioConfig& config() const { return config_; }
   const sim::Simulation& simulation() const { return simulation_; }
   // Null when the scenario has no reconstruction. With ReconstructionThread::Background, only
   // the observer and, after finish_reconstruction, the mission's thread may look at it.
@@ -59,7 +64,7 @@ class Mission {
   const recon::ReconstructionSession* reconstruction() const { return reconstruction_.get(); }
 
  private:
-  ScenarioConfig config_;
+  io::ScenarioConfig config_;
   std::unique_ptr<recon::ReconstructionSession> reconstruction_;  // before the operator that reads it
   sim::Simulation simulation_;
   long total_steps_ = 0;
@@ -125,7 +130,7 @@ class RunFigureCounter {
 class RunRecorder {
  public:
   // run_name fills the `variant` column; every record_every-th step is written.
-  RunRecorder(RecordFile& csv, std::string run_name, const sim::Simulation& simulation, int record_every);
+  RunRecorder(io::RecordFile& csv, std::string run_name, const sim::Simulation& simulation, int record_every);
 
   // The header line of timeseries.csv for n drones.
   static std::string header(Index num_drones);
@@ -138,15 +143,15 @@ class RunRecorder {
   const RunTrace& trace() const { return trace_; }
 
  private:
-  RecordFile& csv_;
+  io::RecordFile& csv_;
   Vector3 initial_axis_;
   int record_every_;
   RunFigureCounter counter_;
   RunTrace trace_;
-  std::ostringstream row_ = record_stream();  // reused for every row
+  std::ostringstream row_ = io::record_stream();  // reused for every row
 };
 
 // Whether every drone of a 5n state is inside P with its pitch within limits (to rounding).
 bool inside_flight_field(const Vector& state, const core::SafetyParams& safety);
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

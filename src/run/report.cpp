@@ -6,11 +6,11 @@
 #include <map>
 #include <sstream>
 
-#include "stealthcov/io/experiment.hpp"
+#include "stealthcov/run/experiment.hpp"
 #include "stealthcov/io/svg_plot.hpp"
 #include "stealthcov/recon/metrics.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 // A metric of a finished run, by name.
@@ -208,11 +208,11 @@ std::string time_label(double t) {
 
 }  // namespace
 
-void write_experiment_report(const ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
+void write_experiment_report(const io::ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
                              const std::filesystem::path& out_dir) {
   std::filesystem::create_directories(out_dir);
   std::vector<std::string> operator_names;
-  for (InputKind kind : config.experiment.operators) operator_names.push_back(to_string(kind));
+  for (io::InputKind kind : config.experiment.operators) operator_names.push_back(io::to_string(kind));
   std::vector<std::string> object_names, region_names;
   for (const ExperimentRun& run : runs) {
     if (const recon::ReconMetrics* m = final_metrics(run); m && object_names.empty()) {
@@ -272,13 +272,13 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
       for (const auto& [key, stats] : metrics) summary["aggregate_per_region"][op][region][key] = to_json(stats);
     }
   }
-  write_json(out_dir / "summary.json", summary);
+  io::write_json(out_dir / "summary.json", summary);
 
   // J(t) and F@5cm(t), one series per run.
-  Figure cost_figure{.title = config.name + ": coverage cost J(t)"};
-  Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
-  Figure fscore_figure{.title = config.name + ": F-score at 5 cm over time"};
-  Panel fscore_panel{.title = "", .x_label = "t [s]", .y_label = "F@5cm"};
+  io::Figure cost_figure{.title = config.name + ": coverage cost J(t)"};
+  io::Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
+  io::Figure fscore_figure{.title = config.name + ": F-score at 5 cm over time"};
+  io::Panel fscore_panel{.title = "", .x_label = "t [s]", .y_label = "F@5cm"};
   // One colour per operator model in every figure.
   const auto color_of = [&operator_names](const std::string& op) {
     const char* palette[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"};
@@ -287,7 +287,7 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   for (const ExperimentRun& run : runs) {
     const std::string color = color_of(run.operator_name);
     cost_panel.series.push_back({.label = run.name, .x = run.result.trace.t, .y = run.result.trace.J, .color = color});
-    Series fscore{.label = run.name, .color = color, .markers = true};
+    io::Series fscore{.label = run.name, .color = color, .markers = true};
     for (const recon::ReconstructionSample& s : run.result.reconstruction_history) {
       fscore.x.push_back(s.time);
       fscore.y.push_back(s.metrics.at_5cm.fscore);
@@ -296,8 +296,8 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   }
   cost_figure.panels.push_back(std::move(cost_panel));
   fscore_figure.panels.push_back(std::move(fscore_panel));
-  write_svg(out_dir / "cost.svg", cost_figure);
-  write_svg(out_dir / "fscore.svg", fscore_figure);
+  io::write_svg(out_dir / "cost.svg", cost_figure);
+  io::write_svg(out_dir / "fscore.svg", fscore_figure);
 
   // The first seed's run of each operator: φ maps, paths, pictures.
   std::vector<const ExperimentRun*> shown;
@@ -330,8 +330,8 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   }
 
   const core::SafetyParams& flight = config.simulation.controller.safety;
-  Figure path_figure{.title = config.name + ": virtual drone path over the room (x–y)"};
-  Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
+  io::Figure path_figure{.title = config.name + ": virtual drone path over the room (x–y)"};
+  io::Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
   path_panel.series.push_back({.label = "flight field P",
                                .x = {flight.flight_lo.x(), flight.flight_hi.x(), flight.flight_hi.x(), flight.flight_lo.x(), flight.flight_lo.x()},
                                .y = {flight.flight_lo.y(), flight.flight_lo.y(), flight.flight_hi.y(), flight.flight_hi.y(), flight.flight_lo.y()},
@@ -341,7 +341,7 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
                                  .color = color_of(run->operator_name)});
   }
   path_figure.panels.push_back(std::move(path_panel));
-  write_svg(out_dir / "virtual_path.svg", path_figure);
+  io::write_svg(out_dir / "virtual_path.svg", path_figure);
 
   std::ostringstream html;
   html << "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << escape(config.name)
@@ -436,4 +436,4 @@ void write_experiment_report(const ScenarioConfig& config, const std::vector<Exp
   write_text(out_dir / "report.html", html.str());
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

@@ -1,4 +1,4 @@
-#include "stealthcov/io/scenario_runner.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,12 +10,12 @@
 #include "stealthcov/io/svg_plot.hpp"
 #include "stealthcov/statistics.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-nlohmann::json guidance_json(const GuidanceSpec& g) {
+nlohmann::json guidance_json(const io::GuidanceSpec& g) {
   const operators::PatchOperatorParams& p = g.patrol;
   return {{"start", p.start_time}, {"view_distance", p.view_distance}, {"rescore_period", p.rescore_period},
           {"dwell_timeout", p.dwell_timeout}, {"travel_timeout", p.travel_timeout},
@@ -52,14 +52,14 @@ nlohmann::json stereo_json(const recon::StereoConfig& sc) {
 
 void write_run_plots(const std::filesystem::path& out_dir, const std::string& title,
                      const std::vector<std::string>& names, const std::vector<RunTrace>& traces) {
-  Figure path_figure{.title = title + ": average position and virtual drone (x–y)"};
-  Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
-  Figure deviation_figure{.title = title + ": deviation from the virtual drone"};
-  Panel position_panel{.title = "position", .x_label = "t [s]", .y_label = "‖p̄ − p̄_v‖ [m]", .log_y = true};
-  Panel axis_panel{.title = "axis", .x_label = "t [s]", .y_label = "∠(ō, ō_v) [rad]", .log_y = true};
-  Figure drift_figure{.title = title + ": deviation of ō from its initial value (Figs. 6–7)"};
-  Figure cost_figure{.title = title + ": coverage cost J"};
-  Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
+  io::Figure path_figure{.title = title + ": average position and virtual drone (x–y)"};
+  io::Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
+  io::Figure deviation_figure{.title = title + ": deviation from the virtual drone"};
+  io::Panel position_panel{.title = "position", .x_label = "t [s]", .y_label = "‖p̄ − p̄_v‖ [m]", .log_y = true};
+  io::Panel axis_panel{.title = "axis", .x_label = "t [s]", .y_label = "∠(ō, ō_v) [rad]", .log_y = true};
+  io::Figure drift_figure{.title = title + ": deviation of ō from its initial value (Figs. 6–7)"};
+  io::Figure cost_figure{.title = title + ": coverage cost J"};
+  io::Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
 
   for (std::size_t v = 0; v < traces.size(); ++v) {
     const RunTrace& trace = traces[v];
@@ -68,7 +68,7 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
     position_panel.series.push_back({.label = name, .x = trace.t, .y = trace.pos_dev});
     axis_panel.series.push_back({.label = name, .x = trace.t, .y = trace.axis_dev});
     cost_panel.series.push_back({.label = name, .x = trace.t, .y = trace.J});
-    Panel drift_panel{.title = name, .x_label = "t [s]", .y_label = "ō − ō(0)"};
+    io::Panel drift_panel{.title = name, .x_label = "t [s]", .y_label = "ō − ō(0)"};
     const char* components[] = {"x", "y", "z"};
     for (int k = 0; k < 3; ++k) {
       drift_panel.series.push_back(
@@ -84,18 +84,18 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
   deviation_figure.panels.push_back(std::move(position_panel));
   deviation_figure.panels.push_back(std::move(axis_panel));
   cost_figure.panels.push_back(std::move(cost_panel));
-  write_svg(out_dir / "path_xy.svg", path_figure);
-  write_svg(out_dir / "deviation.svg", deviation_figure);
-  write_svg(out_dir / "axis_drift.svg", drift_figure);
-  write_svg(out_dir / "cost.svg", cost_figure);
+  io::write_svg(out_dir / "path_xy.svg", path_figure);
+  io::write_svg(out_dir / "deviation.svg", deviation_figure);
+  io::write_svg(out_dir / "axis_drift.svg", drift_figure);
+  io::write_svg(out_dir / "cost.svg", cost_figure);
 }
 
 
-nlohmann::json to_json(const ScenarioConfig& config) {
+nlohmann::json to_json(const io::ScenarioConfig& config) {
   const sim::SimulationConfig& sim = config.simulation;
   const auto vec = [](const auto& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
   nlohmann::json variants = nlohmann::json::array();
-  for (core::StealthMode mode : config.variants) variants.push_back(to_string(mode));
+  for (core::StealthMode mode : config.variants) variants.push_back(io::to_string(mode));
   nlohmann::json drones = nlohmann::json::array();
   for (const Vector5& pose : sim.initial_poses) drones.push_back(vec(pose));
   const core::GridSpec& g = sim.grid;
@@ -103,14 +103,14 @@ nlohmann::json to_json(const ScenarioConfig& config) {
   const core::SafetyParams& safety = sim.controller.safety;
   const core::StealthParams& stealth = sim.controller.stealth;
   const recon::ReconstructionConfig& rc = config.reconstruction;
-  nlohmann::json input = {{"type", to_string(config.input.kind)}};
+  nlohmann::json input = {{"type", io::to_string(config.input.kind)}};
   switch (config.input.kind) {
-    case InputKind::Constant: input["value"] = vec(config.input.value); break;
-    case InputKind::Circle:
+    case io::InputKind::Constant: input["value"] = vec(config.input.value); break;
+    case io::InputKind::Circle:
       input["omega"] = config.input.angular_frequency;
       input["angular_rate"] = vec(config.input.angular_rate);
       break;
-    case InputKind::Waypoints:
+    case io::InputKind::Waypoints:
       input["waypoints"] = nlohmann::json::array();
       for (const sim::Waypoint& w : config.input.waypoints) {
         std::vector<double> row{w.time};
@@ -118,10 +118,10 @@ nlohmann::json to_json(const ScenarioConfig& config) {
         input["waypoints"].push_back(row);
       }
       break;
-    case InputKind::Replay: input["file"] = config.input.file.string(); break;
-    case InputKind::Zero: break;
-    case InputKind::Oracle:
-    case InputKind::Confidence: break;  // operator.guidance below
+    case io::InputKind::Replay: input["file"] = config.input.file.string(); break;
+    case io::InputKind::Zero: break;
+    case io::InputKind::Oracle:
+    case io::InputKind::Confidence: break;  // operator.guidance below
   }
   return {
       {"scenario", {{"name", config.name}, {"duration", config.duration}, {"dt", sim.dt}, {"variants", variants}}},
@@ -133,7 +133,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                    {"sigma_bar2", s.sigma_bar_direction}}},
       {"importance", {{"delta", sim.coverage.importance.delta},
                       {"initial", sim.coverage.importance.initial},
-                      {"observer", to_string(sim.coverage.importance.observer)}}},
+                      {"observer", io::to_string(sim.coverage.importance.observer)}}},
       {"evaluation", {{"threads", sim.coverage.evaluation.threads},
                       {"culling", sim.coverage.evaluation.culling},
                       {"cull_epsilon", sim.coverage.evaluation.cull_epsilon}}},
@@ -143,7 +143,7 @@ nlohmann::json to_json(const ScenarioConfig& config) {
       {"safety", {{"flight_lo", vec(safety.flight_lo)}, {"flight_hi", vec(safety.flight_hi)},
                   {"pitch_min", safety.pitch_min}, {"pitch_max", safety.pitch_max},
                   {"barrier_gain", safety.barrier_gain}, {"input_limit", safety.input_limit}}},
-      {"stealth", {{"mode", to_string(stealth.mode)}, {"basis", to_string(stealth.basis)},
+      {"stealth", {{"mode", io::to_string(stealth.mode)}, {"basis", io::to_string(stealth.basis)},
                    {"deleted_column", stealth.deleted_column},
                    {"rank_tolerance", stealth.rank_tolerance},
                    {"penalty_weight", stealth.penalty_weight},
@@ -156,11 +156,11 @@ nlohmann::json to_json(const ScenarioConfig& config) {
                     {"guidance", guidance_json(config.input.guidance)}}},
       {"drones", {{"initial", drones}}},
       {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
-      {"reconstruction", {{"enabled", rc.enabled}, {"mode", to_string(rc.mode)}, {"scene", rc.scene.string()},
-                          {"materials", to_string(rc.materials)},
+      {"reconstruction", {{"enabled", rc.enabled}, {"mode", io::to_string(rc.mode)}, {"scene", rc.scene.string()},
+                          {"materials", io::to_string(rc.materials)},
                           {"capture_period", rc.capture_period},
                           {"camera", {{"width", rc.width}, {"height", rc.height}, {"hfov_deg", rc.hfov_deg}}},
-                          {"noise", {{"model", to_string(rc.noise)}, {"seed", rc.noise_seed}}},
+                          {"noise", {{"model", io::to_string(rc.noise)}, {"seed", rc.noise_seed}}},
                           {"fusion", {{"voxel", rc.fusion.voxel_length}, {"truncation", rc.fusion.sdf_trunc},
                                       {"depth_max", rc.fusion.depth_max}}},
                           {"metrics_period", rc.metrics_period},
@@ -172,10 +172,10 @@ nlohmann::json to_json(const ScenarioConfig& config) {
 
 void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
   summary["finished"] = finished;
-  write_json(out_dir / "summary.json", summary);
+  io::write_json(out_dir / "summary.json", summary);
 }
 
-nlohmann::json summary_header(const ScenarioConfig& config) {
+nlohmann::json summary_header(const io::ScenarioConfig& config) {
   return {{"scenario", config.name},
           {"parameters", to_json(config)},
           {"duration_s", config.duration},
@@ -223,19 +223,19 @@ RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesy
   return result;
 }
 
-std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
+std::vector<RunFigures> run_scenario(const io::ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress) {
   std::filesystem::create_directories(out_dir);
   write_summary(out_dir, summary_header(config), false);
-  RecordFile csv(out_dir / "timeseries.csv", RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size())));
+  io::RecordFile csv(out_dir / "timeseries.csv", RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size())));
 
   std::vector<RunFigures> runs;
   std::vector<std::string> names;
   std::vector<RunTrace> traces;
   std::vector<nlohmann::json> reconstructions;
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
-    const std::string name = to_string(config.variants[v]);
+    const std::string name = io::to_string(config.variants[v]);
     Mission mission(config, config.variants[v]);
     RunRecorder recorder(csv, name, mission.simulation(), config.record_every);
     RunResult result = run_mission(mission, recorder, config.variants.size() == 1 ? out_dir : out_dir / name, {},
@@ -261,4 +261,4 @@ std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
   return runs;
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

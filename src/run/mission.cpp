@@ -1,4 +1,4 @@
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 
 #include <cmath>
 #include <condition_variable>
@@ -13,7 +13,7 @@
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/statistics.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 sim::SimulationConfig with_mode(sim::SimulationConfig config, core::StealthMode mode) {
@@ -21,7 +21,7 @@ sim::SimulationConfig with_mode(sim::SimulationConfig config, core::StealthMode 
   return config;
 }
 
-std::unique_ptr<recon::ReconstructionSession> make_reconstruction(const ScenarioConfig& config) {
+std::unique_ptr<recon::ReconstructionSession> make_reconstruction(const io::ScenarioConfig& config) {
   if (!config.reconstruction.enabled) return nullptr;
   return std::make_unique<recon::ReconstructionSession>(
       config.reconstruction, config.simulation.controller.safety, config.simulation.grid);
@@ -136,7 +136,30 @@ class ReconstructionWorker {
   std::thread thread_;  // last: starts once the members above exist
 };
 
-Mission::Mission(const ScenarioConfig& config, core::StealthMode mode,
+std::unique_ptr<sim::OperatorInput> make_operator_input(const io::OperatorInputSpec& spec,
+                                                        const recon::ReconstructionSession* reconstruction) {
+  if (io::looks_at_the_model(spec.kind) && !reconstruction) {
+    throw std::invalid_argument(std::string("the ") + io::to_string(spec.kind) +
+                                " operator looks at the live model: the run needs a reconstruction");
+  }
+  switch (spec.kind) {
+    case io::InputKind::Zero: return std::make_unique<sim::ZeroInput>();
+    case io::InputKind::Constant: return std::make_unique<sim::ConstantInput>(spec.value);
+    case io::InputKind::Circle:
+      return std::make_unique<sim::CircleInput>(spec.angular_frequency, spec.angular_rate);
+    case io::InputKind::Waypoints: return std::make_unique<sim::WaypointInput>(spec.waypoints);
+    case io::InputKind::Replay: return std::make_unique<sim::ReplayInput>(spec.commands);
+    case io::InputKind::Oracle:
+      return std::make_unique<operators::PatchOperator>(
+          spec.guidance.patrol, operators::oracle_scorer(*reconstruction, spec.guidance.oracle));
+    case io::InputKind::Confidence:
+      return std::make_unique<operators::PatchOperator>(
+          spec.guidance.patrol, operators::confidence_scorer(*reconstruction, spec.guidance.confidence));
+  }
+  return std::make_unique<sim::ZeroInput>();
+}
+
+Mission::Mission(const io::ScenarioConfig& config, core::StealthMode mode,
                  std::unique_ptr<sim::OperatorInput> input, ReconstructionThread thread,
                  ReconstructionObserver observer)
     : config_(config),
@@ -175,7 +198,7 @@ nlohmann::json Mission::finish_reconstruction(const std::filesystem::path& out_d
   const std::filesystem::path staging = out_dir / ".reconstruction.partial";
   std::filesystem::remove_all(staging);
   nlohmann::json summary = reconstruction_->finish(staging);
-  publish_directory(staging, out_dir);
+  io::publish_directory(staging, out_dir);
   return summary;
 }
 
@@ -248,7 +271,7 @@ RunFigures RunFigureCounter::figures() const {
   return figures;
 }
 
-RunRecorder::RunRecorder(RecordFile& csv, std::string run_name, const sim::Simulation& simulation,
+RunRecorder::RunRecorder(io::RecordFile& csv, std::string run_name, const sim::Simulation& simulation,
                          int record_every)
     : csv_(csv),
       initial_axis_(simulation.initial_axis()),
@@ -304,4 +327,4 @@ RunFigures RunRecorder::finish(const sim::Simulation& simulation, double wall_s)
   return figures;
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

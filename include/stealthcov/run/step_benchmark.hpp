@@ -8,7 +8,7 @@
 
 #include "stealthcov/sim/simulation.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 
 struct BenchmarkCase {
   std::string name;
@@ -46,4 +46,4 @@ BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads);
 nlohmann::json benchmark_json(const std::vector<BenchmarkResult>& results);
 std::string benchmark_table(const std::vector<BenchmarkResult>& results);
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

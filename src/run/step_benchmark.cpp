@@ -1,4 +1,4 @@
-#include "stealthcov/io/step_benchmark.hpp"
+#include "stealthcov/run/step_benchmark.hpp"
 
 #include <sys/resource.h>
 
@@ -16,7 +16,7 @@
 #include "stealthcov/core/reference_coverage.hpp"
 #include "stealthcov/statistics.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -181,4 +181,4 @@ std::string benchmark_table(const std::vector<BenchmarkResult>& results) {
   return table;
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

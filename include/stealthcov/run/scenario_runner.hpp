@@ -9,14 +9,14 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/core/importance_map.hpp"
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 
-nlohmann::json to_json(const ScenarioConfig& config);
+nlohmann::json to_json(const io::ScenarioConfig& config);
 
 // summary.json's members shared by every kind of run: scenario, parameters, duration_s, dt_s, m, n.
-nlohmann::json summary_header(const ScenarioConfig& config);
+nlohmann::json summary_header(const io::ScenarioConfig& config);
 
 // Writes out_dir/summary.json with "finished": at a run's start false (a killed run keeps its
 // parameters, and `stealthcov summarize` fills in the rest), at its end true.
@@ -54,8 +54,8 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
 using ProgressCallback = std::function<void(std::size_t, double)>;
 
 // Runs the scenario, writing into out_dir (created if missing). Returns the figures per variant.
-std::vector<RunFigures> run_scenario(const ScenarioConfig& config,
+std::vector<RunFigures> run_scenario(const io::ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress = {});
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run

@@ -1,4 +1,4 @@
-#include "stealthcov/io/summarize.hpp"
+#include "stealthcov/run/summarize.hpp"
 
 #include <charconv>
 #include <fstream>
@@ -6,9 +6,9 @@
 #include <map>
 #include <optional>
 
-#include "stealthcov/io/mission.hpp"
+#include "stealthcov/run/mission.hpp"
 
-namespace stealthcov::io {
+namespace stealthcov::run {
 namespace {
 
 // The complete lines of a file written by RecordFile: a last line without its '\n' is cut.
@@ -19,7 +19,7 @@ struct Lines {
 
 Lines read_lines(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path.string() + ": cannot open the file");
+  if (!in) throw io::ConfigError(path.string() + ": cannot open the file");
   const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   Lines result;
   std::size_t start = 0;
@@ -52,7 +52,7 @@ core::ControlOutcome outcome_named(std::string_view name, const std::string& whe
        {core::ControlOutcome::Optimal, core::ControlOutcome::StealthRelaxed, core::ControlOutcome::Fallback}) {
     if (name == core::to_string(outcome)) return outcome;
   }
-  throw ConfigError(where + ": unknown outcome '" + std::string(name) + "'");
+  throw io::ConfigError(where + ": unknown outcome '" + std::string(name) + "'");
 }
 
 // A row of timeseries.csv as the step record it was written from, as far as the figures need it.
@@ -65,7 +65,7 @@ class RowReader {
     while (column_.contains(drone_column(num_drones_, "x"))) ++num_drones_;
     for (const char* name : {"variant", "t", "J", "pos_dev", "axis_dev", "axis_drift", "outcome", "qp_iterations",
                              "kkt_residual", "deadman", "human_clipped", "degenerate_axis"}) {
-      if (!column_.contains(name)) throw ConfigError(source_ + ": the header has no column " + name);
+      if (!column_.contains(name)) throw io::ConfigError(source_ + ": the header has no column " + name);
     }
   }
 
@@ -82,7 +82,7 @@ class RowReader {
       double value = 0.0;
       const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
       if (error != std::errc() || end != text.data() + text.size()) {
-        throw ConfigError(where + ": column " + name + ": '" + std::string(text) + "' is not a number");
+        throw io::ConfigError(where + ": column " + name + ": '" + std::string(text) + "' is not a number");
       }
       return value;
     };
@@ -145,7 +145,7 @@ std::vector<std::string> run_subdirectories(const std::filesystem::path& dir) {
 
 RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   const std::string dir = run_dir.string();
-  if (!std::filesystem::is_directory(run_dir)) throw ConfigError(dir + ": no such directory");
+  if (!std::filesystem::is_directory(run_dir)) throw io::ConfigError(dir + ": no such directory");
   const std::filesystem::path csv_path = run_dir / "timeseries.csv";
   if (!std::filesystem::exists(csv_path)) {
     std::string message = dir + ": not a run directory (it has no timeseries.csv)";
@@ -155,11 +155,11 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
       for (const std::string& run : runs) message += " " + run;
       message += ": summarize each";
     }
-    throw ConfigError(message);
+    throw io::ConfigError(message);
   }
   const Lines csv = read_lines(csv_path);
   if (csv.lines.empty() || csv.lines.front().rfind("variant,t,", 0) != 0) {
-    throw ConfigError(csv_path.string() + ": not a time series of stealthcov (its header is missing)");
+    throw io::ConfigError(csv_path.string() + ": not a time series of stealthcov (its header is missing)");
   }
 
   RebuiltSummary rebuilt;
@@ -199,7 +199,7 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
     const std::string where = csv_path.string() + ":" + std::to_string(k + 1);
     const std::vector<std::string_view> fields = split(csv.lines[k]);
     if (fields.size() != reader.num_columns()) {
-      throw ConfigError(where + ": expected " + std::to_string(reader.num_columns()) + " columns, found " +
+      throw io::ConfigError(where + ": expected " + std::to_string(reader.num_columns()) + " columns, found " +
                         std::to_string(fields.size()));
     }
     const std::string variant = reader.variant(fields);
@@ -258,4 +258,4 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   return rebuilt;
 }
 
-}  // namespace stealthcov::io
+}  // namespace stealthcov::run
