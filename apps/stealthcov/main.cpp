@@ -37,8 +37,8 @@ int experiment_command(const io::ScenarioConfig& config, const std::string& out_
     const auto& history = run.result.reconstruction_history;
     const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
     const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
-    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8zu\n", run.name.c_str(), f5, f2, run.result.figures.final_J,
-                run.result.figures.wall_s, run.result.visits.size());
+    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8ld\n", run.name.c_str(), f5, f2, run.result.figures.final_J,
+                run.result.figures.wall_s, run.result.operator_records.count("operator_visits"));
   }
   return 0;
 }

@@ -81,6 +81,23 @@ PatchOperator::PatchOperator(const PatchOperatorParams& params, PatchScorer scor
   next_rescore_ = params.start_time;
 }
 
+sim::OperatorRecords PatchOperator::records() const {
+  sim::OperatorRecords records;
+  records.counts["operator_visits"] = static_cast<long>(visits_.size());
+  sim::OperatorRecords::Table& table = records.tables["operator_visits.csv"];
+  table.columns = {"chosen_at", "arrived_at", "left_at", "object", "centre_x", "centre_y", "centre_z",
+                   "normal_x", "normal_y", "normal_z", "area_m2", "badness_chosen", "badness_left",
+                   "pose_x", "pose_y", "pose_z", "pose_yaw", "pose_pitch"};
+  for (const PatchVisit& v : visits_) {
+    const ScoredPatch& p = v.patch;
+    table.rows.push_back({v.chosen_at, v.arrived_at, v.left_at, static_cast<double>(p.key.object), p.centre.x(), p.centre.y(),
+                          p.centre.z(), p.normal.x(), p.normal.y(), p.normal.z(), p.area, p.badness,
+                          v.badness_when_left, v.pose.position.x(), v.pose.position.y(), v.pose.position.z(),
+                          v.pose.yaw, v.pose.pitch});
+  }
+  return records;
+}
+
 std::optional<sim::HumanCommand> PatchOperator::latest(double t, const core::VirtualDrone& virtual_drone) {
   // Hands off (but present) before the start: a zero command, fresh at every step.
   if (t < params_.start_time) return sim::HumanCommand{t, Vector5::Zero()};

@@ -4,6 +4,7 @@ add_library(stealthcov_run STATIC
   experiment.cpp
   mission.cpp
   report.cpp
+  run_writer.cpp
   scenario_runner.cpp
   step_benchmark.cpp
   summarize.cpp

@@ -28,24 +28,6 @@ std::string run_name(const io::ScenarioConfig& config, io::InputKind kind, int s
   return name;
 }
 
-// One row per patch the operator chose: when, where, how bad, and how it was left.
-void write_visits_csv(const std::filesystem::path& path, const std::vector<operators::PatchVisit>& visits) {
-  io::RecordFile csv(path,
-                 "chosen_at,arrived_at,left_at,object,centre_x,centre_y,centre_z,normal_x,normal_y,normal_z,area_m2,"
-                 "badness_chosen,badness_left,pose_x,pose_y,pose_z,pose_yaw,pose_pitch");
-  for (const operators::PatchVisit& v : visits) {
-    const operators::ScoredPatch& p = v.patch;
-    std::ostringstream row = io::record_stream();
-    row << v.chosen_at << ',' << v.arrived_at << ',' << v.left_at << ',' << p.key.object << ',' << p.centre.x()
-        << ',' << p.centre.y() << ',' << p.centre.z() << ',' << p.normal.x() << ',' << p.normal.y() << ','
-        << p.normal.z() << ',' << p.area << ',' << p.badness << ',' << v.badness_when_left << ','
-        << v.pose.position.x() << ',' << v.pose.position.y() << ',' << v.pose.position.z() << ',' << v.pose.yaw
-        << ',' << v.pose.pitch;
-    csv.append(row.view());
-  }
-  csv.close();
-}
-
 }  // namespace
 
 io::ScenarioConfig experiment_run_config(const io::ScenarioConfig& config, io::InputKind operator_kind, int seed) {
@@ -76,24 +58,11 @@ std::vector<ExperimentRun> run_experiment(const io::ScenarioConfig& config, cons
       const io::ScenarioConfig run_config = experiment_run_config(config, kind, seed);
       const std::string name = run_name(config, kind, seed);
       const std::filesystem::path run_dir = out_dir / name;
-      std::filesystem::create_directories(run_dir);
-      write_summary(run_dir, summary_header(run_config), false);
-      io::RecordFile csv(run_dir / "timeseries.csv",
-                     RunRecorder::header(static_cast<Index>(run_config.simulation.initial_poses.size())));
-
+      RunWriter writer(run_dir, run_config, name);
       Mission mission(run_config, run_config.variants.front());
-      RunRecorder recorder(csv, name, mission.simulation(), run_config.record_every);
-      RunResult result = run_mission(mission, recorder, run_dir, config.experiment.snapshot_times,
+      RunResult result = run_mission(mission, writer, name, run_dir, config.experiment.snapshot_times,
                                      [&](double fraction) { if (progress) progress(name, fraction); });
-      csv.close();
-
-      nlohmann::json summary = summary_header(run_config);
-      summary["runs"][name] = to_json(result.figures);
-      if (!result.reconstruction.is_null()) summary["reconstruction"] = result.reconstruction;
-      summary["operator_visits"] = result.visits.size();
-      if (!result.visits.empty()) write_visits_csv(run_dir / "operator_visits.csv", result.visits);
-      if (run_config.plots) write_run_plots(run_dir, name, {name}, {result.trace});
-      write_summary(run_dir, summary, true);  // last: "finished" means every file is there
+      writer.finish();  // last: "finished" means every file is there
       runs.push_back({.name = name, .operator_name = io::to_string(kind), .seed = seed, .result = std::move(result)});
     }
   }

@@ -259,7 +259,7 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
     nlohmann::json entry = to_json(run.result.figures);
     entry["operator"] = run.operator_name;
     entry["seed"] = run.seed;
-    entry["operator_visits"] = run.result.visits.size();
+    entry["operator_visits"] = run.result.operator_records.count("operator_visits");
     if (!run.result.reconstruction.is_null()) entry["reconstruction"] = run.result.reconstruction;
     summary["runs"][run.name] = entry;
   }
@@ -401,7 +401,7 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
     html << "<tr><td><a href=\"" << escape(run.name) << "/summary.json\">" << escape(run.name) << "</a></td><td>"
          << (m ? std::to_string(m->at_5cm.fscore) : "–") << "</td><td>" << (m ? std::to_string(m->at_2cm.fscore) : "–")
          << "</td><td>" << run.result.figures.final_J << "</td><td>" << run.result.figures.max_pos_dev_m << "</td><td>"
-         << run.result.visits.size() << "</td><td>" << run.result.figures.wall_s << "</td></tr>\n";
+         << run.result.operator_records.count("operator_visits") << "</td><td>" << run.result.figures.wall_s << "</td></tr>\n";
   }
   html << "</table>\n<h2>Over time</h2>\n<div class=\"row\"><img src=\"cost.svg\" alt=\"J(t)\">"
           "<img src=\"fscore.svg\" alt=\"F@5cm(t)\"></div>\n";

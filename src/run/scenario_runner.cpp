@@ -170,22 +170,9 @@ nlohmann::json to_json(const io::ScenarioConfig& config) {
                           {"stereo", stereo_json(rc.stereo)}}}};
 }
 
-void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
-  summary["finished"] = finished;
-  io::write_json(out_dir / "summary.json", summary);
-}
-
-nlohmann::json summary_header(const io::ScenarioConfig& config) {
-  return {{"scenario", config.name},
-          {"parameters", to_json(config)},
-          {"duration_s", config.duration},
-          {"dt_s", config.simulation.dt},
-          {"m", core::CellGrid(config.simulation.grid).num_cells()},
-          {"n", config.simulation.initial_poses.size()}};
-}
-
-RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesystem::path& recon_dir,
-                      const std::vector<double>& snapshot_times, const std::function<void(double)>& progress) {
+RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
+                      const std::filesystem::path& recon_dir, const std::vector<double>& snapshot_times,
+                      const std::function<void(double)>& progress) {
   RunResult result;
   const sim::Simulation& simulation = mission.simulation();
   std::size_t next_snapshot = 0;
@@ -200,64 +187,42 @@ RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesy
     }
   };
   const long num_steps = mission.total_steps();
+  writer.begin_run(name, simulation);
   const auto run_start = Clock::now();
   take_due_snapshots();
   for (long k = 0; k < num_steps; ++k) {
     const auto step_start = Clock::now();
     const sim::StepRecord& record = mission.step();
-    recorder.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+    writer.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
     take_due_snapshots();
     if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
       progress(static_cast<double>(k + 1) / static_cast<double>(num_steps));
     }
   }
-  result.figures = recorder.finish(simulation, std::chrono::duration<double>(Clock::now() - run_start).count());
-  result.trace = recorder.trace();
+  const double wall_s = std::chrono::duration<double>(Clock::now() - run_start).count();
   result.reconstruction = mission.finish_reconstruction(recon_dir);
+  result.figures = writer.end_run(simulation, wall_s, result.reconstruction);
+  result.trace = writer.traces().back();
   if (const recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
     result.reconstruction_history = reconstruction->history();
   }
-  if (const auto* patrol = dynamic_cast<const operators::PatchOperator*>(&simulation.input())) {
-    result.visits = patrol->visits();
-  }
+  result.operator_records = simulation.input().records();
   return result;
 }
 
 std::vector<RunFigures> run_scenario(const io::ScenarioConfig& config,
                                      const std::filesystem::path& out_dir,
                                      const ProgressCallback& progress) {
-  std::filesystem::create_directories(out_dir);
-  write_summary(out_dir, summary_header(config), false);
-  io::RecordFile csv(out_dir / "timeseries.csv", RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size())));
-
+  RunWriter writer(out_dir, config, config.name);
   std::vector<RunFigures> runs;
-  std::vector<std::string> names;
-  std::vector<RunTrace> traces;
-  std::vector<nlohmann::json> reconstructions;
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
     const std::string name = io::to_string(config.variants[v]);
     Mission mission(config, config.variants[v]);
-    RunRecorder recorder(csv, name, mission.simulation(), config.record_every);
-    RunResult result = run_mission(mission, recorder, config.variants.size() == 1 ? out_dir : out_dir / name, {},
+    RunResult result = run_mission(mission, writer, name, config.variants.size() == 1 ? out_dir : out_dir / name, {},
                                    [&](double fraction) { if (progress) progress(v, fraction); });
-    if (!result.reconstruction.is_null()) reconstructions.push_back(std::move(result.reconstruction));
     runs.push_back(result.figures);
-    names.push_back(name);
-    traces.push_back(std::move(result.trace));
   }
-  csv.close();
-
-  nlohmann::json summary = summary_header(config);
-  for (const RunFigures& figures : runs) summary["runs"][figures.name] = to_json(figures);
-  if (reconstructions.size() == 1 && runs.size() == 1) {
-    summary["reconstruction"] = reconstructions.front();
-  } else {
-    for (std::size_t v = 0; v < reconstructions.size(); ++v) {
-      summary["runs"][runs[v].name]["reconstruction"] = reconstructions[v];
-    }
-  }
-  if (config.plots) write_run_plots(out_dir, config.name, names, traces);
-  write_summary(out_dir, summary, true);  // last: "finished" means every file is there
+  writer.finish();  // last: "finished" means every file is there
   return runs;
 }
 

@@ -44,22 +44,18 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       publish_(std::move(publish)),
       speed_(speed),
       out_dir_(out_dir),
+      writer_(out_dir_, config_, config_.name),
+      // Each command reaches the file at once: a crashed live mission still replays.
+      commands_(writer_.open_record("commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero())),
+      states_(out_dir_ / "state.jsonl", ""),
       f_score_5cm_(std::numeric_limits<double>::quiet_NaN()),
       next_model_(WallClock::now() + kModelPeriod) {
-  std::filesystem::create_directories(out_dir_);
-  run::write_summary(out_dir_, run::summary_header(config_), false);
-  timeseries_.emplace(out_dir_ / "timeseries.csv",
-                      run::RunRecorder::header(static_cast<Index>(config_.simulation.initial_poses.size())));
-  // Each command reaches the file at once: a crashed live mission still replays.
-  commands_.emplace(out_dir_ / "commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero());
-  states_.emplace(out_dir_ / "state.jsonl", "");
   auto input = std::make_unique<LiveInput>(link_, speed_);
   input_ = input.get();
   mission_ = std::make_unique<run::Mission>(
       config_, mode_, std::move(input), run::ReconstructionThread::Background,
       [this](recon::ReconstructionSession& session, double time) { observe_reconstruction(session, time); });
-  recorder_ = std::make_unique<run::RunRecorder>(*timeseries_, io::to_string(mode_), mission_->simulation(),
-                                                config_.record_every);
+  writer_.begin_run(io::to_string(mode_), mission_->simulation());
 }
 
 LiveMission::~LiveMission() = default;
@@ -88,7 +84,7 @@ void LiveMission::run(const std::atomic<bool>& stop) {
     const auto step_start = WallClock::now();
     const sim::StepRecord& record = mission_->step();
     const auto now = WallClock::now();
-    recorder_->record(record, std::chrono::duration<double, std::milli>(now - step_start).count());
+    writer_.record(record, std::chrono::duration<double, std::milli>(now - step_start).count());
     log_command(record.time);
     last = &record;
 
@@ -136,7 +132,7 @@ void LiveMission::log_command(double t) {
   std::ostringstream row = io::record_stream();
   row << t;
   for (int k = 0; k < 5; ++k) row << ',' << value[k];
-  commands_->append(row.view());
+  commands_.append(row.view());
 }
 
 // The pose after the last step (the newest there is), with that step's command and outcome.
@@ -155,7 +151,7 @@ void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
                    .finished = finished};
   if (const double f_score = f_score_5cm_; !std::isnan(f_score)) frame.f_score_5cm = f_score;
   std::string payload = state_json(frame).dump();
-  states_->append(payload);
+  states_.append(payload);
   publish_(Channel::State, frame.time, std::move(payload));
 }
 
@@ -200,21 +196,16 @@ void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, 
 
 void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
   link_.close();
-  const run::RunFigures figures = recorder_->finish(mission_->simulation(), wall_s);
-  nlohmann::json summary = run::summary_header(config_);
-  summary["runs"][figures.name] = run::to_json(figures);
   const nlohmann::json reconstruction = mission_->finish_reconstruction(out_dir_);
+  writer_.end_run(mission_->simulation(), wall_s, reconstruction);
   if (!reconstruction.is_null()) {
-    summary["reconstruction"] = reconstruction;
     f_score_5cm_ = mission_->reconstruction()->history().back().metrics.at_5cm.fscore;
     publish_model(mission_->time(), mission_->reconstruction()->model());
   }
-  timeseries_->close();
-  commands_->close();
-  run::write_summary(out_dir_, summary, true);
+  writer_.finish();
   // The final state is the last line of state.jsonl, so it is written after the summary.
   if (last) publish_state(*last, true);
-  states_->close();
+  states_.close();
 }
 
 }  // namespace stealthcov::serve

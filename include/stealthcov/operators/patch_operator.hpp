@@ -92,6 +92,8 @@ class PatchOperator final : public sim::OperatorInput {
   std::optional<sim::HumanCommand> latest(double t, const core::VirtualDrone& virtual_drone) override;
 
   const std::vector<PatchVisit>& visits() const { return visits_; }
+  // `operator_visits` (the number of patches chosen) and operator_visits.csv, one row per visit.
+  sim::OperatorRecords records() const override;
   const PatchOperatorParams& params() const { return params_; }
 
  private:

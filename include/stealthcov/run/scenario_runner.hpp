@@ -10,17 +10,11 @@
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/core/importance_map.hpp"
 #include "stealthcov/run/mission.hpp"
+#include "stealthcov/run/run_writer.hpp"
 
 namespace stealthcov::run {
 
 nlohmann::json to_json(const io::ScenarioConfig& config);
-
-// summary.json's members shared by every kind of run: scenario, parameters, duration_s, dt_s, m, n.
-nlohmann::json summary_header(const io::ScenarioConfig& config);
-
-// Writes out_dir/summary.json with "finished": at a run's start false (a killed run keeps its
-// parameters, and `stealthcov summarize` fills in the rest), at its end true.
-void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished);
 
 // φ on the x–y plane and the drones' average pose at one time of a run.
 struct ImportanceSnapshot {
@@ -37,13 +31,14 @@ struct RunResult {
   nlohmann::json reconstruction;  // the session's summary; null without reconstruction
   std::vector<recon::ReconstructionSample> reconstruction_history;
   std::vector<ImportanceSnapshot> snapshots;  // one per requested time, in order
-  std::vector<operators::PatchVisit> visits;  // what a patch operator did
+  sim::OperatorRecords operator_records;
 };
 
-// Runs a mission to its end, recording every step; the reconstruction (if any) writes its
-// outputs into recon_dir. progress is called with the fraction done.
-RunResult run_mission(Mission& mission, RunRecorder& recorder, const std::filesystem::path& recon_dir,
-                      const std::vector<double>& snapshot_times = {},
+// Runs a mission to its end as the run `name` of writer's directory, recording every step; the
+// reconstruction (if any) writes its outputs into recon_dir. progress is called with the
+// fraction done.
+RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
+                      const std::filesystem::path& recon_dir, const std::vector<double>& snapshot_times = {},
                       const std::function<void(double)>& progress = {});
 
 // Writes path_xy.svg, deviation.svg, axis_drift.svg and cost.svg of runs named names.

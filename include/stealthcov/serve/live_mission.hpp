@@ -12,6 +12,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/run/mission.hpp"
+#include "stealthcov/run/run_writer.hpp"
 #include "stealthcov/io/record_file.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
@@ -50,7 +51,9 @@ class LiveMission {
   FramePublisher publish_;
   double speed_;
   std::filesystem::path out_dir_;
-  std::optional<io::RecordFile> timeseries_, commands_, states_;
+  run::RunWriter writer_;
+  io::RecordFile& commands_;
+  io::RecordFile states_;  // written after the summary: its last line is the final state
   // Written by the reconstruction's thread (declared before the mission, which stops it): the
   // newest F-score, NaN before the first evaluation, and the model's schedule.
   std::atomic<double> f_score_5cm_;
@@ -58,7 +61,6 @@ class LiveMission {
   WallClock::time_point next_model_;
   const LiveInput* input_ = nullptr;  // owned by the mission
   std::unique_ptr<run::Mission> mission_;
-  std::unique_ptr<run::RunRecorder> recorder_;
   double achieved_speed_ = 0.0;
   // commands.csv: what the last row logged.
   long logged_generation_ = 0;

@@ -1,7 +1,10 @@
 #pragma once
 // Scripted operator inputs and the command gate (deadman and saturation) every command passes.
+#include <map>
 #include <memory>
 #include <optional>
+#include <string>
+#include <variant>
 #include <vector>
 
 #include "stealthcov/core/stealth.hpp"
@@ -15,12 +18,32 @@ struct HumanCommand {
   Vector5 value = Vector5::Zero();
 };
 
+// What an operator model keeps of its run, for the run's writer to file: counts (summary keys)
+// and tables (CSV files, by file name), whose cells are numbers or text.
+struct OperatorRecords {
+  using Cell = std::variant<double, std::string>;
+  struct Table {
+    std::vector<std::string> columns;
+    std::vector<std::vector<Cell>> rows;
+  };
+  std::map<std::string, long> counts;
+  std::map<std::string, Table> tables;
+
+  // The count named key, 0 when the operator keeps none.
+  long count(const std::string& key) const {
+    const auto found = counts.find(key);
+    return found == counts.end() ? 0 : found->second;
+  }
+};
+
 // A source of operator commands: the latest command issued at or before t, if any. The operator
 // sees the virtual drone (the average pose it steers), as a person sees it on the display.
 class OperatorInput {
  public:
   virtual ~OperatorInput() = default;
   virtual std::optional<HumanCommand> latest(double t, const core::VirtualDrone& virtual_drone) = 0;
+  // What this operator keeps of the run so far (nothing, unless it is a model that decides).
+  virtual OperatorRecords records() const { return {}; }
 };
 
 class ZeroInput final : public OperatorInput {

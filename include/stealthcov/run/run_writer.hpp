@@ -1,0 +1,74 @@
+#pragma once
+// The one writer of a run directory, used by `run` (each stealth-mode variant), every experiment
+// cell and the live mission: summary.json, written unfinished when the directory opens and
+// finished last (so `finished: true` means every file is there); timeseries.csv, a row every
+// record_every steps of each run the directory holds; the figures of each run; and the records
+// its operator keeps.
+#include <filesystem>
+#include <list>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "stealthcov/io/config.hpp"
+#include "stealthcov/io/record_file.hpp"
+#include "stealthcov/run/mission.hpp"
+
+namespace stealthcov::run {
+
+// summary.json's members shared by every kind of run: scenario, parameters, duration_s, dt_s, m, n.
+nlohmann::json summary_header(const io::ScenarioConfig& config);
+
+// Writes out_dir/summary.json with "finished": at a run's start false (a killed run keeps its
+// parameters, and `stealthcov summarize` fills in the rest), at its end true.
+void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished);
+
+class RunWriter {
+ public:
+  // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
+  // plots.
+  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
+
+  // Starts recording the run `name` (the time series' `variant` column) of `simulation`.
+  void begin_run(std::string name, const sim::Simulation& simulation);
+  // The current run's next step, which took step_ms.
+  void record(const sim::StepRecord& record, double step_ms);
+  // Ends the current run: its figures (the state after the last step included), its
+  // reconstruction's summary (null without one) and its operator's records. In a directory of one
+  // run they are summary keys of their own; with several, keys of the run's entry in `runs`.
+  RunFigures end_run(const sim::Simulation& simulation, double wall_s, const nlohmann::json& reconstruction);
+  // A further record file of the directory (e.g. the live mission's commands.csv), closed by
+  // finish() before the summary.
+  io::RecordFile& open_record(const std::string& file_name, std::string_view header,
+                              io::RecordFile::Clock::duration flush_period = io::RecordFile::kDefaultFlushPeriod);
+  // The plot traces of the runs ended so far.
+  const std::vector<RunTrace>& traces() const { return traces_; }
+
+  // Closes the time series, writes the plots the configuration asks for, then the finished summary.
+  void finish();
+
+  const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  struct EndedRun {
+    RunFigures figures;
+    nlohmann::json reconstruction;
+    sim::OperatorRecords operator_records;
+  };
+
+  std::filesystem::path dir_;
+  io::ScenarioConfig config_;
+  std::string title_;
+  io::RecordFile timeseries_;
+  std::list<io::RecordFile> records_;  // a list: open_record hands out references
+  std::optional<RunRecorder> recorder_;
+  std::vector<EndedRun> ended_;
+  std::vector<RunTrace> traces_;
+};
+
+// The operator's tables as CSV files in dir (numbers as the time series writes them).
+void write_operator_tables(const std::filesystem::path& dir, const sim::OperatorRecords& records);
+
+}  // namespace stealthcov::run

@@ -1,0 +1,109 @@
+#include "stealthcov/run/run_writer.hpp"
+
+#include <stdexcept>
+
+#include "stealthcov/core/grid.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
+
+namespace stealthcov::run {
+namespace {
+
+std::filesystem::path created(std::filesystem::path dir) {
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+std::string csv_header(const std::vector<std::string>& columns) {
+  std::string header;
+  for (const std::string& column : columns) header += (header.empty() ? "" : ",") + column;
+  return header;
+}
+
+}  // namespace
+
+void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
+  summary["finished"] = finished;
+  io::write_json(out_dir / "summary.json", summary);
+}
+
+nlohmann::json summary_header(const io::ScenarioConfig& config) {
+  return {{"scenario", config.name},
+          {"parameters", to_json(config)},
+          {"duration_s", config.duration},
+          {"dt_s", config.simulation.dt},
+          {"m", core::CellGrid(config.simulation.grid).num_cells()},
+          {"n", config.simulation.initial_poses.size()}};
+}
+
+void write_operator_tables(const std::filesystem::path& dir, const sim::OperatorRecords& records) {
+  if (!records.tables.empty()) std::filesystem::create_directories(dir);
+  for (const auto& [file_name, table] : records.tables) {
+    io::RecordFile csv(dir / file_name, csv_header(table.columns));
+    for (const std::vector<sim::OperatorRecords::Cell>& cells : table.rows) {
+      std::ostringstream row = io::record_stream();
+      for (std::size_t k = 0; k < cells.size(); ++k) {
+        if (k > 0) row << ',';
+        std::visit([&](const auto& value) { row << value; }, cells[k]);
+      }
+      csv.append(row.view());
+    }
+    csv.close();
+  }
+}
+
+RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title)
+    : dir_(created(std::move(dir))),
+      config_(config),
+      title_(std::move(title)),
+      timeseries_(dir_ / "timeseries.csv",
+                  RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))) {
+  write_summary(dir_, summary_header(config_), false);
+}
+
+void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
+  if (recorder_) throw std::logic_error("RunWriter::begin_run: the run before has not ended");
+  recorder_.emplace(timeseries_, std::move(name), simulation, config_.record_every);
+}
+
+void RunWriter::record(const sim::StepRecord& record, double step_ms) {
+  if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
+  recorder_->record(record, step_ms);
+}
+
+io::RecordFile& RunWriter::open_record(const std::string& file_name, std::string_view header,
+                                      io::RecordFile::Clock::duration flush_period) {
+  return records_.emplace_back(dir_ / file_name, header, flush_period);
+}
+
+RunFigures RunWriter::end_run(const sim::Simulation& simulation, double wall_s, const nlohmann::json& reconstruction) {
+  if (!recorder_) throw std::logic_error("RunWriter::end_run: no run has begun");
+  EndedRun run{.figures = recorder_->finish(simulation, wall_s),
+               .reconstruction = reconstruction,
+               .operator_records = simulation.input().records()};
+  traces_.push_back(recorder_->trace());
+  recorder_.reset();
+  ended_.push_back(std::move(run));
+  return ended_.back().figures;
+}
+
+void RunWriter::finish() {
+  if (recorder_) throw std::logic_error("RunWriter::finish: a run has not ended");
+  timeseries_.close();
+  for (io::RecordFile& record : records_) record.close();
+  nlohmann::json summary = summary_header(config_);
+  const bool one_run = ended_.size() == 1;
+  std::vector<std::string> names;
+  for (const EndedRun& run : ended_) {
+    names.push_back(run.figures.name);
+    nlohmann::json& entry = summary["runs"][run.figures.name];
+    entry = to_json(run.figures);
+    nlohmann::json& own = one_run ? summary : entry;
+    if (!run.reconstruction.is_null()) own["reconstruction"] = run.reconstruction;
+    for (const auto& [key, count] : run.operator_records.counts) own[key] = count;
+    write_operator_tables(one_run ? dir_ : dir_ / run.figures.name, run.operator_records);
+  }
+  if (config_.plots) write_run_plots(dir_, title_, names, traces_);
+  write_summary(dir_, summary, true);
+}
+
+}  // namespace stealthcov::run
