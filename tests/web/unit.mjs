@@ -7,9 +7,9 @@ import {
 } from '../../web/js/protocol.js';
 import {
   CommandSender, LIMITS, ZERO, compareCommands, deadzone, gamepadCommand, keyboardCommand, saturate,
-  setLimitsFromServer, xrCommand,
+  setLimitsFromServer, staleInputMs, xrCommand,
 } from '../../web/js/command.js';
-import { STALE_MS, XrInput } from '../../web/js/xr.js';
+import { XrInput } from '../../web/js/xr.js';
 
 function serverFrame(subscriptionId, timestampNs, payload) {
   const json = new TextEncoder().encode(JSON.stringify(payload));
@@ -147,19 +147,32 @@ test('xr: displacement × gain, saturated by the sender; thumbstick turns', () =
 
 test('limits: taken from serverInfo metadata, used by every input and the saturation', () => {
   const defaults = { ...LIMITS };
+  const served = { max_linear: '0.300000', max_angular: '0.1', deadman_timeout: '0.6' };
   try {
-    assert.deepEqual(setLimitsFromServer({ max_linear: '0.300000', max_angular: '0.1' }), { linear: 0.3, angular: 0.1 });
+    assert.deepEqual(setLimitsFromServer(served), { linear: 0.3, angular: 0.1, deadman: 0.6 });
     assert.deepEqual(saturate([1, -1, 0, 1, -1]), [0.3, -0.3, 0, 0.1, -0.1]);
     assert.deepEqual(keyboardCommand(new Set(['KeyW', 'ArrowLeft'])), [0.3, 0, 0, 0.1, 0]);
-    for (const bad of [{ max_angular: '0.1' }, { max_linear: '-1', max_angular: '0.1' },
-      { max_linear: 'fast', max_angular: '0.1' }, { max_linear: '0.2', max_angular: '' }, null]) {
-      assert.throws(() => setLimitsFromServer(bad), /serverInfo metadata max_(linear|angular) = .* is not a positive number/);
+    assert.equal(staleInputMs(), 550);
+    for (const bad of [{ max_angular: '0.1', deadman_timeout: '0.3' }, { ...served, max_linear: '-1' },
+      { ...served, max_linear: 'fast' }, { ...served, max_angular: '' }, { ...served, deadman_timeout: '0' },
+      { max_linear: '0.2', max_angular: '0.1' }, null]) {
+      assert.throws(() => setLimitsFromServer(bad),
+        /serverInfo metadata (max_linear|max_angular|deadman_timeout) = .* is not a positive number/);
     }
-    assert.throws(() => setLimitsFromServer({ max_linear: 'inf', max_angular: '0.1' }), /max_linear = "inf"/);
-    assert.deepEqual({ ...LIMITS }, { linear: 0.3, angular: 0.1 }, 'a refused metadata changes nothing');
+    assert.throws(() => setLimitsFromServer({ ...served, max_linear: 'inf' }), /max_linear = "inf"/);
+    assert.throws(() => setLimitsFromServer({ ...served, deadman_timeout: undefined }),
+      /deadman_timeout = undefined .* keeps deadman_timeout = 0.6/);
+    assert.deepEqual({ ...LIMITS }, { linear: 0.3, angular: 0.1, deadman: 0.6 }, 'a refused metadata changes nothing');
   } finally {
     Object.assign(LIMITS, defaults);
   }
+});
+
+test('stale input: the deadman less one send period, at least half the deadman', () => {
+  assert.equal(staleInputMs(0.3, 20), 250);
+  assert.equal(staleInputMs(1, 10), 900);
+  assert.equal(staleInputMs(0.06, 20), 30);
+  assert.equal(staleInputMs(), 250, 'the default deadman of 0.3 s at 20 Hz');
 });
 
 test('applied command: each component beside the command, flagged where they differ', () => {
@@ -267,19 +280,27 @@ test('xr: a released grip sends one zero at once', () => {
 });
 
 test('xr: when XR frames stop coming the command goes stale and the sender releases', () => {
-  const rig = xrRig();
-  rig.squeezed = true;
-  rig.frame();
-  rig.pose = { x: 0.3, y: 1, z: 0 };
-  rig.frame();
-  rig.sender.tick();
-  rig.clock += STALE_MS - 1;
-  assert.deepEqual(saturate(rig.xr.command()), [0.3, 0, 0, 0, 0]);
-  rig.clock += 2;                   // no frame for longer than STALE_MS
-  assert.equal(rig.xr.command(), null);
-  const before = rig.sent.length;
-  rig.sender.tick();
-  rig.sender.tick();
-  assert.equal(rig.sent.length, before + 1);
-  assert.deepEqual(rig.sent.at(-1), ZERO);
+  const defaults = { ...LIMITS };
+  try {
+    for (const deadman of [0.3, 1.0]) {  // the stale age follows the server's deadman
+      LIMITS.deadman = deadman;
+      const rig = xrRig();
+      rig.squeezed = true;
+      rig.frame();
+      rig.pose = { x: 0.3, y: 1, z: 0 };
+      rig.frame();
+      rig.sender.tick();
+      rig.clock += 1000 * deadman - 50 - 1;
+      assert.deepEqual(saturate(rig.xr.command()), [0.3, 0, 0, 0, 0], `deadman ${deadman} s`);
+      rig.clock += 2;                   // no frame for longer than the deadman less a send period
+      assert.equal(rig.xr.command(), null, `deadman ${deadman} s`);
+      const before = rig.sent.length;
+      rig.sender.tick();
+      rig.sender.tick();
+      assert.equal(rig.sent.length, before + 1);
+      assert.deepEqual(rig.sent.at(-1), ZERO);
+    }
+  } finally {
+    Object.assign(LIMITS, defaults);
+  }
 });

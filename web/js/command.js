@@ -2,29 +2,40 @@
 // input maps to it, its limits, the 20 Hz sender, and how the applied command u_h' compares with
 // it. No DOM and no three.js here.
 
-// The server's operator.max_linear and max_angular (serverInfo metadata) once it has sent them;
-// until then the defaults of its configuration.
-export const LIMITS = { linear: 0.5, angular: 0.15 };
+// The server's operator.max_linear (m/s), max_angular (rad/s) and deadman_timeout (s, wall time)
+// from serverInfo metadata once it has sent them; until then the defaults of its configuration.
+export const LIMITS = { linear: 0.5, angular: 0.15, deadman: 0.3 };
 export const ZERO = Object.freeze([0, 0, 0, 0, 0]);
 export const RATE_HZ = 20;
+
+const METADATA_KEYS = { linear: 'max_linear', angular: 'max_angular', deadman: 'deadman_timeout' };
 
 // Takes the limits from serverInfo metadata (strings, as the protocol wants). Throws, naming the
 // key and its value, when one is missing or not a positive number; LIMITS is then unchanged.
 export function setLimitsFromServer(metadata) {
-  const read = (key) => {
+  const read = (name) => {
+    const key = METADATA_KEYS[name];
     const text = metadata?.[key];
     const value = Number(text);
     if (typeof text !== 'string' || text.trim() === '' || !Number.isFinite(value) || value <= 0) {
       throw new Error(`serverInfo metadata ${key} = ${JSON.stringify(text)} is not a positive number; ` +
-        `the page keeps ${key} = ${key === 'max_linear' ? LIMITS.linear : LIMITS.angular}`);
+        `the page keeps ${key} = ${LIMITS[name]}`);
     }
     return value;
   };
-  const linear = read('max_linear');
-  const angular = read('max_angular');
-  LIMITS.linear = linear;
-  LIMITS.angular = angular;
+  const limits = Object.fromEntries(Object.keys(METADATA_KEYS).map((name) => [name, read(name)]));
+  Object.assign(LIMITS, limits);
   return { ...LIMITS };
+}
+
+// How old (ms) the input behind a command may be before the page counts it as no command. The
+// server holds a command for its deadman and the page re-sends every 1000 / RATE_HZ ms, so an input
+// that stops updating (XR frames that stall) steers for at most this age plus one send period:
+// no longer than the deadman allows a command to steer once the page stops sending. At least half
+// the deadman, for deadmen of a few send periods.
+export function staleInputMs(deadmanS = LIMITS.deadman, rateHz = RATE_HZ) {
+  const deadmanMs = 1000 * deadmanS;
+  return Math.max(deadmanMs - 1000 / rateHz, 0.5 * deadmanMs);
 }
 
 // u_h (the server's `command`) beside u_h' (`applied_command`): per component both values and

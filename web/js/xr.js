@@ -2,10 +2,9 @@
 // held, its displacement from where the grip was pressed, times GAIN, is the velocity; its
 // thumbstick turns (ωh) and tilts (ωv). Releasing the grip stops at once; so does losing the
 // controller's tracking, or XR frames that stop coming: a stale hand pose never steers.
-import { xrCommand } from './command.js';
+import { staleInputMs, xrCommand } from './command.js';
 
 export const GAIN = 1;  // (m/s) per m of hand displacement
-export const STALE_MS = 200;  // a command from an older pose is no command (the server's deadman is 300 ms)
 const SQUEEZE = 1;      // xr-standard gamepad: buttons[1] is the squeeze, axes[2], axes[3] the thumbstick
 
 // WebXR's local-floor space is y up, −z forward; the world is z up. World (x, y, z) is shown at
@@ -128,8 +127,9 @@ export class XrInput {
     if (was) this.onInput();
   }
 
-  // The command, or null: no grip held, tracking lost, or no XR frame for STALE_MS.
+  // The command, or null: no grip held, tracking lost, or no XR frame for staleInputMs() (from the
+  // server's deadman).
   command() {
-    return this.now() - this.posedAt <= STALE_MS ? this.output : null;
+    return this.now() - this.posedAt <= staleInputMs() ? this.output : null;
   }
 }
