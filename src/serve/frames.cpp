@@ -1,9 +1,12 @@
 #include "stealthcov/serve/frames.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <span>
+#include <stdexcept>
 
 #include <Eigen/Geometry>
 
@@ -49,6 +52,21 @@ json entity(double time, const std::string& id) {
           {"metadata", json::array()}, {"arrows", json::array()}, {"cubes", json::array()},
           {"spheres", json::array()}, {"cylinders", json::array()}, {"lines", json::array()},
           {"triangles", json::array()}, {"texts", json::array()}, {"models", json::array()}};
+}
+
+// The bytes of 4-byte numbers as the wire wants them: little-endian.
+template <class Number>
+std::vector<std::uint8_t> little_endian_bytes(std::span<const Number> values) {
+  static_assert(sizeof(Number) == 4 && std::endian::native == std::endian::little,
+                "the channels' typed arrays are little-endian 4-byte numbers, copied as they lie in memory");
+  std::vector<std::uint8_t> bytes(values.size_bytes());
+  std::memcpy(bytes.data(), values.data(), bytes.size());
+  return bytes;
+}
+
+template <class Number>
+std::vector<std::uint8_t> little_endian_bytes(const std::vector<Number>& values) {
+  return little_endian_bytes(std::span<const Number>(values));
 }
 
 json identity_pose() { return pose(Vector3::Zero(), Eigen::Quaterniond::Identity()); }
@@ -110,24 +128,43 @@ json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone&
 }
 
 json model_json(double time, const recon::LabelledMesh& mesh) {
-  json points = json::array(), colors = json::array(), indices = json::array();
-  for (const Eigen::Vector3f& v : mesh.vertices) points.push_back(point(v.cast<double>()));
-  for (const Eigen::Vector3f& c : mesh.vertex_colors) colors.push_back(color(c.x(), c.y(), c.z()));
-  for (const Eigen::Vector3i& t : mesh.triangles) {
-    for (int k = 0; k < 3; ++k) indices.push_back(t[k]);
+  const std::size_t n = mesh.vertices.size();
+  std::vector<float> positions;
+  positions.reserve(3 * n);
+  for (const Eigen::Vector3f& v : mesh.vertices) positions.insert(positions.end(), {v.x(), v.y(), v.z()});
+  std::vector<std::uint8_t> colors;
+  if (mesh.vertex_colors.size() == n) {
+    colors.reserve(3 * n);
+    for (const Eigen::Vector3f& c : mesh.vertex_colors) {
+      for (int k = 0; k < 3; ++k) {
+        const float channel = std::isnan(c[k]) ? 0.0f : std::clamp(c[k], 0.0f, 1.0f);
+        colors.push_back(static_cast<std::uint8_t>(std::lround(255.0f * channel)));
+      }
+    }
   }
-  json e = entity(time, "model");
-  e["triangles"].push_back({{"pose", identity_pose()}, {"points", std::move(points)},
-                            {"color", color(0.8, 0.8, 0.8)}, {"colors", std::move(colors)},
-                            {"indices", std::move(indices)}});
-  return {{"deletions", json::array()}, {"entities", json::array({std::move(e)})}};
+  std::vector<std::uint32_t> indices;
+  indices.reserve(3 * mesh.triangles.size());
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n) {
+        throw std::invalid_argument("model_json: triangle index " + std::to_string(t[k]) + " outside the " +
+                                    std::to_string(n) + " vertices");
+      }
+      indices.push_back(static_cast<std::uint32_t>(t[k]));
+    }
+  }
+  return {{"timestamp", stamp(time)},
+          {"frame_id", "world"},
+          {"id", "model"},
+          {"vertex_count", n},
+          {"triangle_count", mesh.triangles.size()},
+          {"positions", base64_encode(little_endian_bytes(positions))},
+          {"colors", base64_encode(colors)},
+          {"indices", base64_encode(little_endian_bytes(indices))}};
 }
 
 json importance_json(double time, const core::PlanarImportance& importance, double z) {
   constexpr int kFloat32 = 7;
-  std::vector<std::uint8_t> bytes(importance.values.size() * sizeof(float));
-  static_assert(std::endian::native == std::endian::little, "the grid's data is little-endian");
-  std::memcpy(bytes.data(), importance.values.data(), bytes.size());
   return {{"timestamp", stamp(time)},
           {"frame_id", "world"},
           {"pose", pose(Vector3(importance.origin.x(), importance.origin.y(), z), Eigen::Quaterniond::Identity())},
@@ -136,7 +173,7 @@ json importance_json(double time, const core::PlanarImportance& importance, doub
           {"row_stride", importance.nx * static_cast<int>(sizeof(float))},
           {"cell_stride", static_cast<int>(sizeof(float))},
           {"fields", json::array({{{"name", "phi"}, {"offset", 0}, {"type", kFloat32}}})},
-          {"data", base64_encode(bytes)}};
+          {"data", base64_encode(little_endian_bytes(importance.values))}};
 }
 
 }  // namespace stealthcov::serve

@@ -57,11 +57,6 @@ json scene_update_schema() {
                       {"color", color()},
                       {"colors", array_of(color())},
                       {"indices", array_of(integer())}});
-  json triangles = object("foxglove.TriangleListPrimitive", {{"pose", pose()},
-                                                             {"points", array_of(point)},
-                                                             {"color", color()},
-                                                             {"colors", array_of(color())},
-                                                             {"indices", array_of(integer())}});
   json arrow = object("foxglove.ArrowPrimitive", {{"pose", pose()},
                                                   {"shaft_length", number()},
                                                   {"shaft_diameter", number()},
@@ -83,7 +78,7 @@ json scene_update_schema() {
                         {"spheres", unused},
                         {"cylinders", unused},
                         {"lines", array_of(line)},
-                        {"triangles", array_of(triangles)},
+                        {"triangles", unused},
                         {"texts", unused},
                         {"models", unused}});
   json deletion = object("foxglove.SceneEntityDeletion",
@@ -110,6 +105,23 @@ json grid_schema() {
                  {"data", {{"type", "string"}, {"contentEncoding", "base64"}}}});
 }
 
+json mesh_schema() {
+  const auto typed_array = [](const std::string& layout) {
+    return json{{"type", "string"}, {"contentEncoding", "base64"}, {"description", layout}};
+  };
+  json schema = object("stealthcov.Mesh",
+                       {{"timestamp", time_schema("time")},
+                        {"frame_id", {{"type", "string"}}},
+                        {"id", {{"type", "string"}}},
+                        {"vertex_count", {{"type", "integer"}, {"minimum", 0}}},
+                        {"triangle_count", {{"type", "integer"}, {"minimum", 0}}},
+                        {"positions", typed_array("float32 little-endian, x y z per vertex (m, frame_id): 12 bytes per vertex")},
+                        {"colors", typed_array("uint8 r g b per vertex (sRGB, 255 = 1): 3 bytes per vertex, or empty when the mesh has no colours")},
+                        {"indices", typed_array("uint32 little-endian, three vertex indices per triangle: 12 bytes per triangle")}});
+  schema["description"] = "A triangle mesh as typed arrays (the live model)";
+  return schema;
+}
+
 json state_schema() {
   json schema = object(
       "stealthcov.State",
@@ -134,8 +146,8 @@ json state_schema() {
 const char* schema_name(Channel channel) {
   switch (channel) {
     case Channel::State: return "stealthcov.State";
-    case Channel::Scene:
-    case Channel::Model: return "foxglove.SceneUpdate";
+    case Channel::Scene: return "foxglove.SceneUpdate";
+    case Channel::Model: return "stealthcov.Mesh";
     case Channel::Importance: return "foxglove.Grid";
   }
   return "";
@@ -144,8 +156,8 @@ const char* schema_name(Channel channel) {
 json schema(Channel channel) {
   switch (channel) {
     case Channel::State: return state_schema();
-    case Channel::Scene:
-    case Channel::Model: return scene_update_schema();
+    case Channel::Scene: return scene_update_schema();
+    case Channel::Model: return mesh_schema();
     case Channel::Importance: return grid_schema();
   }
   return {};

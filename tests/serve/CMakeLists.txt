@@ -1,4 +1,5 @@
 stealthcov_add_test(test_serve_protocol SOURCES test_protocol.cpp LIBS stealthcov_serve)
+target_compile_definitions(test_serve_protocol PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 stealthcov_add_test(test_serve_live SOURCES test_live_server.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
 target_compile_definitions(test_serve_live PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>")

@@ -537,14 +537,14 @@ TEST_F(LiveServerTest, SendsTheModelSceneAndImportance) {
 
   const json model = on(kModel);
   ASSERT_FALSE(model.is_null()) << "no model within 20 s";
-  ASSERT_EQ(model["entities"].size(), 1u);
-  EXPECT_EQ(model["entities"][0]["id"], "model");
-  const json& triangles = model["entities"][0]["triangles"][0];
-  const std::size_t points = triangles["points"].size();
-  EXPECT_GT(points, 100u);
-  EXPECT_EQ(triangles["colors"].size(), points);
-  EXPECT_EQ(triangles["indices"].size() % 3, 0u);
-  for (const json& index : triangles["indices"]) ASSERT_LT(index.get<std::size_t>(), points);
+  EXPECT_EQ(model["id"], "model");
+  const std::size_t vertices = model["vertex_count"], triangles = model["triangle_count"];
+  EXPECT_GT(vertices, 100u);
+  EXPECT_GT(triangles, 0u);
+  // base64 of 12 bytes per vertex (float32 x y z), 3 per vertex (uint8 r g b), 12 per triangle
+  EXPECT_EQ(model["positions"].get<std::string>().size(), 16 * vertices);
+  EXPECT_EQ(model["colors"].get<std::string>().size(), 4 * vertices);
+  EXPECT_EQ(model["indices"].get<std::string>().size(), 16 * triangles);
 
   const json scene = on(kScene);
   ASSERT_EQ(scene["entities"].size(), 4u);  // three drones and the virtual drone

@@ -1,5 +1,6 @@
 // The server's protocol pieces and the operator link, without sockets.
 #include <algorithm>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -242,6 +243,26 @@ TEST(Frames, VirtualArrowPointsAlongTheAxis) {
   EXPECT_LT((orientation * Vector3::UnitX() - virtual_drone.axis()).norm(), 1e-9);
 }
 
+// The /model frame of tests/web/fixtures/model_frame.json, which the page's decoder reads back in
+// tests/web/unit.mjs: the two sides of the wire format meet in that file.
+TEST(Frames, ModelIsTheFixturesTypedArrays) {
+  std::ifstream file(STEALTHCOV_SOURCE_DIR "/tests/web/fixtures/model_frame.json");
+  ASSERT_TRUE(file) << "cannot open the fixture";
+  const nlohmann::json fixture = nlohmann::json::parse(file);
+  recon::LabelledMesh mesh;
+  for (const auto& v : fixture["mesh"]["vertices"]) mesh.vertices.emplace_back(v[0], v[1], v[2]);
+  for (const auto& c : fixture["mesh"]["vertex_colors"]) mesh.vertex_colors.emplace_back(c[0], c[1], c[2]);
+  for (const auto& t : fixture["mesh"]["triangles"]) mesh.triangles.emplace_back(t[0], t[1], t[2]);
+  EXPECT_EQ(model_json(fixture["time"], mesh), fixture["frame"]);
+
+  mesh.vertex_colors.clear();
+  const nlohmann::json uncoloured = model_json(0.0, mesh);
+  EXPECT_EQ(uncoloured["colors"], "");
+  EXPECT_EQ(uncoloured["positions"], fixture["frame"]["positions"]);
+  mesh.triangles.emplace_back(0, 4, 1);
+  EXPECT_THROW(model_json(0.0, mesh), std::invalid_argument);
+}
+
 // Whether `value` has one of the JSON Schema types `type` names (a string or a list of them).
 bool has_schema_type(const nlohmann::json& value, const nlohmann::json& type) {
   if (type.is_array()) {
@@ -249,6 +270,36 @@ bool has_schema_type(const nlohmann::json& value, const nlohmann::json& type) {
   }
   if (type == "integer") return value.is_number_integer();
   return value.type_name() == type.get<std::string>();
+}
+
+// The advertised schema of `topic`, parsed.
+nlohmann::json advertised_schema(const std::string& topic) {
+  const nlohmann::json advertise = advertise_message();
+  const auto channel = std::find_if(advertise["channels"].begin(), advertise["channels"].end(),
+                                    [&](const nlohmann::json& c) { return c["topic"] == topic; });
+  if (channel == advertise["channels"].end()) {
+    ADD_FAILURE() << topic << " is not advertised";
+    return {};
+  }
+  return nlohmann::json::parse((*channel)["schema"].get<std::string>());
+}
+
+// The frame has exactly the schema's keys, in its order, each of its type.
+void expect_matches_schema(const nlohmann::json& frame, const nlohmann::json& schema) {
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : frame.items()) {
+    keys.push_back(key);
+    ASSERT_TRUE(schema["properties"].contains(key)) << key;
+    EXPECT_TRUE(has_schema_type(value, schema["properties"][key]["type"])) << key << " = " << value;
+  }
+  EXPECT_EQ(nlohmann::json(keys), schema["required"]);
+}
+
+TEST(Frames, ModelIsWhatItsSchemaSays) {
+  const recon::LabelledMesh mesh{.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, .triangles = {{0, 1, 2}}};
+  const nlohmann::json schema = advertised_schema("/model");
+  EXPECT_EQ(schema["title"], "stealthcov.Mesh");
+  expect_matches_schema(model_json(0.5, mesh), schema);
 }
 
 TEST(Frames, StateCarriesTheCommandBesideTheAppliedCommand) {
@@ -260,18 +311,8 @@ TEST(Frames, StateCarriesTheCommandBesideTheAppliedCommand) {
   EXPECT_EQ(state["human_clipped"], true);
 
   // The frame is what the advertised schema says: the same keys, each of its type.
-  const nlohmann::json advertise = advertise_message();
-  const auto channel = std::find_if(advertise["channels"].begin(), advertise["channels"].end(),
-                                    [](const nlohmann::json& c) { return c["topic"] == "/state"; });
-  ASSERT_NE(channel, advertise["channels"].end());
-  const nlohmann::json schema = nlohmann::json::parse((*channel)["schema"].get<std::string>());
-  std::vector<std::string> keys;
-  for (const auto& [key, value] : state.items()) {
-    keys.push_back(key);
-    ASSERT_TRUE(schema["properties"].contains(key)) << key;
-    EXPECT_TRUE(has_schema_type(value, schema["properties"][key]["type"])) << key << " = " << value;
-  }
-  EXPECT_EQ(nlohmann::json(keys), schema["required"]);
+  const nlohmann::json schema = advertised_schema("/state");
+  expect_matches_schema(state, schema);
   for (const char* key : {"command", "applied_command"}) {
     EXPECT_EQ(state[key].size(), schema["properties"][key]["maxItems"]) << key;
   }

@@ -2,8 +2,9 @@
 //   node --test tests/web/unit.mjs
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import {
-  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, encodeClientMessage, parseServerBinary,
+  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, decodeMesh, encodeClientMessage, parseServerBinary,
 } from '../../web/js/protocol.js';
 import {
   CommandSender, LIMITS, ZERO, compareCommands, deadzone, gamepadCommand, keyboardCommand, saturate,
@@ -60,6 +61,33 @@ test('grid: base64 float32 field, row-major with strides and offset', () => {
   assert.equal(decodeGridField({ ...grid, fields: [{ name: 'phi', offset: 4, type: 'FLOAT32' }] }, 'phi').rows, 2);
   assert.throws(() => decodeGridField(grid, 'missing'), /no field "missing"/);
   assert.throws(() => decodeGridField({ ...grid, row_stride: 25 }, 'phi'), /whole rows/);
+});
+
+// The /model frame the server's encoder writes for this mesh (tests/serve/test_protocol.cpp checks
+// that side against the same file).
+const MODEL_FIXTURE = JSON.parse(readFileSync(new URL('./fixtures/model_frame.json', import.meta.url), 'utf8'));
+
+test('mesh: the server\'s /model frame decodes to its mesh (float32 positions, uint8 colours, uint32 indices)', () => {
+  const { mesh, frame } = MODEL_FIXTURE;
+  const { positions, colors, indices } = decodeMesh(frame);
+  assert.deepEqual([...positions], mesh.vertices.flat().map(Math.fround));
+  assert.deepEqual([...colors], mesh.vertex_colors.flat().map((c) => Math.round(255 * c)));
+  assert.deepEqual([...indices], mesh.triangles.flat());
+  assert.equal(decodeMesh({ ...frame, colors: '' }).colors, null);
+});
+
+test('mesh: arrays that do not match the counts, or a missing vertex, throw', () => {
+  const { frame } = MODEL_FIXTURE;
+  assert.throws(() => decodeMesh({ ...frame, vertex_count: 5 }), /positions: 48 bytes, expected 15 × 4/);
+  assert.throws(() => decodeMesh({ ...frame, triangle_count: 1 }), /indices: 24 bytes, expected 3 × 4/);
+  assert.throws(() => decodeMesh({ ...frame, vertex_count: -1 }), /not counts/);
+  assert.throws(() => decodeMesh({ ...frame, colors: 'AAAA' }), /colors: 3 bytes, expected 3 per vertex of 4/);
+  const outside = Buffer.alloc(24);
+  outside.writeUInt32LE(4, 20);
+  assert.throws(() => decodeMesh({ ...frame, indices: outside.toString('base64') }), /index 4 is outside the 4 vertices/);
+  const nan = Buffer.from(frame.positions, 'base64');
+  nan.writeFloatLE(NaN, 4);
+  assert.throws(() => decodeMesh({ ...frame, positions: nan.toString('base64') }), /not finite/);
 });
 
 // A fake socket that records what the client sends.

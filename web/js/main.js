@@ -1,6 +1,6 @@
 // The page: connects to the server, draws what it publishes, and sends the operator's commands.
 // window.stealthcov exposes the live state for the browser tests.
-import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient } from './protocol.js';
+import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient, decodeMesh } from './protocol.js';
 import { CommandSender, LIMITS, compareCommands, setLimitsFromServer } from './command.js';
 import { Keyboard, gamepadInput } from './input.js';
 import { SceneView } from './scene.js';
@@ -58,10 +58,10 @@ const client = new FoxgloveClient(webSocketUrl(), {
   handlers: {
     '/state': onState,
     '/scene': (update) => { app.counts['/scene'] += 1; view.applySceneUpdate(update); },
-    '/model': (update) => {
+    '/model': (mesh) => {
       app.counts['/model'] += 1;
       app.modelTimes.push(performance.now());
-      view.applySceneUpdate(update);
+      view.setModel(decodeMesh(mesh));
     },
     '/importance': (grid) => {
       app.counts['/importance'] += 1;
@@ -106,6 +106,7 @@ Object.defineProperties(app, {
   sentCommands: { get: () => sender.sent, enumerable: true },
   lastCommand: { get: () => sender.last, enumerable: true },
   limits: { get: () => ({ ...LIMITS }), enumerable: true },
+  census: { value: () => view.census() },
 });
 
 function onState(state) {

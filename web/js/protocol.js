@@ -63,6 +63,41 @@ function base64Bytes(text) {
   return bytes;
 }
 
+// A little-endian typed array (Float32Array or Uint32Array) of `count` elements from base64 text,
+// whatever the host's byte order. Throws, naming `what`, when the length does not match.
+function littleEndianArray(text, ArrayType, count, what) {
+  const bytes = base64Bytes(text ?? '');
+  const size = ArrayType.BYTES_PER_ELEMENT;
+  if (bytes.byteLength !== size * count) {
+    throw new Error(`${what}: ${bytes.byteLength} bytes, expected ${count} × ${size}`);
+  }
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const get = ArrayType === Float32Array ? 'getFloat32' : 'getUint32';
+  const values = new ArrayType(count);
+  for (let k = 0; k < count; ++k) values[k] = view[get](size * k, true);
+  return values;
+}
+
+// A stealthcov.Mesh (/model): {positions: Float32Array (x y z per vertex), colors: Uint8Array
+// (r g b per vertex, sRGB) or null, indices: Uint32Array (three per triangle)}. Throws when the
+// arrays do not match the counts, a position is not finite or an index names a missing vertex.
+export function decodeMesh(message) {
+  const vertices = message.vertex_count, triangles = message.triangle_count;
+  if (!(Number.isInteger(vertices) && vertices >= 0 && Number.isInteger(triangles) && triangles >= 0)) {
+    throw new Error(`mesh vertex_count=${vertices} triangle_count=${triangles} are not counts`);
+  }
+  const positions = littleEndianArray(message.positions, Float32Array, 3 * vertices, 'mesh positions');
+  if (!positions.every(Number.isFinite)) throw new Error('mesh positions hold a value that is not finite');
+  const indices = littleEndianArray(message.indices, Uint32Array, 3 * triangles, 'mesh indices');
+  const outside = indices.find((i) => i >= vertices);
+  if (outside !== undefined) throw new Error(`mesh index ${outside} is outside the ${vertices} vertices`);
+  const colors = message.colors ? base64Bytes(message.colors) : null;
+  if (colors && colors.byteLength !== 3 * vertices) {
+    throw new Error(`mesh colors: ${colors.byteLength} bytes, expected 3 per vertex of ${vertices}`);
+  }
+  return { positions, colors, indices };
+}
+
 // One field of a foxglove.Grid: {columns, rows, values: Float32Array (row-major, row 0 at the
 // grid's origin)}. Throws when the field is missing or the grid is inconsistent.
 export function decodeGridField(grid, name) {

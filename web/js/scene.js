@@ -24,118 +24,152 @@ function setPose(object, pose) {
 }
 
 // Foxglove colours are sRGB in [0, 1]; three.js works in linear sRGB.
-function toColor(c, fallback = 0xcccccc) {
-  if (!c) return new THREE.Color(fallback);
-  return new THREE.Color().setRGB(c.r ?? 0, c.g ?? 0, c.b ?? 0, THREE.SRGBColorSpace);
+function setColor(material, c, fallback = 0xcccccc) {
+  if (c) material.color.setRGB(c.r ?? 0, c.g ?? 0, c.b ?? 0, THREE.SRGBColorSpace);
+  else material.color.set(fallback);
+  material.opacity = c?.a ?? 1;
 }
 
-function materialOptions(c) {
-  const a = c?.a ?? 1;
-  return { color: toColor(c), transparent: a < 1, opacity: a };
-}
+// Whether a colour is see-through: part of a primitive's shape (a material that changes it needs
+// recompiling), the colour itself is not.
+const transparent = (c) => (c?.a ?? 1) < 1;
 
-// A primitive's points as a geometry: positions, per-vertex colours when there is one per point,
-// and its indices when it has any.
-function vertexArrays(primitive) {
+const hasVertexColors = (primitive) => (primitive.colors?.length ?? 0) === (primitive.points?.length ?? 0) &&
+  (primitive.points?.length ?? 0) > 0;
+
+// A primitive's points (and per-vertex colours, and indices) into its geometry, whose attributes
+// were made for as many.
+function fillVertices(geometry, primitive) {
   const points = primitive.points ?? [];
-  const colors = primitive.colors ?? [];
-  const positions = new Float32Array(3 * points.length);
-  const perVertex = colors.length === points.length && points.length > 0;
-  const rgb = perVertex ? new Float32Array(3 * points.length) : null;
-  const color = new THREE.Color();
-  points.forEach((p, k) => {
-    positions[3 * k] = p.x ?? 0; positions[3 * k + 1] = p.y ?? 0; positions[3 * k + 2] = p.z ?? 0;
-    if (rgb) {
-      const c = colors[k];
+  const positions = geometry.getAttribute('position');
+  points.forEach((p, k) => positions.setXYZ(k, p.x ?? 0, p.y ?? 0, p.z ?? 0));
+  positions.needsUpdate = true;
+  const rgb = geometry.getAttribute('color');
+  if (rgb) {
+    const color = new THREE.Color();
+    primitive.colors.forEach((c, k) => {
       color.setRGB(c.r ?? 0, c.g ?? 0, c.b ?? 0, THREE.SRGBColorSpace);
-      rgb[3 * k] = color.r; rgb[3 * k + 1] = color.g; rgb[3 * k + 2] = color.b;
-    }
-  });
-  const geometry = new THREE.BufferGeometry();
-  geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
-  if (rgb) geometry.setAttribute('color', new THREE.BufferAttribute(rgb, 3));
+      rgb.setXYZ(k, color.r, color.g, color.b);
+    });
+    rgb.needsUpdate = true;
+  }
   const indices = primitive.indices ?? [];
   if (indices.length > 0) {
-    if (indices.some((i) => !(i >= 0 && i < points.length))) {
+    if (indices.some((i) => !(Number.isInteger(i) && i >= 0 && i < points.length))) {
       throw new Error(`an index of ${indices.length} is outside the ${points.length} points`);
     }
-    const IndexArray = points.length > 65535 ? Uint32Array : Uint16Array;
-    geometry.setIndex(new THREE.BufferAttribute(IndexArray.from(indices), 1));
+    geometry.index.array.set(indices);
+    geometry.index.needsUpdate = true;
   }
-  return { geometry, perVertex };
+  geometry.computeBoundingSphere();  // three.js culls with it: stale bounds would hide a moved line
+}
+
+function vertexGeometry(primitive) {
+  const points = primitive.points?.length ?? 0;
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3 * points), 3));
+  if (hasVertexColors(primitive)) geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(3 * points), 3));
+  const indices = primitive.indices?.length ?? 0;
+  if (indices > 0) geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(indices), 1));
+  return geometry;
 }
 
 const unitBox = new THREE.BoxGeometry(1, 1, 1);
 const unitSphere = new THREE.SphereGeometry(0.5, 16, 12);
+const SHARED_GEOMETRIES = new Set([unitBox, unitSphere]);
 
-function buildCube(cube) {
-  const mesh = new THREE.Mesh(unitBox, new THREE.MeshLambertMaterial(materialOptions(cube.color)));
-  setPose(mesh, cube.pose);
-  mesh.scale.set(cube.size?.x ?? 0.1, cube.size?.y ?? 0.1, cube.size?.z ?? 0.1);
-  return mesh;
+// How each primitive kind is drawn: `shape` is what a three.js object cannot change in place (a
+// different shape builds a new object), `build` makes the object for a shape and `update` sets
+// everything else (pose, size, colour, points) on it, on every message.
+const sized = (geometry) => ({
+  shape: (primitive) => `${transparent(primitive.color)}`,
+  build: (primitive) => new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({ transparent: transparent(primitive.color) })),
+  update: (mesh, primitive) => {
+    setPose(mesh, primitive.pose);
+    mesh.scale.set(primitive.size?.x ?? 0.1, primitive.size?.y ?? 0.1, primitive.size?.z ?? 0.1);
+    setColor(mesh.material, primitive.color);
+  },
+});
+
+const vertexShape = (primitive) =>
+  `${primitive.points?.length ?? 0}/${primitive.indices?.length ?? 0}/${hasVertexColors(primitive)}/${transparent(primitive.color)}`;
+
+function updateVertexObject(object, primitive) {
+  setPose(object, primitive.pose);
+  fillVertices(object.geometry, primitive);
+  if (object.material.vertexColors) object.material.color.set(0xffffff);
+  else setColor(object.material, primitive.color);
 }
 
-function buildSphere(sphere) {
-  const mesh = new THREE.Mesh(unitSphere, new THREE.MeshLambertMaterial(materialOptions(sphere.color)));
-  setPose(mesh, sphere.pose);
-  mesh.scale.set(sphere.size?.x ?? 0.1, sphere.size?.y ?? 0.1, sphere.size?.z ?? 0.1);
-  return mesh;
-}
-
-function buildLine(line) {
-  const { geometry, perVertex } = vertexArrays(line);
-  const material = new THREE.LineBasicMaterial({ ...materialOptions(line.color), vertexColors: perVertex });
-  if (perVertex) material.color.set(0xffffff);
-  const type = enumValue(line.type, LINE_TYPES);
-  const object = type === LINE_LIST ? new THREE.LineSegments(geometry, material)
-    : type === LINE_LOOP ? new THREE.LineLoop(geometry, material)
-      : new THREE.Line(geometry, material);
-  setPose(object, line.pose);
-  return object;
-}
-
-// A foxglove arrow points along its pose's +x: a shaft, then a cone.
-function buildArrow(arrow) {
-  const shaftLength = arrow.shaft_length ?? 0.3;
-  const headLength = arrow.head_length ?? 0.1;
-  const material = new THREE.MeshLambertMaterial(materialOptions(arrow.color));
-  const shaft = new THREE.Mesh(
-    new THREE.CylinderGeometry(0.5 * (arrow.shaft_diameter ?? 0.03), 0.5 * (arrow.shaft_diameter ?? 0.03), shaftLength, 12),
-    material);
-  shaft.position.y = 0.5 * shaftLength;
-  const head = new THREE.Mesh(new THREE.ConeGeometry(0.5 * (arrow.head_diameter ?? 0.08), headLength, 16), material);
-  head.position.y = shaftLength + 0.5 * headLength;
-  const alongY = new THREE.Group();
-  alongY.add(shaft, head);
-  alongY.rotation.z = -Math.PI / 2;  // the cylinder and cone are built along +y; turn +y onto +x
-  const object = new THREE.Group();
-  object.add(alongY);
-  setPose(object, arrow.pose);
-  return object;
-}
-
-function buildTriangles(list) {
-  const { geometry, perVertex } = vertexArrays(list);
-  geometry.computeVertexNormals();
-  const material = new THREE.MeshLambertMaterial({
-    ...materialOptions(list.color), vertexColors: perVertex, side: THREE.DoubleSide,
-  });
-  if (perVertex) material.color.set(0xffffff);
-  const mesh = new THREE.Mesh(geometry, material);
-  setPose(mesh, list.pose);
-  return mesh;
-}
-
-const BUILDERS = {
-  cubes: buildCube, spheres: buildSphere, lines: buildLine, arrows: buildArrow, triangles: buildTriangles,
+const PRIMITIVES = {
+  cubes: sized(unitBox),
+  spheres: sized(unitSphere),
+  lines: {
+    shape: (line) => `${enumValue(line.type, LINE_TYPES)}/${vertexShape(line)}`,
+    build: (line) => {
+      const material = new THREE.LineBasicMaterial({ transparent: transparent(line.color), vertexColors: hasVertexColors(line) });
+      const type = enumValue(line.type, LINE_TYPES);
+      const Kind = type === LINE_LIST ? THREE.LineSegments : type === LINE_LOOP ? THREE.LineLoop : THREE.Line;
+      return new Kind(vertexGeometry(line), material);
+    },
+    update: updateVertexObject,
+  },
+  triangles: {
+    shape: vertexShape,
+    build: (list) => new THREE.Mesh(vertexGeometry(list), new THREE.MeshLambertMaterial({
+      transparent: transparent(list.color), vertexColors: hasVertexColors(list), side: THREE.DoubleSide,
+    })),
+    update: (mesh, list) => {
+      updateVertexObject(mesh, list);
+      mesh.geometry.computeVertexNormals();
+    },
+  },
+  // A foxglove arrow points along its pose's +x: a shaft, then a cone.
+  arrows: {
+    shape: (arrow) => [arrow.shaft_length, arrow.shaft_diameter, arrow.head_length, arrow.head_diameter,
+      transparent(arrow.color)].join('/'),
+    build: (arrow) => {
+      const shaftLength = arrow.shaft_length ?? 0.3;
+      const headLength = arrow.head_length ?? 0.1;
+      const shaftRadius = 0.5 * (arrow.shaft_diameter ?? 0.03);
+      const material = new THREE.MeshLambertMaterial({ transparent: transparent(arrow.color) });
+      const shaft = new THREE.Mesh(new THREE.CylinderGeometry(shaftRadius, shaftRadius, shaftLength, 12), material);
+      shaft.position.y = 0.5 * shaftLength;
+      const head = new THREE.Mesh(new THREE.ConeGeometry(0.5 * (arrow.head_diameter ?? 0.08), headLength, 16), material);
+      head.position.y = shaftLength + 0.5 * headLength;
+      const alongY = new THREE.Group();
+      alongY.add(shaft, head);
+      alongY.rotation.z = -Math.PI / 2;  // the cylinder and cone are built along +y; turn +y onto +x
+      const object = new THREE.Group();
+      object.add(alongY);
+      object.userData.material = material;
+      return object;
+    },
+    update: (object, arrow) => {
+      setPose(object, arrow.pose);
+      setColor(object.userData.material, arrow.color);
+    },
+  },
 };
 
-function disposeTree(object) {
-  object.traverse((child) => {
-    if (child.geometry && child.geometry !== unitBox && child.geometry !== unitSphere) child.geometry.dispose();
-    if (child.material) child.material.dispose();
-  });
+// The shape of a whole entity: its primitives' shapes, kind by kind.
+function entityShape(entity) {
+  return Object.entries(PRIMITIVES)
+    .map(([key, kind]) => `${key}:${(entity[key] ?? []).map(kind.shape).join(',')}`).join(';');
 }
+
+function disposeTree(object) {
+  const materials = new Set();
+  object.traverse((child) => {
+    if (child.geometry && !SHARED_GEOMETRIES.has(child.geometry)) child.geometry.dispose();
+    if (child.material) materials.add(child.material);
+  });
+  for (const material of materials) material.dispose();
+}
+
+// sRGB byte → linear [0, 1], for the model's vertex colours.
+const SRGB_TO_LINEAR = Float32Array.from({ length: 256 },
+  (_, k) => new THREE.Color().setRGB(k / 255, 0, 0, THREE.SRGBColorSpace).r);
 
 // φ → colour: blue (low) through cyan, green and yellow to red (high).
 const RAMP = [[0, 0, 1], [0, 1, 1], [0, 1, 0], [1, 1, 0], [1, 0, 0]];
@@ -210,7 +244,12 @@ export class SceneView {
     this.appliedArrow = new MarkerArrow(APPLIED_COLOR, 0.045, 11);
     this.world.add(this.commandArrow.group, this.appliedArrow.group);
 
-    this.entities = new Map();  // entity id → Group
+    this.entities = new Map();  // entity id → {shape, group, objects: [[primitive kind, object]]}
+    this.model = new THREE.Mesh(new THREE.BufferGeometry(), new THREE.MeshLambertMaterial({
+      color: 0xcccccc, side: THREE.DoubleSide,
+    }));
+    this.model.visible = false;
+    this.world.add(this.model);
     this.shown = { model: true, phi: true };
     this.phi = null;            // {mesh, texture, columns, rows}
     this.phiMax = 0;
@@ -243,16 +282,106 @@ export class SceneView {
     for (const entity of update.entities ?? []) this.setEntity(entity);
   }
 
+  // An entity of the same shape as the one drawn under its id updates those objects in place
+  // (poses, sizes, colours, points); another shape replaces them.
   setEntity(entity) {
-    this.removeEntity(entity.id);
-    const group = new THREE.Group();
-    group.name = entity.id;
-    for (const [key, build] of Object.entries(BUILDERS)) {
-      for (const primitive of entity[key] ?? []) group.add(build(primitive));
+    const shape = entityShape(entity);
+    let drawn = this.entities.get(entity.id);
+    if (drawn?.shape !== shape) {
+      this.removeEntity(entity.id);
+      const group = new THREE.Group();
+      group.name = entity.id;
+      const objects = [];
+      for (const [key, kind] of Object.entries(PRIMITIVES)) {
+        for (const primitive of entity[key] ?? []) objects.push([kind, kind.build(primitive)]);
+      }
+      group.add(...objects.map(([, object]) => object));
+      drawn = { shape, group, objects };
+      this.entities.set(entity.id, drawn);
+      this.world.add(group);
     }
-    group.visible = entity.id !== 'model' || this.shown.model;
-    this.entities.set(entity.id, group);
-    this.world.add(group);
+    const primitives = Object.keys(PRIMITIVES).flatMap((key) => entity[key] ?? []);
+    drawn.objects.forEach(([kind, object], k) => kind.update(object, primitives[k]));
+  }
+
+  removeEntity(id) {
+    const drawn = this.entities.get(id);
+    if (!drawn) return;
+    this.world.remove(drawn.group);
+    disposeTree(drawn.group);
+    this.entities.delete(id);
+  }
+
+  // The live model (decodeMesh's arrays): one mesh object whose geometry is refilled in place while
+  // the counts stay, and replaced (the old one disposed) when they change.
+  setModel({ positions, colors, indices }) {
+    const model = this.model;
+    const old = model.geometry;
+    const same = old.getAttribute('position')?.count === positions.length / 3 && old.index?.count === indices.length &&
+      Boolean(old.getAttribute('color')) === Boolean(colors);
+    const geometry = same ? old : new THREE.BufferGeometry();
+    if (same) {
+      old.getAttribute('position').array.set(positions);
+      old.index.array.set(indices);
+    } else {
+      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(positions.length), 3));
+      if (colors) geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(colors.length), 3));
+      geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(indices.length), 1));
+      geometry.getAttribute('position').array.set(positions);
+      geometry.index.array.set(indices);
+    }
+    if (colors) {
+      const rgb = geometry.getAttribute('color').array;
+      for (let k = 0; k < colors.length; ++k) rgb[k] = SRGB_TO_LINEAR[colors[k]];
+      geometry.getAttribute('color').needsUpdate = true;
+    }
+    geometry.getAttribute('position').needsUpdate = true;
+    geometry.index.needsUpdate = true;
+    geometry.computeVertexNormals();
+    geometry.computeBoundingSphere();
+    if (!same) {
+      model.geometry = geometry;
+      old.dispose();
+    }
+    if (model.material.vertexColors !== Boolean(colors)) {
+      model.material.vertexColors = Boolean(colors);
+      model.material.color.set(colors ? 0xffffff : 0xcccccc);
+      model.material.needsUpdate = true;
+    }
+    model.visible = this.shown.model && this.hasModel();
+  }
+
+  hasModel() {
+    return (this.model.geometry.index?.count ?? 0) > 0;
+  }
+
+  // What the view holds, for the browser tests, after drawing a frame (so that what was replaced
+  // since the last one is uploaded or freed): the renderer's GPU geometries and textures, its shader
+  // programs, the distinct geometries and materials in the world, and per entity the ids of its
+  // three.js objects, geometries and materials (equal over two calls: updated in place) and the
+  // position of its first object.
+  census() {
+    this.render();
+    const ids = (group) => {
+      const objects = [], geometries = new Set(), materials = new Set();
+      group.traverse((child) => {
+        objects.push(child.uuid);
+        if (child.geometry) geometries.add(child.geometry.uuid);
+        if (child.material) materials.add(child.material.uuid);
+      });
+      return { objects, geometries: [...geometries], materials: [...materials] };
+    };
+    const entities = Object.fromEntries([...this.entities].map(([id, drawn]) => [id, {
+      ...ids(drawn.group), position: drawn.objects[0]?.[1].position.toArray() ?? null,
+    }]));
+    entities.model = { ...ids(this.model), vertices: this.model.geometry.getAttribute('position')?.count ?? 0 };
+    if (this.phi) entities.phi = { ...ids(this.phi.anchor), texture: this.phi.texture.uuid };
+    const world = ids(this.world);
+    const { memory, programs } = this.renderer.info;
+    return {
+      gpuGeometries: memory.geometries, gpuTextures: memory.textures, programs: programs?.length ?? 0,
+      geometries: world.geometries.length, materials: world.materials.length, entities,
+    };
   }
 
   // The operator's command u_h and the applied command u_h' as arrows from the virtual drone at
@@ -268,16 +397,8 @@ export class SceneView {
   // Shows or hides the live model ('model') or the φ map ('phi').
   show(layer, visible) {
     this.shown[layer] = visible;
-    if (layer === 'model' && this.entities.has('model')) this.entities.get('model').visible = visible;
+    if (layer === 'model') this.model.visible = visible && this.hasModel();
     if (layer === 'phi' && this.phi) this.phi.anchor.visible = visible;
-  }
-
-  removeEntity(id) {
-    const group = this.entities.get(id);
-    if (!group) return;
-    this.world.remove(group);
-    disposeTree(group);
-    this.entities.delete(id);
   }
 
   // A foxglove.Grid of φ (field `phi`) drawn on the floor; colours span [0, the largest φ seen].

@@ -41,7 +41,9 @@ struct FrustumShape {
 nlohmann::json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone& virtual_drone,
                           const FrustumShape& frustum);
 
-// /model: entity `model` with one triangle list of the mesh, per-vertex colours when it has them.
+// /model: the mesh as stealthcov.Mesh, typed arrays in base64: `positions` float32 x y z per vertex,
+// `colors` uint8 r g b per vertex (sRGB, empty when the mesh has none), `indices` uint32 three per
+// triangle, all little-endian. Throws std::invalid_argument when a triangle names a missing vertex.
 nlohmann::json model_json(double time, const recon::LabelledMesh& mesh);
 
 // /importance: φ on x–y as a foxglove.Grid with the float32 field `phi`, at height z.
