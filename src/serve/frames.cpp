@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/recon/metrics.hpp"
 #include "stealthcov/serve/protocol.hpp"
 
 namespace stealthcov::serve {
@@ -161,6 +162,19 @@ json model_json(double time, const recon::LabelledMesh& mesh) {
           {"positions", base64_encode(little_endian_bytes(positions))},
           {"colors", base64_encode(colors)},
           {"indices", base64_encode(little_endian_bytes(indices))}};
+}
+
+json heat_colormap_stops() {
+  // Each channel of heat_color is clamp(1.5 − |4 f − c|, 0, 1) with c = 1, 2, 3: it bends only at
+  // multiples of 1/8.
+  constexpr int kStops = 8;
+  json stops = json::array();
+  for (int k = 0; k <= kStops; ++k) {
+    const double fraction = static_cast<double>(k) / kStops;
+    const Eigen::Vector3f c = recon::heat_color(fraction);
+    stops.push_back({fraction, c.x(), c.y(), c.z()});
+  }
+  return stops;
 }
 
 json importance_json(double time, const core::PlanarImportance& importance, double z) {

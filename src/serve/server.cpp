@@ -21,6 +21,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "stealthcov/serve/client_messages.hpp"
+#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/http_access.hpp"
 #include "stealthcov/serve/http_path.hpp"
 #include "stealthcov/serve/live_mission.hpp"
@@ -534,7 +535,8 @@ json server_info(const io::ScenarioConfig& config, double speed) {
                         {"speed", std::to_string(speed)},
                         {"max_linear", std::to_string(limits.linear)},
                         {"max_angular", std::to_string(limits.angular)},
-                        {"deadman_timeout", std::to_string(limits.deadman_timeout)}}},
+                        {"deadman_timeout", std::to_string(limits.deadman_timeout)},
+                        {"colormap", heat_colormap_stops().dump()}}},
           {"sessionId", random_hex(8)}};
 }
 

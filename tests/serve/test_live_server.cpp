@@ -27,6 +27,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/run/mission.hpp"
+#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -260,6 +261,12 @@ TEST_F(LiveServerTest, AnswersTheSubprotocolOffered) {
     ASSERT_TRUE(info);
     EXPECT_EQ((*info)["name"], "stealthcov");
     EXPECT_EQ((*info)["capabilities"], json({"clientPublish"}));
+    // The page takes its limits, its stale-input age and its colormap from here.
+    const json& metadata = (*info)["metadata"];
+    for (const char* key : {"max_linear", "max_angular", "deadman_timeout"}) {
+      EXPECT_GT(std::stod(metadata[key].get<std::string>()), 0.0) << key;
+    }
+    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), heat_colormap_stops());
     const std::optional<json> advertise = client.wait_op("advertise");
     ASSERT_TRUE(advertise);
     std::vector<std::string> topics;

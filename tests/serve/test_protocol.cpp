@@ -1,9 +1,11 @@
 // The server's protocol pieces and the operator link, without sockets.
 #include <algorithm>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 
+#include "stealthcov/recon/metrics.hpp"
 #include "stealthcov/serve/client_messages.hpp"
 #include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
@@ -243,12 +245,16 @@ TEST(Frames, VirtualArrowPointsAlongTheAxis) {
   EXPECT_LT((orientation * Vector3::UnitX() - virtual_drone.axis()).norm(), 1e-9);
 }
 
+nlohmann::json read_fixture(const std::string& name) {
+  std::ifstream file(STEALTHCOV_SOURCE_DIR "/tests/web/fixtures/" + name);
+  if (!file) ADD_FAILURE() << "cannot open the fixture " << name;
+  return file ? nlohmann::json::parse(file) : nlohmann::json();
+}
+
 // The /model frame of tests/web/fixtures/model_frame.json, which the page's decoder reads back in
 // tests/web/unit.mjs: the two sides of the wire format meet in that file.
 TEST(Frames, ModelIsTheFixturesTypedArrays) {
-  std::ifstream file(STEALTHCOV_SOURCE_DIR "/tests/web/fixtures/model_frame.json");
-  ASSERT_TRUE(file) << "cannot open the fixture";
-  const nlohmann::json fixture = nlohmann::json::parse(file);
+  const nlohmann::json fixture = read_fixture("model_frame.json");
   recon::LabelledMesh mesh;
   for (const auto& v : fixture["mesh"]["vertices"]) mesh.vertices.emplace_back(v[0], v[1], v[2]);
   for (const auto& c : fixture["mesh"]["vertex_colors"]) mesh.vertex_colors.emplace_back(c[0], c[1], c[2]);
@@ -261,6 +267,37 @@ TEST(Frames, ModelIsTheFixturesTypedArrays) {
   EXPECT_EQ(uncoloured["positions"], fixture["frame"]["positions"]);
   mesh.triangles.emplace_back(0, 4, 1);
   EXPECT_THROW(model_json(0.0, mesh), std::invalid_argument);
+}
+
+// The colour at `fraction` of a colormap linear between its stops [[fraction, r, g, b], …].
+Eigen::Vector3d between_stops(const nlohmann::json& stops, double fraction) {
+  std::size_t k = 1;
+  while (k + 1 < stops.size() && stops[k][0].get<double>() < fraction) ++k;
+  const double f0 = stops[k - 1][0], f1 = stops[k][0];
+  const double w = std::clamp((fraction - f0) / (f1 - f0), 0.0, 1.0);
+  Eigen::Vector3d colour;
+  for (int c = 0; c < 3; ++c) colour[c] = (1 - w) * stops[k - 1][c + 1].get<double>() + w * stops[k][c + 1].get<double>();
+  return colour;
+}
+
+// serverInfo's colormap is the figures' heat_color, and tests/web/fixtures/heat_colormap.json holds
+// both: the page's heatColor is checked against the same stops and samples in tests/web/unit.mjs.
+TEST(Frames, ColormapStopsAreTheFiguresHeatColor) {
+  const nlohmann::json stops = heat_colormap_stops();
+  ASSERT_GE(stops.size(), 2u);
+  EXPECT_EQ(stops.front()[0], 0.0);
+  EXPECT_EQ(stops.back()[0], 1.0);
+  for (int k = 0; k <= 1000; ++k) {
+    const double fraction = k / 1000.0;
+    EXPECT_LT((between_stops(stops, fraction) - recon::heat_color(fraction).cast<double>()).norm(), 1e-6) << fraction;
+  }
+  const nlohmann::json fixture = read_fixture("heat_colormap.json");
+  EXPECT_EQ(stops, fixture["stops"]);
+  for (const nlohmann::json& sample : fixture["samples"]) {
+    const double fraction = sample[0].is_null() ? std::numeric_limits<double>::quiet_NaN() : sample[0].get<double>();
+    const Eigen::Vector3d expected(sample[1], sample[2], sample[3]);
+    EXPECT_LT((recon::heat_color(fraction).cast<double>() - expected).norm(), 1e-6) << sample;
+  }
 }
 
 // Whether `value` has one of the JSON Schema types `type` names (a string or a list of them).

@@ -2,12 +2,15 @@
 // messages (6 s at 10 Hz) or more, until a new /model has come too, while W moves the drones, the
 // drones' and the virtual drone's objects, geometries and materials stay the same ones (their
 // poses change), the model keeps its one mesh and material, and the renderer's counts of GPU
-// geometries, textures and shader programs stay constant: nothing is rebuilt or leaked.
-import { writeFileSync } from 'node:fs';
+// geometries, textures and shader programs stay constant: nothing is rebuilt or leaked. The φ
+// map's colormap, from serverInfo, is heat_color at the fixture's sample points.
+import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { check, checkPageHealthy, openAndTakeControl, runTest, sleep, stopServer, waitFor } from './harness.mjs';
 
 const SCENES = 60;
+// recon::heat_color at sample points (tests/serve/test_protocol.cpp checks them against it).
+const HEAT = JSON.parse(readFileSync(new URL('./fixtures/heat_colormap.json', import.meta.url), 'utf8'));
 
 const census = (page) => page.evaluate(() => ({ ...window.stealthcov.census(), counts: { ...window.stealthcov.counts } }));
 const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
@@ -62,6 +65,11 @@ await runTest('web.scene', async ({ options, server, browser }) => {
     check(Math.hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]) > 0.05,
       `${id} did not move on the page (${a} → ${b}): the updates did not reach its object`);
   }
+
+  // The φ map's colours are the figures' heat_color, from the map this server sent in serverInfo.
+  const colours = await page.evaluate((samples) => samples.map(([f]) => window.stealthcov.heatColor(f ?? NaN)), HEAT.samples);
+  HEAT.samples.forEach(([f, ...rgb], k) => check(colours[k].every((c, i) => Math.abs(c - rgb[i]) < 1e-6),
+    `the page colours φ fraction ${f} as ${colours[k]}, heat_color as ${rgb}`));
 
   const png = await page.screenshot();
   writeFileSync(join(options.artifacts ?? server.out, 'web_scene.png'), png);

@@ -11,6 +11,7 @@ import {
   setLimitsFromServer, staleInputMs, xrCommand,
 } from '../../web/js/command.js';
 import { XrInput } from '../../web/js/xr.js';
+import { heatColor, setColormapFromServer } from '../../web/js/colormap.js';
 
 function serverFrame(subscriptionId, timestampNs, payload) {
   const json = new TextEncoder().encode(JSON.stringify(payload));
@@ -88,6 +89,31 @@ test('mesh: arrays that do not match the counts, or a missing vertex, throw', ()
   const nan = Buffer.from(frame.positions, 'base64');
   nan.writeFloatLE(NaN, 4);
   assert.throws(() => decodeMesh({ ...frame, positions: nan.toString('base64') }), /not finite/);
+});
+
+// recon::heat_color's stops as the server sends them and its colours at sample points
+// (tests/serve/test_protocol.cpp checks both against heat_color itself).
+const HEAT_FIXTURE = JSON.parse(readFileSync(new URL('./fixtures/heat_colormap.json', import.meta.url), 'utf8'));
+
+test('colormap: from the served stops, the page gives heat_color\'s colours at the sample points', () => {
+  assert.throws(() => heatColor(0.5), /no colormap yet/);
+  setColormapFromServer({ colormap: JSON.stringify(HEAT_FIXTURE.stops) });
+  for (const [fraction, ...rgb] of HEAT_FIXTURE.samples) {
+    const got = heatColor(fraction ?? NaN);
+    assert.ok(got.every((c, i) => Math.abs(c - rgb[i]) < 1e-6), `heatColor(${fraction}) = ${got}, heat_color gives ${rgb}`);
+  }
+});
+
+test('colormap: served metadata that is not a list of rising stops is refused, naming it', () => {
+  const good = [[0, 0, 0, 0.5], [1, 0.5, 0, 0]];
+  setColormapFromServer({ colormap: JSON.stringify(good) });
+  assert.deepEqual(heatColor(0.5), [0.25, 0, 0.25]);
+  for (const bad of [undefined, '', 'red', '[]', '[[0,0,0,0]]', '[[0,0,0,0],[0.5,1,1,1]]', '[[0,0,0,0],[1,2,0,0]]',
+    '[[0,0,0,0],[0.5,0,0,0],[0.5,0,0,0],[1,0,0,0]]', '[[0,0,0],[1,0,0,0]]', '[[0,0,0,null],[1,0,0,0]]']) {
+    assert.throws(() => setColormapFromServer({ colormap: bad }), /serverInfo metadata colormap = .* is not a list/, String(bad));
+  }
+  assert.throws(() => setColormapFromServer(null), /colormap = undefined/);
+  assert.deepEqual(heatColor(0.5), [0.25, 0, 0.25], 'a refused map changes nothing');
 });
 
 // A fake socket that records what the client sends.

@@ -5,6 +5,7 @@ import { CommandSender, LIMITS, compareCommands, setLimitsFromServer } from './c
 import { Keyboard, gamepadInput } from './input.js';
 import { SceneView } from './scene.js';
 import { StripChart } from './chart.js';
+import { heatColor, setColormapFromServer } from './colormap.js';
 import { XrInput } from './xr.js';
 
 const STATE_LOG_LENGTH = 3000;  // 5 min of /state at 10 Hz
@@ -77,10 +78,12 @@ const client = new FoxgloveClient(webSocketUrl(), {
       showStatus();
     },
     serverInfo: (info) => {
-      try {
-        setLimitsFromServer(info.metadata);
-      } catch (error) {
-        reportError(error);
+      for (const take of [setLimitsFromServer, setColormapFromServer]) {
+        try {
+          take(info.metadata);
+        } catch (error) {
+          reportError(error);
+        }
       }
       showLimits();
     },
@@ -107,6 +110,7 @@ Object.defineProperties(app, {
   lastCommand: { get: () => sender.last, enumerable: true },
   limits: { get: () => ({ ...LIMITS }), enumerable: true },
   census: { value: () => view.census() },
+  heatColor: { value: heatColor },
 });
 
 function onState(state) {

@@ -1,8 +1,10 @@
-// The 3D view: foxglove.SceneUpdate entities (drones, the virtual drone, the live mesh) and the φ
-// map as a floor texture, in a z-up world. In VR the world is turned to WebXR's y-up at room scale.
+// The 3D view: /scene's foxglove.SceneUpdate entities (the drones, the virtual drone), each drawn by
+// three.js objects that later messages update in place, the live model (/model) as one mesh, and
+// the φ map as a floor texture, in a z-up world. In VR the world is turned to WebXR's y-up at room scale.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { decodeGridField } from './protocol.js';
+import { heatColor } from './colormap.js';
 
 const BACKGROUND = 0x15191e;
 // The command marker: arrows from p̄v along u_h (red) and u_h' (orange, the virtual drone's colour),
@@ -170,15 +172,6 @@ function disposeTree(object) {
 // sRGB byte → linear [0, 1], for the model's vertex colours.
 const SRGB_TO_LINEAR = Float32Array.from({ length: 256 },
   (_, k) => new THREE.Color().setRGB(k / 255, 0, 0, THREE.SRGBColorSpace).r);
-
-// φ → colour: blue (low) through cyan, green and yellow to red (high).
-const RAMP = [[0, 0, 1], [0, 1, 1], [0, 1, 0], [1, 1, 0], [1, 0, 0]];
-export function rampColor(t) {
-  const x = Math.min(1, Math.max(0, Number.isFinite(t) ? t : 0)) * (RAMP.length - 1);
-  const i = Math.min(RAMP.length - 2, Math.floor(x));
-  const f = x - i;
-  return RAMP[i].map((a, k) => a + f * (RAMP[i + 1][k] - a));
-}
 
 // An arrow drawn over the scene (no depth test), so that it shows through the drones and the model.
 // The applied command's is wider and drawn later: where u_h' = u_h it hides the command's.
@@ -401,7 +394,8 @@ export class SceneView {
     if (layer === 'phi' && this.phi) this.phi.anchor.visible = visible;
   }
 
-  // A foxglove.Grid of φ (field `phi`) drawn on the floor; colours span [0, the largest φ seen].
+  // A foxglove.Grid of φ (field `phi`) drawn on the floor in the figures' colormap (heatColor),
+  // which spans [0, the largest φ seen].
   setImportance(grid) {
     const { columns, rows, values } = decodeGridField(grid, 'phi');
     let min = Infinity;
@@ -414,7 +408,7 @@ export class SceneView {
     if (!this.phi || this.phi.columns !== columns || this.phi.rows !== rows) this.createPhiMesh(columns, rows);
     const data = this.phi.texture.image.data;
     for (let k = 0; k < values.length; ++k) {
-      const [r, g, b] = rampColor(values[k] * scale);
+      const [r, g, b] = heatColor(values[k] * scale);
       data[4 * k] = 255 * r; data[4 * k + 1] = 255 * g; data[4 * k + 2] = 255 * b; data[4 * k + 3] = 255;
     }
     this.phi.texture.needsUpdate = true;

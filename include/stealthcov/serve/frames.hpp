@@ -46,6 +46,11 @@ nlohmann::json scene_json(double time, const core::Swarm& swarm, const core::Vir
 // triangle, all little-endian. Throws std::invalid_argument when a triangle names a missing vertex.
 nlohmann::json model_json(double time, const recon::LabelledMesh& mesh);
 
+// recon::heat_color as its control points [[fraction, r, g, b], …] (sRGB in [0, 1], fractions from 0
+// to 1 increasing), between which it is linear: serverInfo's `colormap`, so that the page colours φ
+// with the figures' map.
+nlohmann::json heat_colormap_stops();
+
 // /importance: φ on x–y as a foxglove.Grid with the float32 field `phi`, at height z.
 nlohmann::json importance_json(double time, const core::PlanarImportance& importance, double z);
 
