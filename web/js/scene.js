@@ -39,8 +39,8 @@ const transparent = (c) => (c?.a ?? 1) < 1;
 const hasVertexColors = (primitive) => (primitive.colors?.length ?? 0) === (primitive.points?.length ?? 0) &&
   (primitive.points?.length ?? 0) > 0;
 
-// A primitive's points (and per-vertex colours, and indices) into its geometry, whose attributes
-// were made for as many.
+// A line's points (and per-vertex colours, and indices) into its geometry, whose attributes were
+// made for as many.
 function fillVertices(geometry, primitive) {
   const points = primitive.points ?? [];
   const positions = geometry.getAttribute('position');
@@ -77,53 +77,34 @@ function vertexGeometry(primitive) {
 }
 
 const unitBox = new THREE.BoxGeometry(1, 1, 1);
-const unitSphere = new THREE.SphereGeometry(0.5, 16, 12);
-const SHARED_GEOMETRIES = new Set([unitBox, unitSphere]);
 
-// How each primitive kind is drawn: `shape` is what a three.js object cannot change in place (a
-// different shape builds a new object), `build` makes the object for a shape and `update` sets
-// everything else (pose, size, colour, points) on it, on every message.
-const sized = (geometry) => ({
-  shape: (primitive) => `${transparent(primitive.color)}`,
-  build: (primitive) => new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({ transparent: transparent(primitive.color) })),
-  update: (mesh, primitive) => {
-    setPose(mesh, primitive.pose);
-    mesh.scale.set(primitive.size?.x ?? 0.1, primitive.size?.y ?? 0.1, primitive.size?.z ?? 0.1);
-    setColor(mesh.material, primitive.color);
-  },
-});
-
-const vertexShape = (primitive) =>
-  `${primitive.points?.length ?? 0}/${primitive.indices?.length ?? 0}/${hasVertexColors(primitive)}/${transparent(primitive.color)}`;
-
-function updateVertexObject(object, primitive) {
-  setPose(object, primitive.pose);
-  fillVertices(object.geometry, primitive);
-  if (object.material.vertexColors) object.material.color.set(0xffffff);
-  else setColor(object.material, primitive.color);
-}
-
+// How each primitive kind the server sends is drawn: `shape` is what a three.js object cannot
+// change in place (a different shape builds a new object), `build` makes the object for a shape
+// and `update` sets everything else (pose, size, colour, points) on it, on every message.
 const PRIMITIVES = {
-  cubes: sized(unitBox),
-  spheres: sized(unitSphere),
+  cubes: {
+    shape: (cube) => `${transparent(cube.color)}`,
+    build: (cube) => new THREE.Mesh(unitBox, new THREE.MeshLambertMaterial({ transparent: transparent(cube.color) })),
+    update: (mesh, cube) => {
+      setPose(mesh, cube.pose);
+      mesh.scale.set(cube.size?.x ?? 0.1, cube.size?.y ?? 0.1, cube.size?.z ?? 0.1);
+      setColor(mesh.material, cube.color);
+    },
+  },
   lines: {
-    shape: (line) => `${enumValue(line.type, LINE_TYPES)}/${vertexShape(line)}`,
+    shape: (line) => [enumValue(line.type, LINE_TYPES), line.points?.length ?? 0, line.indices?.length ?? 0,
+      hasVertexColors(line), transparent(line.color)].join('/'),
     build: (line) => {
       const material = new THREE.LineBasicMaterial({ transparent: transparent(line.color), vertexColors: hasVertexColors(line) });
       const type = enumValue(line.type, LINE_TYPES);
       const Kind = type === LINE_LIST ? THREE.LineSegments : type === LINE_LOOP ? THREE.LineLoop : THREE.Line;
       return new Kind(vertexGeometry(line), material);
     },
-    update: updateVertexObject,
-  },
-  triangles: {
-    shape: vertexShape,
-    build: (list) => new THREE.Mesh(vertexGeometry(list), new THREE.MeshLambertMaterial({
-      transparent: transparent(list.color), vertexColors: hasVertexColors(list), side: THREE.DoubleSide,
-    })),
-    update: (mesh, list) => {
-      updateVertexObject(mesh, list);
-      mesh.geometry.computeVertexNormals();
+    update: (object, line) => {
+      setPose(object, line.pose);
+      fillVertices(object.geometry, line);
+      if (object.material.vertexColors) object.material.color.set(0xffffff);
+      else setColor(object.material, line.color);
     },
   },
   // A foxglove arrow points along its pose's +x: a shaft, then a cone.
@@ -163,7 +144,7 @@ function entityShape(entity) {
 function disposeTree(object) {
   const materials = new Set();
   object.traverse((child) => {
-    if (child.geometry && !SHARED_GEOMETRIES.has(child.geometry)) child.geometry.dispose();
+    if (child.geometry && child.geometry !== unitBox) child.geometry.dispose();
     if (child.material) materials.add(child.material);
   });
   for (const material of materials) material.dispose();
