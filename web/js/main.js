@@ -67,7 +67,7 @@ const client = new FoxgloveClient(webSocketUrl(), {
     '/importance': (grid) => {
       app.counts['/importance'] += 1;
       const { min, max } = view.setImportance(grid);
-      $('phi-range').textContent = `φ: blue ${min.toPrecision(2)} … red ${max.toPrecision(2)}`;
+      $('phi-range').textContent = `φ: 0 blue … ${max.toPrecision(2)} red (largest seen); now ≥ ${min.toPrecision(2)}`;
     },
   },
   events: {
