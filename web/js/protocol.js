@@ -57,6 +57,7 @@ const NUMERIC_TYPE_NAMES = {
 };
 
 function base64Bytes(text) {
+  if (Uint8Array.fromBase64) return Uint8Array.fromBase64(text);  // Chromium 140, Firefox 133
   const binary = atob(text);
   const bytes = new Uint8Array(binary.length);
   for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
@@ -64,18 +65,17 @@ function base64Bytes(text) {
 }
 
 // A little-endian typed array (Float32Array or Uint32Array) of `count` elements from base64 text,
-// whatever the host's byte order. Throws, naming `what`, when the length does not match.
+// viewed in place: typed arrays use the host's byte order, and every browser's is little-endian
+// (checked once). Throws, naming `what`, when the length does not match.
+const LITTLE_ENDIAN_HOST = new Uint8Array(Uint16Array.of(1).buffer)[0] === 1;
 function littleEndianArray(text, ArrayType, count, what) {
+  if (!LITTLE_ENDIAN_HOST) throw new Error(`${what}: this page reads little-endian typed arrays on a big-endian host`);
   const bytes = base64Bytes(text ?? '');
   const size = ArrayType.BYTES_PER_ELEMENT;
   if (bytes.byteLength !== size * count) {
     throw new Error(`${what}: ${bytes.byteLength} bytes, expected ${count} × ${size}`);
   }
-  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  const get = ArrayType === Float32Array ? 'getFloat32' : 'getUint32';
-  const values = new ArrayType(count);
-  for (let k = 0; k < count; ++k) values[k] = view[get](size * k, true);
-  return values;
+  return new ArrayType(bytes.buffer, bytes.byteOffset, count);  // base64Bytes' arrays start at offset 0
 }
 
 // A stealthcov.Mesh (/model): {positions: Float32Array (x y z per vertex), colors: Uint8Array
