@@ -22,4 +22,4 @@ endforeach()
 
 set_tests_properties(web.unit PROPERTIES TIMEOUT 60)
 # A server and a software-rendering browser each: alone, so that neither starves the other's timing.
-set_tests_properties(web.keyboard web.webxr web.wall web.scene PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+set_tests_properties(web.keyboard web.webxr web.wall web.scene PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)

@@ -108,8 +108,10 @@ export async function startServer(options, name, extraArgs = []) {
     port, out, log, child, url: `http://127.0.0.1:${port}/`,
     get exited() { return exited; },
     logTail: () => (existsSync(log) ? readFileSync(log, 'utf8').split('\n').slice(-30).join('\n') : ''),
-    // SIGINT, then wait for the exit (the server writes its run directory on the way out).
-    async stop(timeoutMs = 30000) {
+    // SIGINT, then wait for the exit (the server writes its run directory on the way out: with the
+    // reconstruction, the final model, its scoring and pictures, which take 15 s on the shared
+    // 2-core machine at load 20).
+    async stop(timeoutMs = 90000) {
       if (exited === null) child.kill('SIGINT');
       const deadline = Date.now() + timeoutMs;
       while (exited === null && Date.now() < deadline) await sleep(100);
