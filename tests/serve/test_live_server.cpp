@@ -27,6 +27,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/run/mission.hpp"
+#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -260,6 +261,12 @@ TEST_F(LiveServerTest, AnswersTheSubprotocolOffered) {
     ASSERT_TRUE(info);
     EXPECT_EQ((*info)["name"], "stealthcov");
     EXPECT_EQ((*info)["capabilities"], json({"clientPublish"}));
+    // The page takes its limits, its stale-input age and its colormap from here.
+    const json& metadata = (*info)["metadata"];
+    for (const char* key : {"max_linear", "max_angular", "deadman_timeout"}) {
+      EXPECT_GT(std::stod(metadata[key].get<std::string>()), 0.0) << key;
+    }
+    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), heat_colormap_stops());
     const std::optional<json> advertise = client.wait_op("advertise");
     ASSERT_TRUE(advertise);
     std::vector<std::string> topics;
@@ -537,14 +544,14 @@ TEST_F(LiveServerTest, SendsTheModelSceneAndImportance) {
 
   const json model = on(kModel);
   ASSERT_FALSE(model.is_null()) << "no model within 20 s";
-  ASSERT_EQ(model["entities"].size(), 1u);
-  EXPECT_EQ(model["entities"][0]["id"], "model");
-  const json& triangles = model["entities"][0]["triangles"][0];
-  const std::size_t points = triangles["points"].size();
-  EXPECT_GT(points, 100u);
-  EXPECT_EQ(triangles["colors"].size(), points);
-  EXPECT_EQ(triangles["indices"].size() % 3, 0u);
-  for (const json& index : triangles["indices"]) ASSERT_LT(index.get<std::size_t>(), points);
+  EXPECT_EQ(model["id"], "model");
+  const std::size_t vertices = model["vertex_count"], triangles = model["triangle_count"];
+  EXPECT_GT(vertices, 100u);
+  EXPECT_GT(triangles, 0u);
+  // base64 of 12 bytes per vertex (float32 x y z), 3 per vertex (uint8 r g b), 12 per triangle
+  EXPECT_EQ(model["positions"].get<std::string>().size(), 16 * vertices);
+  EXPECT_EQ(model["colors"].get<std::string>().size(), 4 * vertices);
+  EXPECT_EQ(model["indices"].get<std::string>().size(), 16 * triangles);
 
   const json scene = on(kScene);
   ASSERT_EQ(scene["entities"].size(), 4u);  // three drones and the virtual drone

@@ -2,14 +2,16 @@
 //   node --test tests/web/unit.mjs
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
 import {
-  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, encodeClientMessage, parseServerBinary,
+  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, decodeMesh, encodeClientMessage, parseServerBinary,
 } from '../../web/js/protocol.js';
 import {
   CommandSender, LIMITS, ZERO, compareCommands, deadzone, gamepadCommand, keyboardCommand, saturate,
-  setLimitsFromServer, xrCommand,
+  setLimitsFromServer, staleInputMs, xrCommand,
 } from '../../web/js/command.js';
-import { STALE_MS, XrInput } from '../../web/js/xr.js';
+import { XrInput } from '../../web/js/xr.js';
+import { heatColor, setColormapFromServer } from '../../web/js/colormap.js';
 
 function serverFrame(subscriptionId, timestampNs, payload) {
   const json = new TextEncoder().encode(JSON.stringify(payload));
@@ -60,6 +62,58 @@ test('grid: base64 float32 field, row-major with strides and offset', () => {
   assert.equal(decodeGridField({ ...grid, fields: [{ name: 'phi', offset: 4, type: 'FLOAT32' }] }, 'phi').rows, 2);
   assert.throws(() => decodeGridField(grid, 'missing'), /no field "missing"/);
   assert.throws(() => decodeGridField({ ...grid, row_stride: 25 }, 'phi'), /whole rows/);
+});
+
+// The /model frame the server's encoder writes for this mesh (tests/serve/test_protocol.cpp checks
+// that side against the same file).
+const MODEL_FIXTURE = JSON.parse(readFileSync(new URL('./fixtures/model_frame.json', import.meta.url), 'utf8'));
+
+test('mesh: the server\'s /model frame decodes to its mesh (float32 positions, uint8 colours, uint32 indices)', () => {
+  const { mesh, frame } = MODEL_FIXTURE;
+  const { positions, colors, indices } = decodeMesh(frame);
+  assert.deepEqual([...positions], mesh.vertices.flat().map(Math.fround));
+  assert.deepEqual([...colors], mesh.vertex_colors.flat().map((c) => Math.round(255 * c)));
+  assert.deepEqual([...indices], mesh.triangles.flat());
+  assert.equal(decodeMesh({ ...frame, colors: '' }).colors, null);
+});
+
+test('mesh: arrays that do not match the counts, or a missing vertex, throw', () => {
+  const { frame } = MODEL_FIXTURE;
+  assert.throws(() => decodeMesh({ ...frame, vertex_count: 5 }), /positions: 48 bytes, expected 15 × 4/);
+  assert.throws(() => decodeMesh({ ...frame, triangle_count: 1 }), /indices: 24 bytes, expected 3 × 4/);
+  assert.throws(() => decodeMesh({ ...frame, vertex_count: -1 }), /not counts/);
+  assert.throws(() => decodeMesh({ ...frame, colors: 'AAAA' }), /colors: 3 bytes, expected 3 per vertex of 4/);
+  const outside = Buffer.alloc(24);
+  outside.writeUInt32LE(4, 20);
+  assert.throws(() => decodeMesh({ ...frame, indices: outside.toString('base64') }), /index 4 is outside the 4 vertices/);
+  const nan = Buffer.from(frame.positions, 'base64');
+  nan.writeFloatLE(NaN, 4);
+  assert.throws(() => decodeMesh({ ...frame, positions: nan.toString('base64') }), /not finite/);
+});
+
+// recon::heat_color's stops as the server sends them and its colours at sample points
+// (tests/serve/test_protocol.cpp checks both against heat_color itself).
+const HEAT_FIXTURE = JSON.parse(readFileSync(new URL('./fixtures/heat_colormap.json', import.meta.url), 'utf8'));
+
+test('colormap: from the served stops, the page gives heat_color\'s colours at the sample points', () => {
+  assert.throws(() => heatColor(0.5), /no colormap yet/);
+  setColormapFromServer({ colormap: JSON.stringify(HEAT_FIXTURE.stops) });
+  for (const [fraction, ...rgb] of HEAT_FIXTURE.samples) {
+    const got = heatColor(fraction ?? NaN);
+    assert.ok(got.every((c, i) => Math.abs(c - rgb[i]) < 1e-6), `heatColor(${fraction}) = ${got}, heat_color gives ${rgb}`);
+  }
+});
+
+test('colormap: served metadata that is not a list of rising stops is refused, naming it', () => {
+  const good = [[0, 0, 0, 0.5], [1, 0.5, 0, 0]];
+  setColormapFromServer({ colormap: JSON.stringify(good) });
+  assert.deepEqual(heatColor(0.5), [0.25, 0, 0.25]);
+  for (const bad of [undefined, '', 'red', '[]', '[[0,0,0,0]]', '[[0,0,0,0],[0.5,1,1,1]]', '[[0,0,0,0],[1,2,0,0]]',
+    '[[0,0,0,0],[0.5,0,0,0],[0.5,0,0,0],[1,0,0,0]]', '[[0,0,0],[1,0,0,0]]', '[[0,0,0,null],[1,0,0,0]]']) {
+    assert.throws(() => setColormapFromServer({ colormap: bad }), /serverInfo metadata colormap = .* is not a list/, String(bad));
+  }
+  assert.throws(() => setColormapFromServer(null), /colormap = undefined/);
+  assert.deepEqual(heatColor(0.5), [0.25, 0, 0.25], 'a refused map changes nothing');
 });
 
 // A fake socket that records what the client sends.
@@ -147,19 +201,32 @@ test('xr: displacement × gain, saturated by the sender; thumbstick turns', () =
 
 test('limits: taken from serverInfo metadata, used by every input and the saturation', () => {
   const defaults = { ...LIMITS };
+  const served = { max_linear: '0.300000', max_angular: '0.1', deadman_timeout: '0.6' };
   try {
-    assert.deepEqual(setLimitsFromServer({ max_linear: '0.300000', max_angular: '0.1' }), { linear: 0.3, angular: 0.1 });
+    assert.deepEqual(setLimitsFromServer(served), { linear: 0.3, angular: 0.1, deadman: 0.6 });
     assert.deepEqual(saturate([1, -1, 0, 1, -1]), [0.3, -0.3, 0, 0.1, -0.1]);
     assert.deepEqual(keyboardCommand(new Set(['KeyW', 'ArrowLeft'])), [0.3, 0, 0, 0.1, 0]);
-    for (const bad of [{ max_angular: '0.1' }, { max_linear: '-1', max_angular: '0.1' },
-      { max_linear: 'fast', max_angular: '0.1' }, { max_linear: '0.2', max_angular: '' }, null]) {
-      assert.throws(() => setLimitsFromServer(bad), /serverInfo metadata max_(linear|angular) = .* is not a positive number/);
+    assert.equal(staleInputMs(), 550);
+    for (const bad of [{ max_angular: '0.1', deadman_timeout: '0.3' }, { ...served, max_linear: '-1' },
+      { ...served, max_linear: 'fast' }, { ...served, max_angular: '' }, { ...served, deadman_timeout: '0' },
+      { max_linear: '0.2', max_angular: '0.1' }, null]) {
+      assert.throws(() => setLimitsFromServer(bad),
+        /serverInfo metadata (max_linear|max_angular|deadman_timeout) = .* is not a positive number/);
     }
-    assert.throws(() => setLimitsFromServer({ max_linear: 'inf', max_angular: '0.1' }), /max_linear = "inf"/);
-    assert.deepEqual({ ...LIMITS }, { linear: 0.3, angular: 0.1 }, 'a refused metadata changes nothing');
+    assert.throws(() => setLimitsFromServer({ ...served, max_linear: 'inf' }), /max_linear = "inf"/);
+    assert.throws(() => setLimitsFromServer({ ...served, deadman_timeout: undefined }),
+      /deadman_timeout = undefined .* keeps deadman_timeout = 0.6/);
+    assert.deepEqual({ ...LIMITS }, { linear: 0.3, angular: 0.1, deadman: 0.6 }, 'a refused metadata changes nothing');
   } finally {
     Object.assign(LIMITS, defaults);
   }
+});
+
+test('stale input: the deadman less one send period, at least half the deadman', () => {
+  assert.equal(staleInputMs(0.3, 20), 250);
+  assert.equal(staleInputMs(1, 10), 900);
+  assert.equal(staleInputMs(0.06, 20), 30);
+  assert.equal(staleInputMs(), 250, 'the default deadman of 0.3 s at 20 Hz');
 });
 
 test('applied command: each component beside the command, flagged where they differ', () => {
@@ -267,19 +334,27 @@ test('xr: a released grip sends one zero at once', () => {
 });
 
 test('xr: when XR frames stop coming the command goes stale and the sender releases', () => {
-  const rig = xrRig();
-  rig.squeezed = true;
-  rig.frame();
-  rig.pose = { x: 0.3, y: 1, z: 0 };
-  rig.frame();
-  rig.sender.tick();
-  rig.clock += STALE_MS - 1;
-  assert.deepEqual(saturate(rig.xr.command()), [0.3, 0, 0, 0, 0]);
-  rig.clock += 2;                   // no frame for longer than STALE_MS
-  assert.equal(rig.xr.command(), null);
-  const before = rig.sent.length;
-  rig.sender.tick();
-  rig.sender.tick();
-  assert.equal(rig.sent.length, before + 1);
-  assert.deepEqual(rig.sent.at(-1), ZERO);
+  const defaults = { ...LIMITS };
+  try {
+    for (const deadman of [0.3, 1.0]) {  // the stale age follows the server's deadman
+      LIMITS.deadman = deadman;
+      const rig = xrRig();
+      rig.squeezed = true;
+      rig.frame();
+      rig.pose = { x: 0.3, y: 1, z: 0 };
+      rig.frame();
+      rig.sender.tick();
+      rig.clock += 1000 * deadman - 50 - 1;
+      assert.deepEqual(saturate(rig.xr.command()), [0.3, 0, 0, 0, 0], `deadman ${deadman} s`);
+      rig.clock += 2;                   // no frame for longer than the deadman less a send period
+      assert.equal(rig.xr.command(), null, `deadman ${deadman} s`);
+      const before = rig.sent.length;
+      rig.sender.tick();
+      rig.sender.tick();
+      assert.equal(rig.sent.length, before + 1);
+      assert.deepEqual(rig.sent.at(-1), ZERO);
+    }
+  } finally {
+    Object.assign(LIMITS, defaults);
+  }
 });

@@ -1,10 +1,11 @@
 // The page: connects to the server, draws what it publishes, and sends the operator's commands.
 // window.stealthcov exposes the live state for the browser tests.
-import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient } from './protocol.js';
+import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient, decodeMesh } from './protocol.js';
 import { CommandSender, LIMITS, compareCommands, setLimitsFromServer } from './command.js';
 import { Keyboard, gamepadInput } from './input.js';
 import { SceneView } from './scene.js';
 import { StripChart } from './chart.js';
+import { heatColor, setColormapFromServer } from './colormap.js';
 import { XrInput } from './xr.js';
 
 const STATE_LOG_LENGTH = 3000;  // 5 min of /state at 10 Hz
@@ -58,15 +59,15 @@ const client = new FoxgloveClient(webSocketUrl(), {
   handlers: {
     '/state': onState,
     '/scene': (update) => { app.counts['/scene'] += 1; view.applySceneUpdate(update); },
-    '/model': (update) => {
+    '/model': (mesh) => {
       app.counts['/model'] += 1;
       app.modelTimes.push(performance.now());
-      view.applySceneUpdate(update);
+      view.setModel(decodeMesh(mesh));
     },
     '/importance': (grid) => {
       app.counts['/importance'] += 1;
       const { min, max } = view.setImportance(grid);
-      $('phi-range').textContent = `φ: blue ${min.toPrecision(2)} … red ${max.toPrecision(2)}`;
+      $('phi-range').textContent = `φ: 0 blue … ${max.toPrecision(2)} red (largest seen); now ≥ ${min.toPrecision(2)}`;
     },
   },
   events: {
@@ -77,10 +78,12 @@ const client = new FoxgloveClient(webSocketUrl(), {
       showStatus();
     },
     serverInfo: (info) => {
-      try {
-        setLimitsFromServer(info.metadata);
-      } catch (error) {
-        reportError(error);
+      for (const take of [setLimitsFromServer, setColormapFromServer]) {
+        try {
+          take(info.metadata);
+        } catch (error) {
+          reportError(error);
+        }
       }
       showLimits();
     },
@@ -106,6 +109,8 @@ Object.defineProperties(app, {
   sentCommands: { get: () => sender.sent, enumerable: true },
   lastCommand: { get: () => sender.last, enumerable: true },
   limits: { get: () => ({ ...LIMITS }), enumerable: true },
+  census: { value: () => view.census() },
+  heatColor: { value: heatColor },
 });
 
 function onState(state) {

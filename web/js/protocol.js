@@ -57,10 +57,45 @@ const NUMERIC_TYPE_NAMES = {
 };
 
 function base64Bytes(text) {
+  if (Uint8Array.fromBase64) return Uint8Array.fromBase64(text);  // Chromium 140, Firefox 133
   const binary = atob(text);
   const bytes = new Uint8Array(binary.length);
   for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
   return bytes;
+}
+
+// A little-endian typed array (Float32Array or Uint32Array) of `count` elements from base64 text,
+// viewed in place: typed arrays use the host's byte order, and every browser's is little-endian
+// (checked once). Throws, naming `what`, when the length does not match.
+const LITTLE_ENDIAN_HOST = new Uint8Array(Uint16Array.of(1).buffer)[0] === 1;
+function littleEndianArray(text, ArrayType, count, what) {
+  if (!LITTLE_ENDIAN_HOST) throw new Error(`${what}: this page reads little-endian typed arrays on a big-endian host`);
+  const bytes = base64Bytes(text ?? '');
+  const size = ArrayType.BYTES_PER_ELEMENT;
+  if (bytes.byteLength !== size * count) {
+    throw new Error(`${what}: ${bytes.byteLength} bytes, expected ${count} × ${size}`);
+  }
+  return new ArrayType(bytes.buffer, bytes.byteOffset, count);  // base64Bytes' arrays start at offset 0
+}
+
+// A stealthcov.Mesh (/model): {positions: Float32Array (x y z per vertex), colors: Uint8Array
+// (r g b per vertex, sRGB) or null, indices: Uint32Array (three per triangle)}. Throws when the
+// arrays do not match the counts, a position is not finite or an index names a missing vertex.
+export function decodeMesh(message) {
+  const vertices = message.vertex_count, triangles = message.triangle_count;
+  if (!(Number.isInteger(vertices) && vertices >= 0 && Number.isInteger(triangles) && triangles >= 0)) {
+    throw new Error(`mesh vertex_count=${vertices} triangle_count=${triangles} are not counts`);
+  }
+  const positions = littleEndianArray(message.positions, Float32Array, 3 * vertices, 'mesh positions');
+  if (!positions.every(Number.isFinite)) throw new Error('mesh positions hold a value that is not finite');
+  const indices = littleEndianArray(message.indices, Uint32Array, 3 * triangles, 'mesh indices');
+  const outside = indices.find((i) => i >= vertices);
+  if (outside !== undefined) throw new Error(`mesh index ${outside} is outside the ${vertices} vertices`);
+  const colors = message.colors ? base64Bytes(message.colors) : null;
+  if (colors && colors.byteLength !== 3 * vertices) {
+    throw new Error(`mesh colors: ${colors.byteLength} bytes, expected 3 per vertex of ${vertices}`);
+  }
+  return { positions, colors, indices };
 }
 
 // One field of a foxglove.Grid: {columns, rows, values: Float32Array (row-major, row 0 at the

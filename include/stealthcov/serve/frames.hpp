@@ -41,8 +41,15 @@ struct FrustumShape {
 nlohmann::json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone& virtual_drone,
                           const FrustumShape& frustum);
 
-// /model: entity `model` with one triangle list of the mesh, per-vertex colours when it has them.
+// /model: the mesh as stealthcov.Mesh, typed arrays in base64: `positions` float32 x y z per vertex,
+// `colors` uint8 r g b per vertex (sRGB, empty when the mesh has none), `indices` uint32 three per
+// triangle, all little-endian. Throws std::invalid_argument when a triangle names a missing vertex.
 nlohmann::json model_json(double time, const recon::LabelledMesh& mesh);
+
+// recon::heat_color as its control points [[fraction, r, g, b], …] (sRGB in [0, 1], fractions from 0
+// to 1 increasing), between which it is linear: serverInfo's `colormap`, so that the page colours φ
+// with the figures' map.
+nlohmann::json heat_colormap_stops();
 
 // /importance: φ on x–y as a foxglove.Grid with the float32 field `phi`, at height z.
 nlohmann::json importance_json(double time, const core::PlanarImportance& importance, double z);
