@@ -1,5 +1,5 @@
-// stealthcov: the command-line program (run a scenario, serve it live, rebuild a run's summary,
-// evaluate one step, benchmark the step).
+// stealthcov: the command-line program (run a scenario or an experiment's cells, rebuild an
+// experiment's report, serve it live, rebuild a run's summary, evaluate one step, benchmark the step).
 #include <signal.h>
 #include <unistd.h>
 
@@ -22,33 +22,92 @@ namespace {
 
 using namespace stealthcov;
 
-int experiment_command(const io::ScenarioConfig& config, const std::string& out_dir) {
-  run::ExperimentProgress progress;
+// One word of a POSIX shell command line: as it is when it holds nothing the shell reads
+// specially, else in single quotes.
+std::string shell_word(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of(
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+./:=,@%") == std::string::npos;
+  if (plain) return word;
+  std::string quoted = "'";
+  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
+}
+
+// What `run` was asked to do besides the config, its overrides and the output directory.
+struct RunRequest {
+  std::string program;  // argv[0], for the command lines of --plan
+  bool plan = false;
+  std::string only;
+  bool force = false;
+};
+
+void print_experiment_runs(const std::vector<run::ExperimentRun>& runs) {
+  std::printf("%-22s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
+  for (const run::ExperimentRun& run : runs) {
+    const auto& history = run.reconstruction_history;
+    const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
+    const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
+    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8zu\n", run.name.c_str(), f5, f2,
+                run.entry.at("final_J").get<double>(), run.entry.at("wall_s").get<double>(),
+                run.entry.at("operator_visits").get<std::size_t>());
+  }
+}
+
+// The exit status of a report with cells missing.
+constexpr int kReportIncomplete = 3;
+
+int report_outcome(const std::filesystem::path& out_dir, const run::ExperimentReport& report) {
+  std::printf("%s: %zu run(s), report in %s\n", out_dir.c_str(), report.runs.size(),
+              (out_dir / "report.html").c_str());
+  print_experiment_runs(report.runs);
+  if (report.missing.empty()) return 0;
+  std::fprintf(stderr, "stealthcov: report incomplete: %zu run(s) not finished, left out:", report.missing.size());
+  for (const std::string& name : report.missing) std::fprintf(stderr, " %s", name.c_str());
+  std::fputc('\n', stderr);
+  return kReportIncomplete;
+}
+
+int experiment_command(const io::ScenarioConfig& config, const std::string& config_path, const std::string& out_dir,
+                       const std::vector<std::string>& settings, const RunRequest& request) {
+  if (request.plan) {
+    std::string common = shell_word(request.program) + " run " + shell_word(config_path) + " --out " + shell_word(out_dir);
+    for (const std::string& setting : settings) common += " --set " + shell_word(setting);
+    if (request.force) common += " --force";
+    const std::vector<run::ExperimentCell> cells =
+        request.only.empty() ? run::experiment_cells(config) : run::select_cells(config, request.only);
+    for (const run::ExperimentCell& cell : cells) {
+      std::printf("%s --only %s\n", common.c_str(), run::cell_selection(cell).c_str());
+    }
+    return 0;
+  }
+  run::ExperimentOptions options{.selection = request.only, .force = request.force};
   if (isatty(STDERR_FILENO)) {
-    progress = [](const std::string& run, double fraction) {
+    options.progress = [](const std::string& run, double fraction) {
       std::fprintf(stderr, "\r%-20s %5.1f%%", run.c_str(), 100.0 * fraction);
       if (fraction >= 1.0) std::fputc('\n', stderr);
     };
   }
-  const std::vector<run::ExperimentRun> runs = run::run_experiment(config, out_dir, progress);
-  std::printf("%s: %zu run(s), report in %s/report.html\n", config.name.c_str(), runs.size(), out_dir.c_str());
-  std::printf("%-22s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
-  for (const run::ExperimentRun& run : runs) {
-    const auto& history = run.result.reconstruction_history;
-    const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
-    const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
-    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8ld\n", run.name.c_str(), f5, f2, run.result.figures.final_J,
-                run.result.figures.wall_s, run.result.operator_records.count("operator_visits"));
+  const run::ExperimentCellsRun outcome = run::run_experiment(config, out_dir, options);
+  for (const std::string& name : outcome.skipped) {
+    std::printf("%s: finished before, skipped (--force reruns it)\n", name.c_str());
   }
-  return 0;
+  if (!request.only.empty()) {
+    std::printf("%s: %zu run(s) done, %zu skipped; `stealthcov report %s` writes the report\n", config.name.c_str(),
+                outcome.ran.size(), outcome.skipped.size(), out_dir.c_str());
+    return 0;
+  }
+  return report_outcome(out_dir, *outcome.report);
 }
 
 int run_command(const std::string& config_path, const std::string& out_dir,
-                const std::vector<std::string>& settings) {
+                const std::vector<std::string>& settings, const RunRequest& request) {
   std::vector<io::Override> overrides;
   for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
   const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
-  if (config.experiment.enabled) return experiment_command(config, out_dir);
+  if (config.experiment.enabled) return experiment_command(config, config_path, out_dir, settings, request);
+  if (request.plan || !request.only.empty() || request.force) {
+    throw io::ConfigError(config_path + ": --plan, --only and --force need an experiment: section");
+  }
 
   run::ProgressCallback progress;
   if (isatty(STDERR_FILENO)) {
@@ -169,6 +228,14 @@ int main(int argc, char** argv) {
   run->add_option("config", config_path, "scenario YAML file")->required()->check(CLI::ExistingFile);
   run->add_option("--out", out_dir, "output directory")->capture_default_str();
   run->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+  RunRequest run_request{.program = argv[0]};
+  run->add_flag("--plan", run_request.plan, "print the experiment's cells, one command line each, and run nothing");
+  run->add_option("--only", run_request.only, "run only the experiment's cells matching key=value,... (keys: operator, seed)");
+  run->add_flag("--force", run_request.force, "rerun the experiment's cells that finished before");
+
+  std::string report_dir;
+  CLI::App* report = app.add_subcommand("report", "rebuild an experiment's summary.json and report.html from its run directories");
+  report->add_option("dir", report_dir, "the experiment's output directory (holds experiment.json)")->required();
 
   serve::ServeOptions serve_options{.web_root = serve::default_web_root()};
   std::string serve_out;
@@ -203,7 +270,8 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
-    if (*run) return run_command(config_path, out_dir, settings);
+    if (*run) return run_command(config_path, out_dir, settings, run_request);
+    if (*report) return report_outcome(report_dir, run::write_experiment_report(report_dir));
     if (*serve) {
       serve_options.out_dir = serve_out;
       return serve_command(config_path, serve_options, settings);

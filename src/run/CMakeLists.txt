@@ -2,6 +2,7 @@
 # report, rebuilding a summary, and the step benchmark's cases.
 add_library(stealthcov_run STATIC
   experiment.cpp
+  experiment_cells.cpp
   mission.cpp
   report.cpp
   run_writer.cpp

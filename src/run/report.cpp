@@ -4,9 +4,11 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "stealthcov/run/experiment.hpp"
+#include "stealthcov/run/experiment_cells.hpp"
 #include "stealthcov/io/svg_plot.hpp"
 #include "stealthcov/recon/metrics.hpp"
 
@@ -196,7 +198,7 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
 }
 
 const recon::ReconMetrics* final_metrics(const ExperimentRun& run) {
-  const auto& history = run.result.reconstruction_history;
+  const auto& history = run.reconstruction_history;
   return history.empty() ? nullptr : &history.back().metrics;
 }
 
@@ -208,11 +210,18 @@ std::string time_label(double t) {
 
 }  // namespace
 
-void write_experiment_report(const io::ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
-                             const std::filesystem::path& out_dir) {
-  std::filesystem::create_directories(out_dir);
-  std::vector<std::string> operator_names;
-  for (io::InputKind kind : config.experiment.operators) operator_names.push_back(io::to_string(kind));
+ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
+  const ExperimentDescription experiment = read_experiment_description(out_dir);
+  ExperimentReport report;
+  for (const ExperimentDescription::Cell& cell : experiment.cells) {
+    if (std::optional<ExperimentRun> run = read_finished_cell(out_dir, cell)) {
+      report.runs.push_back(std::move(*run));
+    } else {
+      report.missing.push_back(cell.name);
+    }
+  }
+  const std::vector<ExperimentRun>& runs = report.runs;
+  const std::vector<std::string>& operator_names = experiment.operators;
   std::vector<std::string> object_names, region_names;
   for (const ExperimentRun& run : runs) {
     if (const recon::ReconMetrics* m = final_metrics(run); m && object_names.empty()) {
@@ -254,15 +263,10 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
     }
   }
 
-  nlohmann::json summary = summary_header(config);
-  for (const ExperimentRun& run : runs) {
-    nlohmann::json entry = to_json(run.result.figures);
-    entry["operator"] = run.operator_name;
-    entry["seed"] = run.seed;
-    entry["operator_visits"] = run.result.operator_records.count("operator_visits");
-    if (!run.result.reconstruction.is_null()) entry["reconstruction"] = run.result.reconstruction;
-    summary["runs"][run.name] = entry;
-  }
+  nlohmann::json summary = experiment.header;
+  summary["runs"] = nlohmann::json::object();
+  for (const ExperimentRun& run : runs) summary["runs"][run.name] = run.entry;
+  summary["missing_runs"] = report.missing;
   for (const std::string& op : operator_names) {
     for (const auto& [key, stats] : overall[op]) summary["aggregate"][op][key] = to_json(stats);
     for (const auto& [object, metrics] : per_object[op]) {
@@ -275,9 +279,9 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
   io::write_json(out_dir / "summary.json", summary);
 
   // J(t) and F@5cm(t), one series per run.
-  io::Figure cost_figure{.title = config.name + ": coverage cost J(t)"};
+  io::Figure cost_figure{.title = experiment.name + ": coverage cost J(t)"};
   io::Panel cost_panel{.title = "", .x_label = "t [s]", .y_label = "J"};
-  io::Figure fscore_figure{.title = config.name + ": F-score at 5 cm over time"};
+  io::Figure fscore_figure{.title = experiment.name + ": F-score at 5 cm over time"};
   io::Panel fscore_panel{.title = "", .x_label = "t [s]", .y_label = "F@5cm"};
   // One colour per operator model in every figure.
   const auto color_of = [&operator_names](const std::string& op) {
@@ -286,9 +290,9 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
   };
   for (const ExperimentRun& run : runs) {
     const std::string color = color_of(run.operator_name);
-    cost_panel.series.push_back({.label = run.name, .x = run.result.trace.t, .y = run.result.trace.J, .color = color});
+    cost_panel.series.push_back({.label = run.name, .x = run.trace.t, .y = run.trace.J, .color = color});
     io::Series fscore{.label = run.name, .color = color, .markers = true};
-    for (const recon::ReconstructionSample& s : run.result.reconstruction_history) {
+    for (const recon::ReconstructionSample& s : run.reconstruction_history) {
       fscore.x.push_back(s.time);
       fscore.y.push_back(s.metrics.at_5cm.fscore);
     }
@@ -311,7 +315,7 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
   }
   double lo = INFINITY, hi = -INFINITY;
   for (const ExperimentRun* run : shown) {
-    for (const ImportanceSnapshot& s : run->result.snapshots) {
+    for (const ImportanceSnapshot& s : run->snapshots) {
       for (float v : s.importance.values) {
         lo = std::min(lo, double(v));
         hi = std::max(hi, double(v));
@@ -321,7 +325,7 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
   std::ostringstream maps_html;
   for (const ExperimentRun* run : shown) {
     maps_html << "<h3>" << escape(run->name) << "</h3>\n<div class=\"row\">\n";
-    for (const ImportanceSnapshot& s : run->result.snapshots) {
+    for (const ImportanceSnapshot& s : run->snapshots) {
       const std::string file = "importance_" + run->name + "_t" + time_label(s.time) + ".svg";
       write_text(out_dir / file, heatmap_svg(s, lo, hi, run->name + ", t = " + time_label(s.time) + " s"));
       maps_html << "<img src=\"" << escape(file) << "\" alt=\"phi at " << s.time << " s\">\n";
@@ -329,32 +333,38 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
     maps_html << "</div>\n";
   }
 
-  const core::SafetyParams& flight = config.simulation.controller.safety;
-  io::Figure path_figure{.title = config.name + ": virtual drone path over the room (x–y)"};
+  const Vector3& flight_lo = experiment.flight_lo;
+  const Vector3& flight_hi = experiment.flight_hi;
+  io::Figure path_figure{.title = experiment.name + ": virtual drone path over the room (x–y)"};
   io::Panel path_panel{.title = "", .x_label = "x [m]", .y_label = "y [m]", .equal_aspect = true};
   path_panel.series.push_back({.label = "flight field P",
-                               .x = {flight.flight_lo.x(), flight.flight_hi.x(), flight.flight_hi.x(), flight.flight_lo.x(), flight.flight_lo.x()},
-                               .y = {flight.flight_lo.y(), flight.flight_lo.y(), flight.flight_hi.y(), flight.flight_hi.y(), flight.flight_lo.y()},
+                               .x = {flight_lo.x(), flight_hi.x(), flight_hi.x(), flight_lo.x(), flight_lo.x()},
+                               .y = {flight_lo.y(), flight_lo.y(), flight_hi.y(), flight_hi.y(), flight_lo.y()},
                                .color = "#999999", .dashed = true});
   for (const ExperimentRun* run : shown) {
-    path_panel.series.push_back({.label = run->name, .x = run->result.trace.pv_x, .y = run->result.trace.pv_y,
+    path_panel.series.push_back({.label = run->name, .x = run->trace.pv_x, .y = run->trace.pv_y,
                                  .color = color_of(run->operator_name)});
   }
   path_figure.panels.push_back(std::move(path_panel));
   io::write_svg(out_dir / "virtual_path.svg", path_figure);
 
   std::ostringstream html;
-  html << "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << escape(config.name)
+  html << "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << escape(experiment.name)
        << " report</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}"
           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
           "th:first-child,td:first-child{text-align:left}.row{display:flex;flex-wrap:wrap;gap:8px}"
           ".row img{max-width:32%}</style></head><body>\n";
-  html << "<h1>" << escape(config.name) << ": operator models</h1>\n<p>" << runs.size() << " runs: operators ";
+  html << "<h1>" << escape(experiment.name) << ": operator models</h1>\n<p>" << runs.size() << " runs: operators ";
   for (std::size_t k = 0; k < operator_names.size(); ++k) html << (k ? ", " : "") << escape(operator_names[k]);
   html << "; seeds";
-  for (int seed : config.experiment.seeds) html << ' ' << seed;
-  html << "; " << config.duration << " s each. Metrics are of the final model against the observable ground truth; "
+  for (int seed : experiment.seeds) html << ' ' << seed;
+  html << "; " << experiment.duration << " s each. Metrics are of the final model against the observable ground truth; "
           "mean ± sample sd over seeds.</p>\n";
+  if (!report.missing.empty()) {
+    html << "<p id=\"missing\">Not finished, so left out: ";
+    for (std::size_t k = 0; k < report.missing.size(); ++k) html << (k ? ", " : "") << escape(report.missing[k]);
+    html << ".</p>\n";
+  }
 
   html << "<h2>Final model</h2>\n<table id=\"overall\"><tr><th>operator</th>";
   for (const Metric& metric : kMetrics) html << "<th>" << metric.label << "</th>";
@@ -400,8 +410,10 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
     const recon::ReconMetrics* m = final_metrics(run);
     html << "<tr><td><a href=\"" << escape(run.name) << "/summary.json\">" << escape(run.name) << "</a></td><td>"
          << (m ? std::to_string(m->at_5cm.fscore) : "–") << "</td><td>" << (m ? std::to_string(m->at_2cm.fscore) : "–")
-         << "</td><td>" << run.result.figures.final_J << "</td><td>" << run.result.figures.max_pos_dev_m << "</td><td>"
-         << run.result.operator_records.count("operator_visits") << "</td><td>" << run.result.figures.wall_s << "</td></tr>\n";
+         << "</td><td>" << run.entry.at("final_J").get<double>() << "</td><td>"
+         << run.entry.at("max_pos_dev_m").get<double>() << "</td><td>"
+         << run.entry.at("operator_visits").get<std::size_t>() << "</td><td>" << run.entry.at("wall_s").get<double>()
+         << "</td></tr>\n";
   }
   html << "</table>\n<h2>Over time</h2>\n<div class=\"row\"><img src=\"cost.svg\" alt=\"J(t)\">"
           "<img src=\"fscore.svg\" alt=\"F@5cm(t)\"></div>\n";
@@ -434,6 +446,7 @@ void write_experiment_report(const io::ScenarioConfig& config, const std::vector
   }
   html << "</body></html>\n";
   write_text(out_dir / "report.html", html.str());
+  return report;
 }
 
 }  // namespace stealthcov::run

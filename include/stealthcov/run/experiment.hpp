@@ -1,34 +1,79 @@
 #pragma once
-// The human-in-the-loop experiment: the same mission once per operator model and seed, each in
-// its own directory, then summary.json and report.html over all of them.
+// The human-in-the-loop experiment: the same mission once per operator model and seed. Each of
+// these cells is an independent job writing its own directory DIR/<cell>/, so that a batch system
+// can run them apart; DIR/summary.json and DIR/report.html are then built from those directories.
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "stealthcov/run/scenario_runner.hpp"
 
 namespace stealthcov::run {
 
-struct ExperimentRun {
-  std::string name;           // its directory: <operator> or <operator>-seed<k>
-  std::string operator_name;  // none, oracle, confidence, replay
+// One run of the experiment: one operator model and one seed.
+struct ExperimentCell {
+  std::string name;  // its directory: <operator> or <operator>-seed<k>
+  io::InputKind operator_kind = io::InputKind::Zero;
   int seed = 0;
-  RunResult result;
 };
 
-// The scenario of one run: config with the operator, the noise seed and the jittered start.
+// Every cell of config.experiment, in the order a one-process run runs them.
+std::vector<ExperimentCell> experiment_cells(const io::ScenarioConfig& config);
+
+// The cells matching every `key=value` of selection (comma-separated; keys operator and seed, each
+// at most once). An unknown key or a value the experiment does not have throws io::ConfigError
+// naming the key and the allowed values.
+std::vector<ExperimentCell> select_cells(const io::ScenarioConfig& config, const std::string& selection);
+
+// The selection that picks exactly this cell (`operator=oracle,seed=2`).
+std::string cell_selection(const ExperimentCell& cell);
+
+// The scenario of one cell: config with the operator, the noise seed and the jittered start.
 io::ScenarioConfig experiment_run_config(const io::ScenarioConfig& config, io::InputKind operator_kind, int seed);
 
-// Called with the run's name and the fraction of it done.
+// Called with the cell's name and the fraction of it done.
 using ExperimentProgress = std::function<void(const std::string&, double)>;
 
-// Runs config.experiment (config.experiment.enabled must be set) into out_dir and writes the report.
-std::vector<ExperimentRun> run_experiment(const io::ScenarioConfig& config, const std::filesystem::path& out_dir,
-                                          const ExperimentProgress& progress = {});
+struct ExperimentOptions {
+  std::string selection;  // select_cells' syntax; empty runs every cell and then writes the report
+  bool force = false;     // rerun cells that already finished
+  ExperimentProgress progress;
+};
 
-// Writes out_dir/summary.json and out_dir/report.html with its figures beside it.
-void write_experiment_report(const io::ScenarioConfig& config, const std::vector<ExperimentRun>& runs,
-                             const std::filesystem::path& out_dir);
+// What the report reads back of one finished cell's directory.
+struct ExperimentRun {
+  std::string name;           // its directory
+  std::string operator_name;  // none, oracle, confidence, replay
+  int seed = 0;
+  nlohmann::json entry;  // summary.json's runs.<name>: the run's figures, operator, seed, visits, reconstruction
+  std::vector<recon::ReconstructionSample> reconstruction_history;
+  std::vector<ImportanceSnapshot> snapshots;
+  RunTrace trace;  // t, J, pv_x and pv_y of every recorded step
+};
+
+struct ExperimentReport {
+  std::vector<ExperimentRun> runs;    // the finished cells, in run order
+  std::vector<std::string> missing;   // cells without a finished run
+};
+
+struct ExperimentCellsRun {
+  std::vector<std::string> ran, skipped;  // cell names; skipped: finished before, not forced
+  std::optional<ExperimentReport> report;  // written when every cell was asked for
+};
+
+// Runs the selected cells of config.experiment (config.experiment.enabled must be set) into
+// out_dir/<cell>/, skipping those whose summary.json says finished (unless forced) and rerunning
+// half-written ones. Writes out_dir/experiment.json (what the report needs of the config) and,
+// when no selection was given, the report.
+ExperimentCellsRun run_experiment(const io::ScenarioConfig& config, const std::filesystem::path& out_dir,
+                                  const ExperimentOptions& options = {});
+
+// Rebuilds out_dir/summary.json and out_dir/report.html (with its figures) from out_dir's
+// experiment.json and cell directories alone; cells not finished are left out and named in both.
+ExperimentReport write_experiment_report(const std::filesystem::path& out_dir);
 
 }  // namespace stealthcov::run
