@@ -1,8 +1,9 @@
-# One process for the whole suite: its tests share the one reduced experiment it runs first.
+# One process for the whole suite: its tests share the one reduced experiment it runs first, once in
+# one process and once cell by cell.
 add_executable(test_experiment test_experiment.cpp)
 target_link_libraries(test_experiment PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
 add_test(NAME ReducedPaperRoom COMMAND test_experiment)
-set_tests_properties(ReducedPaperRoom PROPERTIES TIMEOUT 600)
+set_tests_properties(ReducedPaperRoom PROPERTIES TIMEOUT 900)
 target_compile_definitions(test_experiment PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                    STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_experiment stealthcov)

@@ -1,8 +1,14 @@
 // The human-in-the-loop experiment end to end at a reduced scale: the real program runs
 // configs/paper_room.yaml with a coarse grid, small cameras and a short horizon, and every report
-// artefact is checked.
+// artefact is checked; then the same experiment as independent cells (one process each, resumed
+// after a kill, with a cell missing) against that one-process run.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,29 +57,89 @@ std::vector<double> column(const std::string& csv, const std::string& name) {
   return values;
 }
 
+// A summary without what depends on the machine's speed: every wall_s and *_ms_median.
+nlohmann::json without_timings(nlohmann::json json) {
+  if (json.is_object()) {
+    for (auto it = json.begin(); it != json.end();) {
+      const std::string& key = it.key();
+      if (key == "wall_s" || key.ends_with("_ms_median")) {
+        it = json.erase(it);
+      } else {
+        *it = without_timings(*it);
+        ++it;
+      }
+    }
+  } else if (json.is_array()) {
+    for (nlohmann::json& item : json) item = without_timings(item);
+  }
+  return json;
+}
+
+nlohmann::json read_json(const fs::path& path) { return nlohmann::json::parse(read(path)); }
+
+// What the report reads of an experiment's directory, without its report: experiment.json, and
+// each cell's files as hard links (a rerun removes a cell's directory first, the report writes
+// only at the top, so the original is never written through a link).
+void link_cells(const fs::path& from, const fs::path& to, const std::string& left_out = "") {
+  fs::remove_all(to);
+  fs::create_directories(to);
+  fs::copy_file(from / "experiment.json", to / "experiment.json");
+  for (const fs::directory_entry& cell : fs::directory_iterator(from)) {
+    if (!cell.is_directory() || cell.path().filename() == left_out) continue;
+    fs::create_directory(to / cell.path().filename());
+    for (const fs::directory_entry& file : fs::directory_iterator(cell.path())) {
+      fs::create_hard_link(file.path(), to / cell.path().filename() / file.path().filename());
+    }
+  }
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::stringstream stream(text);
+  for (std::string line; std::getline(stream, line);) lines.push_back(line);
+  return lines;
+}
+
 class ReducedPaperRoom : public ::testing::Test {
  protected:
+  // `run` of the reduced experiment into out, without the program's name.
+  static std::string experiment_arguments(const fs::path& out) {
+    return "run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_room.yaml --out " + out.string() +
+           " --set scenario.duration=40 --set grid.lo=[-2,-2,0.4] --set grid.hi=[2,2,1.2]"
+           " --set grid.cell_size=0.4 --set grid.yaw_bins=6 --set grid.pitch_bins=2"
+           " --set operator.guidance.start=10 --set operator.guidance.rescore_period=5"
+           " --set reconstruction.camera.width=80 --set reconstruction.camera.height=60"
+           " --set reconstruction.fusion.voxel=0.05 --set reconstruction.fusion.truncation=0.15"
+           " --set reconstruction.metrics_period=10 --set reconstruction.observable.spacing=1.0"
+           " --set reconstruction.sample_density=200 --set experiment.seeds=[1,2]"
+           // The experiment machinery on the depth pipeline; rgb_stereo has its own tests (test_recon_stereo).
+           " --set reconstruction.mode=depth"
+           " --set experiment.snapshots=[0,10,40] --set output.record_every=1";
+  }
+
   static void SetUpTestSuite() {
     out_ = fs::temp_directory_path() / "stealthcov_experiment_reduced";
     fs::remove_all(out_);
-    const std::string arguments =
-        "run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_room.yaml --out " + out_.string() +
-        " --set scenario.duration=40 --set grid.lo=[-2,-2,0.4] --set grid.hi=[2,2,1.2]"
-        " --set grid.cell_size=0.4 --set grid.yaw_bins=6 --set grid.pitch_bins=2"
-        " --set operator.guidance.start=10 --set operator.guidance.rescore_period=5"
-        " --set reconstruction.camera.width=80 --set reconstruction.camera.height=60"
-        " --set reconstruction.fusion.voxel=0.05 --set reconstruction.fusion.truncation=0.15"
-        " --set reconstruction.metrics_period=10 --set reconstruction.observable.spacing=1.0"
-        " --set reconstruction.sample_density=200 --set experiment.seeds=[1,2]"
-        // The experiment machinery on the depth pipeline; rgb_stereo has its own tests (test_recon_stereo).
-        " --set reconstruction.mode=depth"
-        " --set experiment.snapshots=[0,10,40] --set output.record_every=1";
-    status_ = run(arguments, output_);
+    status_ = run(experiment_arguments(out_), output_);
+
+    // The same experiment cell by cell, each cell its own process, two at a time, from its plan.
+    cells_out_ = fs::temp_directory_path() / "stealthcov_experiment_cells";
+    fs::remove_all(cells_out_);
+    plan_status_ = run(experiment_arguments(cells_out_) + " --plan", plan_);
+    const fs::path plan_file = fs::temp_directory_path() / "stealthcov_experiment_plan.txt";
+    std::ofstream(plan_file) << plan_;
+    cells_status_ = std::system(("xargs -d '\\n' -n 1 -P 2 sh -c < " + plan_file.string() + " > " +
+                                 (fs::temp_directory_path() / "stealthcov_experiment_cells.log").string() + " 2>&1")
+                                    .c_str());
+    cells_report_status_ = run("report " + cells_out_.string(), cells_report_output_);
   }
 
   static inline fs::path out_;
   static inline int status_ = -1;
   static inline std::string output_;
+  static inline fs::path cells_out_;
+  static inline int plan_status_ = -1, cells_status_ = -1, cells_report_status_ = -1;
+  static inline std::string plan_, cells_report_output_;
   static constexpr const char* kOperators[] = {"none", "oracle", "confidence"};
 };
 
@@ -193,6 +259,180 @@ TEST_F(ReducedPaperRoom, ReportHasTablesPlotsMapsModelsAndPath) {
   EXPECT_NE(fscore.find("oracle-seed2"), std::string::npos);
   EXPECT_EQ(fscore.find("nan"), std::string::npos);
   EXPECT_NE(read(out_ / "virtual_path.svg").find("confidence-seed1"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+std::set<std::string> every_cell() {
+  std::set<std::string> cells;
+  for (const char* op : {"none", "oracle", "confidence"}) {
+    for (const char* seed : {"1", "2"}) cells.insert(std::string("operator=") + op + ",seed=" + seed);
+  }
+  return cells;
+}
+
+TEST_F(ReducedPaperRoom, PlanListsEveryCellOnceAsTheCommandThatRunsItAlone) {
+  ASSERT_EQ(plan_status_, 0) << plan_;
+  const std::vector<std::string> lines = lines_of(plan_);
+  std::set<std::string> cells;
+  for (const std::string& line : lines) {
+    EXPECT_TRUE(line.starts_with(std::string(STEALTHCOV_BINARY) + " run ")) << line;
+    EXPECT_NE(line.find(" --out " + cells_out_.string() + " "), std::string::npos) << line;
+    EXPECT_NE(line.find(" --set 'grid.lo=[-2,-2,0.4]' "), std::string::npos) << line << ": quoted for the shell";
+    const std::size_t only = line.rfind(" --only ");
+    ASSERT_NE(only, std::string::npos) << line;
+    cells.insert(line.substr(only + 8));
+  }
+  EXPECT_EQ(lines.size(), 6u);
+  EXPECT_EQ(cells, every_cell());
+
+  std::string oracle_plan;
+  ASSERT_EQ(run(experiment_arguments(cells_out_) + " --plan --only operator=oracle", oracle_plan), 0) << oracle_plan;
+  EXPECT_EQ(lines_of(oracle_plan), (std::vector<std::string>{lines[1], lines[4]}));
+}
+
+TEST_F(ReducedPaperRoom, CellsRunApartGiveTheNumbersAndTheReportOfOneRun) {
+  ASSERT_EQ(status_, 0) << output_;
+  ASSERT_EQ(cells_status_, 0) << read(fs::temp_directory_path() / "stealthcov_experiment_cells.log");
+  ASSERT_EQ(cells_report_status_, 0) << cells_report_output_;
+  EXPECT_EQ(without_timings(read_json(cells_out_ / "summary.json")), without_timings(read_json(out_ / "summary.json")));
+  // Every cell computes the same in another process: its records are the same bytes.
+  for (const char* op : kOperators) {
+    for (const char* seed : {"1", "2"}) {
+      const std::string cell = std::string(op) + "-seed" + seed;
+      for (const char* file : {"timeseries.csv", "recon_metrics.csv", "reconstruction_history.json",
+                               "importance_snapshots.json", "operator_visits.csv"}) {
+        if (!fs::exists(out_ / cell / file)) continue;
+        EXPECT_EQ(read(cells_out_ / cell / file), read(out_ / cell / file)) << cell << "/" << file;
+      }
+    }
+  }
+  long figures = 0;
+  for (const fs::directory_entry& file : fs::directory_iterator(out_)) {
+    if (file.path().extension() != ".svg") continue;
+    EXPECT_EQ(read(cells_out_ / file.path().filename()), read(file.path())) << file.path().filename();
+    ++figures;
+  }
+  EXPECT_EQ(figures, 3 + 9);
+}
+
+TEST_F(ReducedPaperRoom, ReportRebuildsTheOneProcessRunBitForBit) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path rebuilt = fs::temp_directory_path() / "stealthcov_experiment_rebuilt";
+  link_cells(out_, rebuilt);
+  std::string output;
+  ASSERT_EQ(run("report " + rebuilt.string(), output), 0) << output;
+  long files = 0;
+  for (const fs::directory_entry& file : fs::directory_iterator(out_)) {
+    if (!file.is_regular_file()) continue;
+    EXPECT_EQ(read(rebuilt / file.path().filename()), read(file.path())) << file.path().filename();
+    ++files;
+  }
+  EXPECT_EQ(files, 3 + 2 + 9 + 1);  // experiment.json, summary.json, report.html; J(t), F(t), the maps, the path
+  fs::remove_all(rebuilt);
+}
+
+TEST_F(ReducedPaperRoom, AKilledCellIsRedoneAndFinishedCellsAreSkipped) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path resume = fs::temp_directory_path() / "stealthcov_experiment_resume";
+  link_cells(out_, resume, "oracle-seed2");
+  const std::string oracle = experiment_arguments(resume) + " --only operator=oracle";
+
+  // Killed as soon as the cell has begun: its summary.json is there, unfinished.
+  const std::string command = "exec " + std::string(STEALTHCOV_BINARY) + " " + oracle + " > /dev/null 2>&1";
+  const char* argv[] = {"sh", "-c", command.c_str(), nullptr};
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char**>(argv), environ), 0);
+  const fs::path killed = resume / "oracle-seed2";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  int status = 0;
+  bool exited = false;
+  while (!fs::exists(killed / "summary.json") && std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      exited = true;
+      break;
+    }
+    usleep(5000);
+  }
+  if (!exited) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+  }
+  ASSERT_FALSE(exited) << "the run ended before its second cell began";
+  ASSERT_TRUE(fs::exists(killed / "summary.json")) << "the second cell did not begin within 5 minutes";
+  ASSERT_EQ(read_json(killed / "summary.json")["finished"], false);
+
+  std::string output;
+  EXPECT_EQ(run("report " + resume.string(), output), 3) << output;
+  EXPECT_NE(output.find("not finished, left out: oracle-seed2"), std::string::npos) << output;
+
+  output.clear();
+  ASSERT_EQ(run(oracle, output), 0) << output;
+  EXPECT_NE(output.find("oracle-seed1: finished before, skipped"), std::string::npos) << output;
+  EXPECT_EQ(output.find("oracle-seed2: finished before"), std::string::npos) << output;
+  // The finished cell is untouched (still the one-process run's file), the killed one redone whole.
+  EXPECT_TRUE(fs::equivalent(resume / "oracle-seed1" / "summary.json", out_ / "oracle-seed1" / "summary.json"));
+  EXPECT_EQ(read_json(killed / "summary.json")["finished"], true);
+  EXPECT_EQ(read(killed / "timeseries.csv"), read(out_ / "oracle-seed2" / "timeseries.csv"));
+
+  output.clear();
+  ASSERT_EQ(run("report " + resume.string(), output), 0) << output;
+  EXPECT_EQ(without_timings(read_json(resume / "summary.json")), without_timings(read_json(out_ / "summary.json")));
+  fs::remove_all(resume);
+}
+
+TEST_F(ReducedPaperRoom, ReportOfAnExperimentWithACellMissingNamesItAndWritesTheRest) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path partial = fs::temp_directory_path() / "stealthcov_experiment_partial";
+  link_cells(out_, partial, "none-seed2");
+  std::string output;
+  EXPECT_EQ(run("report " + partial.string(), output), 3) << output;
+  EXPECT_NE(output.find("left out: none-seed2"), std::string::npos) << output;
+
+  const nlohmann::json summary = read_json(partial / "summary.json");
+  const nlohmann::json whole = read_json(out_ / "summary.json");
+  EXPECT_EQ(summary["runs"].size(), 5u);
+  EXPECT_FALSE(summary["runs"].contains("none-seed2"));
+  EXPECT_EQ(summary["missing_runs"], nlohmann::json::array({"none-seed2"}));
+  EXPECT_EQ(whole["missing_runs"], nlohmann::json::array());
+  const nlohmann::json& none = summary["aggregate"]["none"]["f_score_5cm"];
+  EXPECT_EQ(none["n"], 1);
+  EXPECT_TRUE(none["sd"].is_null());
+  EXPECT_EQ(none["mean"], whole["runs"]["none-seed1"]["reconstruction"]["f_score_5cm"]);
+  EXPECT_EQ(summary["aggregate"]["oracle"], whole["aggregate"]["oracle"]);
+
+  const std::string html = read(partial / "report.html");
+  EXPECT_NE(html.find("id=\"missing\""), std::string::npos);
+  EXPECT_EQ(html.find("href=\"none-seed2/"), std::string::npos);
+  EXPECT_NE(html.find("href=\"none-seed1/"), std::string::npos);
+  fs::remove_all(partial);
+}
+
+TEST_F(ReducedPaperRoom, BadCellSelectionsAndOtherExperimentsAreRefusedNamingWhy) {
+  ASSERT_EQ(status_, 0) << output_;
+  const std::pair<const char*, std::vector<const char*>> cases[] = {
+      {"seed=9", {"seed '9'", "allowed: 1, 2"}},
+      {"operator=replay", {"operator 'replay'", "allowed: none, oracle, confidence"}},
+      {"colour=red", {"unknown key 'colour'", "allowed: operator, seed"}},
+      {"operator", {"'operator' is not key=value"}},
+      {"seed=1,seed=2", {"seed given twice"}}};
+  for (const auto& [selection, messages] : cases) {
+    std::string output;
+    EXPECT_EQ(run(experiment_arguments(out_) + " --only " + selection, output), 2) << selection;
+    for (const char* message : messages) EXPECT_NE(output.find(message), std::string::npos) << output;
+  }
+  // A cell of other parameters would mix two experiments in one report.
+  const std::string before = read(out_ / "none-seed1" / "summary.json");
+  std::string output;
+  EXPECT_EQ(run(experiment_arguments(out_) + " --set scenario.duration=45 --only operator=none,seed=1", output), 2);
+  EXPECT_NE(output.find("describes another experiment"), std::string::npos) << output;
+  EXPECT_EQ(read(out_ / "none-seed1" / "summary.json"), before);
+
+  output.clear();
+  EXPECT_EQ(run("report " + (fs::temp_directory_path() / "stealthcov_no_experiment").string(), output), 2);
+  EXPECT_NE(output.find("experiment.json: not found"), std::string::npos) << output;
 }
 
 }  // namespace
