@@ -64,8 +64,12 @@ std::string cell_selection(const ExperimentCell& cell) {
 
 std::vector<ExperimentCell> select_cells(const io::ScenarioConfig& config, const std::string& selection) {
   std::string allowed_operators, allowed_seeds;
-  for (io::InputKind kind : config.experiment.operators) allowed_operators += std::string(allowed_operators.empty() ? "" : ", ") + io::to_string(kind);
-  for (int seed : config.experiment.seeds) allowed_seeds += (allowed_seeds.empty() ? "" : ", ") + std::to_string(seed);
+  for (io::InputKind kind : config.experiment.operators) {
+    allowed_operators += (allowed_operators.empty() ? "" : ", ") + std::string(io::to_string(kind));
+  }
+  for (int seed : config.experiment.seeds) {
+    allowed_seeds += (allowed_seeds.empty() ? "" : ", ") + std::to_string(seed);
+  }
   std::optional<io::InputKind> only_operator;
   std::optional<int> only_seed;
   std::size_t begin = 0;
@@ -84,7 +88,8 @@ std::vector<ExperimentCell> select_cells(const io::ScenarioConfig& config, const
       const auto found = std::find_if(operators.begin(), operators.end(),
                                       [&](io::InputKind kind) { return value == io::to_string(kind); });
       if (found == operators.end()) {
-        throw io::ConfigError("--only: operator '" + value + "' is not in the experiment (allowed: " + allowed_operators + ")");
+        throw io::ConfigError("--only: operator '" + value + "' is not in the experiment (allowed: " +
+                              allowed_operators + ")");
       }
       only_operator = *found;
     } else if (key == "seed") {
@@ -120,15 +125,14 @@ ExperimentCellsRun run_experiment(const io::ScenarioConfig& config, const std::f
     const io::ScenarioConfig run_config = experiment_run_config(config, cell.operator_kind, cell.seed);
     const std::string& name = cell.name;
     const std::filesystem::path run_dir = out_dir / name;
-    if (const std::optional<nlohmann::json> parameters = finished_cell_parameters(run_dir)) {
+    const std::optional<nlohmann::json> parameters = finished_cell_parameters(run_dir);
+    if (parameters && !options.force) {
       if (*parameters != to_json(run_config)) {
         throw io::ConfigError(run_dir.string() + " holds a finished run with other parameters than " + name +
                               " of this experiment (--force reruns it)");
       }
-      if (!options.force) {
-        outcome.skipped.push_back(name);
-        continue;
-      }
+      outcome.skipped.push_back(name);
+      continue;
     }
     std::filesystem::remove_all(run_dir);  // a half-written or forced cell starts afresh
     RunWriter writer(run_dir, run_config, name);
