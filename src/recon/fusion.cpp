@@ -352,16 +352,23 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
   if (pixels == 0 || frame.depth.size() != pixels || frame.rgb.size() != 3 * pixels) {
     throw std::invalid_argument("TsdfFusion::integrate: depth/rgb sizes do not match intrinsics");
   }
-  std::vector<float> depth(pixels), ray_scale(pixels);
+  std::vector<float>& depth = depth_;
+  depth.resize(pixels);
   const auto max_depth = float(config_.depth_max);
   std::transform(frame.depth.begin(), frame.depth.end(), depth.begin(), [max_depth](float d) {
     return std::isfinite(d) && d > 0 && d <= max_depth ? d : 0.0f;
   });
-  for (int v = 0; v < k.height; ++v) {
-    for (int u = 0; u < k.width; ++u) {
-      const double x = (u + 0.5 - k.cx) / k.fx, y = (v + 0.5 - k.cy) / k.fy;
-      ray_scale[std::size_t(v) * k.width + u] = float(std::sqrt(1 + x * x + y * y));
+  const CameraIntrinsics& cached = ray_scale_intrinsics_;
+  if (cached.width != k.width || cached.height != k.height || cached.fx != k.fx || cached.fy != k.fy ||
+      cached.cx != k.cx || cached.cy != k.cy) {
+    ray_scale_.resize(pixels);
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const double x = (u + 0.5 - k.cx) / k.fx, y = (v + 0.5 - k.cy) / k.fy;
+        ray_scale_[std::size_t(v) * k.width + u] = float(std::sqrt(1 + x * x + y * y));
+      }
     }
+    ray_scale_intrinsics_ = k;
   }
 
   // The blocks within sdf_trunc of every kAllocationStride-th depth sample.
@@ -393,7 +400,7 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
       k.width,          k.height,
       float(k.fx),      float(k.fy),
       float(k.cx),      float(k.cy),
-      depth.data(),     ray_scale.data(),
+      depth.data(),     ray_scale_.data(),
       frame.rgb.data(), frame.pose.world_from_camera.inverse().matrix().cast<float>()};
   const auto voxel_length = float(config_.voxel_length);
   tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
@@ -411,13 +418,19 @@ void TsdfFusion::reset() {
 
 std::size_t TsdfFusion::allocated_blocks() const { return volume_->volume_units_.size(); }
 
-VoxelObservation TsdfFusion::voxel_at(const Eigen::Vector3d& p) const {
-  const Eigen::Vector3i global = (p / config_.voxel_length).array().floor().cast<int>();
+VoxelObservation TsdfFusion::voxel_at(const Eigen::Vector3d& p) const { return Reader(*this).at(p); }
+
+VoxelObservation TsdfFusion::Reader::at(const Eigen::Vector3d& p) {
+  const Eigen::Vector3i global = (p / fusion_.config_.voxel_length).array().floor().cast<int>();
   const Eigen::Vector3i unit = floor_div(global, kRes);
-  const auto it = volume_->volume_units_.find(unit);
-  if (it == volume_->volume_units_.end()) return {};
-  const o3i::UniformTSDFVolume& block = *it->second.volume_;
-  const open3d::geometry::TSDFVoxel& voxel = block.voxels_[block.IndexOf(global - unit * kRes)];
+  if (!has_block_ || unit != block_index_) {
+    const auto it = fusion_.volume_->volume_units_.find(unit);
+    block_ = it == fusion_.volume_->volume_units_.end() ? nullptr : it->second.volume_.get();
+    block_index_ = unit;
+    has_block_ = true;
+  }
+  if (!block_) return {};
+  const open3d::geometry::TSDFVoxel& voxel = block_->voxels_[block_->IndexOf(global - unit * kRes)];
   return {voxel.weight_, voxel.tsdf_};
 }
 

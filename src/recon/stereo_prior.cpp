@@ -33,8 +33,9 @@ double ModelDepthPrior::first_surface(const Eigen::Vector3d& origin, const Eigen
   const double step = 0.5 * model_->config().sdf_trunc / ray.norm();
   double previous_t = 0, previous_tsdf = 0;
   bool previous_in_front = false;
+  TsdfFusion::Reader model(*model_);
   for (double t = params_.min_depth; t <= params_.max_depth; t += step) {
-    const VoxelObservation voxel = model_->voxel_at(origin + t * ray);
+    const VoxelObservation voxel = model.at(origin + t * ray);
     if (voxel.weight <= 0) {
       previous_in_front = false;
       continue;

@@ -791,6 +791,55 @@ TEST_F(FusionTest, ConfidenceReflectsObservations) {
   EXPECT_GE(slab.near_surface, 5 * layer);
 }
 
+TEST_F(FusionTest, ReaderAnswersAsVoxelAtAlongRays) {
+  // Rays through the objects cross observed, unobserved and unallocated voxels and many blocks.
+  std::mt19937_64 rng(9);
+  std::size_t observed = 0, unobserved = 0;
+  for (int r = 0; r < 50; ++r) {
+    const Vector3d target = Vector3d(0.3, 0, 0) + random_vector(rng, 0.3);
+    const Vector3d origin = target + 1.5 * random_vector(rng, 1.0).normalized();
+    const Vector3d step = 0.007 * (target - origin).normalized();
+    TsdfFusion::Reader reader(*fusion_);
+    for (int i = 0; i < 500; ++i) {
+      const Vector3d p = origin + i * step;
+      const VoxelObservation expected = fusion_->voxel_at(p), got = reader.at(p);
+      ASSERT_EQ(got.weight, expected.weight);
+      ASSERT_EQ(got.tsdf, expected.tsdf);
+      (expected.weight > 0 ? observed : unobserved) += 1;
+    }
+  }
+  EXPECT_GT(observed, 1000u);
+  EXPECT_GT(unobserved, 1000u);
+}
+
+TEST(Fusion, AFrameOfOtherIntrinsicsDoesNotChangeHowTheNextIsFused) {
+  // A frame of a smaller camera far away (no block in common), then one of the analytic scene:
+  // the scene's voxels are as if that frame had been fused alone.
+  RgbdFrame elsewhere;
+  elsewhere.intrinsics = {.width = 160, .height = 120, .fx = 90, .fy = 90, .cx = 80, .cy = 60};
+  elsewhere.pose.world_from_camera.translation() = Vector3d(40, 0, 0);
+  elsewhere.depth.assign(160 * 120, 1.5f);
+  elsewhere.rgb.assign(3 * 160 * 120, 100);
+  const RgbdFrame scene = render(AnalyticScene{}, look_at(Vector3d(2.5, 0.5, 1.0), Vector3d(0.3, 0, 0)));
+  TsdfFusion both, alone;
+  both.integrate(elsewhere);
+  both.integrate(scene);
+  alone.integrate(scene);
+  std::size_t observed = 0;
+  for (double x = -0.5; x <= 1.0; x += 0.01) {
+    for (double y = -0.5; y <= 0.5; y += 0.01) {
+      for (double z = -0.3; z <= 0.6; z += 0.03) {
+        const VoxelObservation a = both.voxel_at(Vector3d(x, y, z)), b = alone.voxel_at(Vector3d(x, y, z));
+        ASSERT_EQ(a.weight, b.weight);
+        ASSERT_EQ(a.tsdf, b.tsdf);
+        observed += a.weight > 0;
+      }
+    }
+  }
+  EXPECT_GT(observed, 1000u);
+  EXPECT_GT(both.voxel_at(Vector3d(40, 0, 1.5)).weight, 0.0f);  // the first frame was fused too
+}
+
 TEST(Fusion, RejectsMismatchedFrames) {
   TsdfFusion fusion;
   RgbdFrame frame;

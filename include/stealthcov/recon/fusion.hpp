@@ -18,6 +18,7 @@
 
 namespace open3d::pipelines::integration {
 class ScalableTSDFVolume;
+class UniformTSDFVolume;
 }
 
 namespace stealthcov::recon {
@@ -71,6 +72,21 @@ class TsdfFusion {
 
   // The voxel whose cell contains p (cells are voxel_length cubes aligned with the world origin).
   VoxelObservation voxel_at(const Eigen::Vector3d& p) const;
+
+  // voxel_at for a run of nearby points, such as the steps along a ray: it remembers the block of
+  // its last query, so that the points that fall in the same block skip the volume's hash
+  // lookup. Valid until the volume is next integrated into or reset.
+  class Reader {
+   public:
+    explicit Reader(const TsdfFusion& fusion) : fusion_(fusion) {}
+    VoxelObservation at(const Eigen::Vector3d& p);
+
+   private:
+    const TsdfFusion& fusion_;
+    bool has_block_ = false;
+    Eigen::Vector3i block_index_ = Eigen::Vector3i::Zero();
+    const open3d::pipelines::integration::UniformTSDFVolume* block_ = nullptr;  // null: unallocated
+  };
   // The voxel of each point, counted once per point.
   RegionConfidence confidence(const std::vector<Eigen::Vector3d>& points) const;
   // Every voxel whose centre lies in box, allocated or not.
@@ -80,6 +96,10 @@ class TsdfFusion {
   FusionConfig config_;
   std::unique_ptr<open3d::pipelines::integration::ScalableTSDFVolume> volume_;
   std::size_t frames_integrated_ = 0;
+  // Per pixel of the last frame's intrinsics: distance along its ray per metre of depth.
+  CameraIntrinsics ray_scale_intrinsics_{.width = 0, .height = 0};
+  std::vector<float> ray_scale_;
+  std::vector<float> depth_;  // the frame's depth with the pixels that are not fused set to 0
 };
 
 }  // namespace stealthcov::recon
