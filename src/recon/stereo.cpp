@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <tbb/parallel_invoke.h>
+
 namespace stealthcov::recon {
 
 long combine_sources(std::vector<float>& first, const std::vector<float>& second, double consistency) {
@@ -26,7 +28,10 @@ long combine_sources(std::vector<float>& first, const std::vector<float>& second
 }
 
 StereoPipeline::StereoPipeline(const StereoConfig& config)
-    : config_(config), buffer_(config.keyframes), matcher_(config.matching, config.depth_range) {
+    : config_(config),
+      buffer_(config.keyframes),
+      matcher_(config.matching, config.depth_range),
+      second_matcher_(config.matching, config.depth_range) {
   if (!(config.consistency > 0)) throw std::invalid_argument("StereoPipeline: consistency must be positive");
   if (config.pairs.max_sources < 1 || config.pairs.max_sources > 2) {
     throw std::invalid_argument("StereoPipeline: one or two sources per reference");
@@ -51,10 +56,14 @@ std::vector<RgbdFrame> StereoPipeline::process(double time, std::vector<CameraIm
     const DepthPrior expected = prior.estimate(image.intrinsics, image.pose);
     const std::vector<const Keyframe*> sources = select_sources(buffer_, *reference, expected, config_.pairs);
     if (sources.empty()) continue;
-    matcher_.match(image, sources[0]->image, expected, first_);
     if (sources.size() > 1) {
-      matcher_.match(image, sources[1]->image, expected, second_);
+      // The two pairs share nothing but their inputs; their serial parts (rectification, speckle
+      // filter, triangulation) overlap when a core is free.
+      tbb::parallel_invoke([&] { matcher_.match(image, sources[0]->image, expected, first_); },
+                           [&] { second_matcher_.match(image, sources[1]->image, expected, second_); });
       stats_.pixels_inconsistent += combine_sources(first_, second_, config_.consistency);
+    } else {
+      matcher_.match(image, sources[0]->image, expected, first_);
     }
     stats_.pairs_matched += long(sources.size());
     ++stats_.references_fused;

@@ -56,7 +56,7 @@ class StereoPipeline {
  private:
   StereoConfig config_;
   KeyframeBuffer buffer_;
-  StereoMatcher matcher_;
+  StereoMatcher matcher_, second_matcher_;  // one per source, so that both can run at once
   std::vector<float> first_, second_;  // depth from each source, reused
   StereoStatistics stats_;
   std::vector<double> match_ms_;
