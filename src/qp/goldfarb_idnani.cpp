@@ -35,11 +35,33 @@ QpSolution GoldfarbIdnaniSolver::solve(const QpProblem& problem,
   return solution;
 }
 
+namespace {
+
+// Finite bounds, or −1 when one is NaN, a lower bound is +∞ or an upper one −∞.
+Index count_bounds(const QpProblem& problem) {
+  Index count = 0;
+  for (Index j = 0; j < problem.lower.size(); ++j) {
+    const double l = problem.lower[j];
+    if (std::isnan(l) || l == kInfinity) return -1;
+    count += l != -kInfinity;
+  }
+  for (Index j = 0; j < problem.upper.size(); ++j) {
+    const double u = problem.upper[j];
+    if (std::isnan(u) || u == -kInfinity) return -1;
+    count += u != kInfinity;
+  }
+  return count;
+}
+
+}  // namespace
+
 void GoldfarbIdnaniSolver::solve(const QpProblem& problem, const std::vector<Index>& warm_start,
                                  QpSolution& solution) {
   check_dimensions(problem);
-  resize(problem.num_variables(), problem.num_equalities(), problem.num_inequalities());
-  if (!load_constraints(problem) || !problem.gradient.allFinite() ||
+  const Index num_bounds = count_bounds(problem);
+  resize(problem.num_variables(), problem.num_equalities(), problem.num_inequalities(),
+         std::max<Index>(num_bounds, 0));
+  if (num_bounds < 0 || !load_constraints(problem) || !problem.gradient.allFinite() ||
       !problem.hessian.allFinite() || !factorize_hessian(problem.hessian)) {
     x_.setZero();
     write_solution(QpStatus::InvalidInput, problem, solution);
@@ -61,16 +83,20 @@ void GoldfarbIdnaniSolver::solve(const QpProblem& problem, const std::vector<Ind
   }
   const int max_iterations = settings_.max_iterations > 0
                                  ? settings_.max_iterations
-                                 : static_cast<int>(3 * (n_ + num_eq_ + num_in_) + 30);
+                                 : static_cast<int>(3 * (n_ + num_rows_) + 30);
   write_solution(iterate(max_iterations), problem, solution);
 }
 
-void GoldfarbIdnaniSolver::resize(Index n, Index p, Index q) {
+void GoldfarbIdnaniSolver::resize(Index n, Index p, Index q, Index num_bounds) {
   n_ = n;
   num_eq_ = p;
   num_in_ = q;
-  const Index m = p + q;
-  dense_rows_.resize(m, n);
+  num_bounds_ = num_bounds;
+  num_rows_ = p + q + num_bounds;
+  const Index m = num_rows_;
+  bound_public_.resize(static_cast<std::size_t>(num_bounds));
+  bound_constraint_.assign(static_cast<std::size_t>(2 * n), -1);
+  dense_rows_.resize(p + q, n);  // the bounds are never dense
   dense_row_.resize(static_cast<std::size_t>(m));
   row_nonzeros_.resize(static_cast<std::size_t>(m));
   row_start_.resize(static_cast<std::size_t>(m) + 1);
@@ -141,7 +167,7 @@ bool GoldfarbIdnaniSolver::factorize_hessian(const Matrix& hessian) {
 // dense rows are copied row-major.
 bool GoldfarbIdnaniSolver::load_constraints(const QpProblem& problem) {
   if (num_eq_ > 0) rhs_.head(num_eq_) = problem.eq_vector;
-  if (num_in_ > 0) rhs_.tail(num_in_) = problem.ineq_vector;
+  if (num_in_ > 0) rhs_.segment(num_eq_, num_in_) = problem.ineq_vector;
   norm1_.setZero();
   norm2_.setZero();
   nonzero_count_.setZero();
@@ -164,18 +190,26 @@ bool GoldfarbIdnaniSolver::load_constraints(const QpProblem& problem) {
     }
   }
   // A NaN or Inf entry makes its row's 1-norm non-finite (so would a 1-norm beyond 1e308).
-  if (!norm1_.allFinite() || !rhs_.allFinite()) return false;
+  const Index general_rows = num_eq_ + num_in_;
+  if (!norm1_.head(general_rows).allFinite() || !rhs_.head(general_rows).allFinite()) return false;
   norm2_ = norm2_.cwiseSqrt();
-  for (std::size_t k = 0; k < row_nonzeros_.size(); ++k) {
+  for (std::size_t k = 0; k < static_cast<std::size_t>(general_rows); ++k) {
     row_nonzeros_[k] = static_cast<Index>(nonzero_count_[static_cast<Index>(k)]);
   }
 
   Index entries = 0;
-  for (std::size_t k = 0; k < row_nonzeros_.size(); ++k) {
+  for (std::size_t k = 0; k < static_cast<std::size_t>(general_rows); ++k) {
     dense_row_[k] = row_nonzeros_[k] > n_ / 4;
     row_start_[k] = entries;
     row_fill_[k] = entries;
     if (!dense_row_[k]) entries += row_nonzeros_[k];
+  }
+  for (Index k = general_rows; k < num_rows_; ++k) {  // the bounds, one entry each
+    const auto slot = static_cast<std::size_t>(k);
+    dense_row_[slot] = 0;
+    row_nonzeros_[slot] = 1;
+    row_start_[slot] = entries;
+    row_fill_[slot] = entries++;
   }
   row_start_.back() = entries;
   entry_col_.resize(static_cast<std::size_t>(entries));
@@ -202,7 +236,31 @@ bool GoldfarbIdnaniSolver::load_constraints(const QpProblem& problem) {
       }
     }
   }
+  load_bounds(problem);
   return true;
+}
+
+// Lower bounds first, then upper ones, each in variable order; only the finite ones.
+void GoldfarbIdnaniSolver::load_bounds(const QpProblem& problem) {
+  Index k = num_eq_ + num_in_;
+  for (const bool upper : {false, true}) {
+    const Vector& bound = upper ? problem.upper : problem.lower;
+    const double sign = upper ? -1.0 : 1.0;
+    for (Index j = 0; j < bound.size(); ++j) {
+      if (std::isinf(bound[j])) continue;
+      const auto slot = static_cast<std::size_t>(k);
+      const auto entry = static_cast<std::size_t>(row_fill_[slot]++);
+      entry_col_[entry] = j;
+      entry_value_[entry] = sign;
+      rhs_[k] = sign * bound[j];
+      norm1_[k] = 1.0;
+      norm2_[k] = 1.0;
+      const Index public_index = upper ? upper_bound_index(problem, j) : lower_bound_index(problem, j);
+      bound_public_[static_cast<std::size_t>(k - num_eq_ - num_in_)] = public_index;
+      bound_constraint_[static_cast<std::size_t>(public_index - num_in_)] = k;
+      ++k;
+    }
+  }
 }
 
 // An equality is redundant when J₀ᵀa_k lies in the span of the earlier independent ones: the
@@ -236,8 +294,9 @@ void GoldfarbIdnaniSolver::make_active_set(const std::vector<Index>& warm_start)
   find_redundant_equalities();
   for (const bool sparse_pass : {true, false}) {
     for (const Index i : warm_start) {
-      if (i < 0 || i >= num_in_) continue;
-      const Index k = num_eq_ + i;
+      if (i < 0 || i >= num_in_ + 2 * n_) continue;
+      const Index k = i < num_in_ ? num_eq_ + i : bound_constraint_[static_cast<std::size_t>(i - num_in_)];
+      if (k < 0) continue;  // an infinite bound
       const auto slot = static_cast<std::size_t>(k);
       if (is_active_[slot] || (row_nonzeros_[slot] == 1) != sparse_pass) continue;
       project_normal(k);
@@ -466,7 +525,7 @@ void GoldfarbIdnaniSolver::compute_primal_dual() {
 }
 
 void GoldfarbIdnaniSolver::compute_residuals() {
-  for (Index k = 0; k < num_eq_ + num_in_; ++k) residuals_[k] = row_dot_x(k) - rhs_[k];
+  for (Index k = 0; k < num_rows_; ++k) residuals_[k] = row_dot_x(k) - rhs_[k];
   x_scale_ = n_ > 0 ? x_.lpNorm<Eigen::Infinity>() : 0.0;
 }
 
@@ -478,7 +537,7 @@ Index GoldfarbIdnaniSolver::most_violated_inequality() {
   compute_residuals();
   Index best = -1;
   double best_distance = 0;
-  for (Index k = num_eq_; k < num_eq_ + num_in_; ++k) {
+  for (Index k = num_eq_; k < num_rows_; ++k) {
     if (is_active_[static_cast<std::size_t>(k)] ||
         residuals_[k] >= -settings_.tolerance * row_scale(k)) {
       continue;
@@ -498,15 +557,23 @@ void GoldfarbIdnaniSolver::write_solution(QpStatus status, const QpProblem& prob
   solution.x = x_;
   solution.eq_multipliers.setZero(num_eq_);
   solution.ineq_multipliers.setZero(num_in_);
+  solution.lower_multipliers.setZero(n_);
+  solution.upper_multipliers.setZero(n_);
   solution.active_inequalities.clear();
   for (std::size_t pos = 0; pos < active_.size(); ++pos) {
     const Index k = active_[pos];
     const double u = u_[static_cast<Index>(pos)];
+    const double multiplier = std::max(u, 0.0);  // ≥ 0 up to rounding
     if (k < num_eq_) {
       solution.eq_multipliers[k] = u;
-    } else {
-      solution.ineq_multipliers[k - num_eq_] = std::max(u, 0.0);  // ≥ 0 up to rounding
+    } else if (k < num_eq_ + num_in_) {
+      solution.ineq_multipliers[k - num_eq_] = multiplier;
       solution.active_inequalities.push_back(k - num_eq_);
+    } else {
+      const Index public_index = bound_public_[static_cast<std::size_t>(k - num_eq_ - num_in_)];
+      const Index j = (public_index - num_in_) % n_;
+      (public_index - num_in_ < n_ ? solution.lower_multipliers : solution.upper_multipliers)[j] = multiplier;
+      solution.active_inequalities.push_back(public_index);
     }
   }
   std::sort(solution.active_inequalities.begin(), solution.active_inequalities.end());

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace stealthcov::qp {
 namespace {
@@ -35,6 +36,12 @@ void check_dimensions(const QpProblem& problem) {
   }
   check_block(problem.eq_matrix, problem.eq_vector, n, "eq_matrix", "eq_vector");
   check_block(problem.ineq_matrix, problem.ineq_vector, n, "ineq_matrix", "ineq_vector");
+  for (const auto& [bound, name] : {std::pair{&problem.lower, "lower"}, std::pair{&problem.upper, "upper"}}) {
+    if (bound->size() != 0 && bound->size() != n) {
+      fail(std::string(name) + " has " + std::to_string(bound->size()) +
+           " entries, expected 0 or num_variables = " + std::to_string(n));
+    }
+  }
 }
 
 const char* to_string(QpStatus status) {

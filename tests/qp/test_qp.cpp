@@ -305,6 +305,61 @@ ControllerShape controller_problem(Random& rng) {
   return out;
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// Bounds l ≤ x ≤ u against the same bounds written as rows e_jᵀx ≥ l_j, −e_jᵀx ≥ −u_j (the old
+// dense formulation). Random bounds around a feasible point x0 (so the problem stays feasible):
+// some infinite, some pinned (l = u), many of them cutting the unconstrained optimum.
+struct Bounded {
+  QpProblem problem;  // with lower/upper
+  QpProblem rows;     // the same with the bounds appended to A_in
+};
+
+Bounded with_random_bounds(QpProblem problem, const Vector& x0, Random& rng) {
+  const Index n = problem.num_variables();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  problem.lower = Vector::Constant(n, -kInf);
+  problem.upper = Vector::Constant(n, kInf);
+  for (Index j = 0; j < n; ++j) {
+    if (rng.chance(0.7)) problem.lower[j] = x0[j] - rng.uniform(0.0, 0.5);
+    if (rng.chance(0.7)) problem.upper[j] = x0[j] + rng.uniform(0.0, 0.5);
+    if (rng.chance(0.05)) problem.lower[j] = problem.upper[j] = x0[j];
+  }
+  if (rng.chance(0.2)) problem.lower.resize(0);  // no lower bounds at all
+  Bounded out{problem, problem};
+  std::vector<Vector> rows;
+  std::vector<double> rhs;
+  for (const bool upper : {false, true}) {
+    const Vector& bound = upper ? problem.upper : problem.lower;
+    for (Index j = 0; j < bound.size(); ++j) {
+      if (std::isinf(bound[j])) continue;
+      rows.push_back((upper ? -1.0 : 1.0) * Vector::Unit(n, j));
+      rhs.push_back(upper ? -bound[j] : bound[j]);
+    }
+  }
+  Matrix bound_rows(static_cast<Index>(rows.size()), n);
+  Vector bound_rhs(static_cast<Index>(rows.size()));
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    bound_rows.row(static_cast<Index>(r)) = rows[r].transpose();
+    bound_rhs[static_cast<Index>(r)] = rhs[r];
+  }
+  out.rows = with_rows(problem, Matrix(0, n), Vector(0), bound_rows, bound_rhs);
+  out.rows.lower.resize(0);
+  out.rows.upper.resize(0);
+  return out;
+}
+
+void expect_bounds_hold(const QpProblem& problem, const QpSolution& solution) {
+  for (Index j = 0; j < problem.lower.size(); ++j) {
+    EXPECT_GE(solution.x[j], problem.lower[j] - 1e-12 * std::max(1.0, std::abs(problem.lower[j])));
+    EXPECT_GE(solution.lower_multipliers[j], 0.0);
+  }
+  for (Index j = 0; j < problem.upper.size(); ++j) {
+    EXPECT_LE(solution.x[j], problem.upper[j] + 1e-12 * std::max(1.0, std::abs(problem.upper[j])));
+    EXPECT_GE(solution.upper_multipliers[j], 0.0);
+  }
+}
+
 // =============================================================================================
 
 TEST(QpStatusTest, Names) {
@@ -826,6 +881,169 @@ TEST(KktResidualsTest, DetectsEachKindOfError) {
   scaled_moved.eq_multipliers *= 1e6;
   scaled_moved.ineq_multipliers *= 1e9;
   EXPECT_NEAR(kkt_residuals(scaled, scaled_moved).max(), moved_r.max(), 1e-12);
+}
+
+TEST(GoldfarbIdnaniBoundsTest, SimpleBoundsAndTheirMultipliers) {
+  // min ½‖x‖² − x₀ + 2x₁ s.t. x₀ ≤ 0.5, x₁ ≥ 0, x₂ free, −1 ≤ x₂ ≤ 1: x = (0.5, 0, 0),
+  // z_u0 = 0.5, z_l1 = 2.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  QpProblem problem = identity_problem(3, Vector3(-1.0, 2.0, 0.0));
+  problem.lower = Vector3(-kInf, 0.0, -1.0);
+  problem.upper = Vector3(0.5, kInf, 1.0);
+  const QpSolution solution = GoldfarbIdnaniSolver().solve(problem);
+  expect_optimal(problem, solution);
+  EXPECT_LT(relative_difference(solution.x, Vector3(0.5, 0.0, 0.0)), 1e-15);
+  EXPECT_NEAR(solution.upper_multipliers[0], 0.5, 1e-15);
+  EXPECT_NEAR(solution.lower_multipliers[1], 2.0, 1e-15);
+  EXPECT_EQ(solution.lower_multipliers[0], 0.0);
+  EXPECT_EQ(solution.upper_multipliers[2], 0.0);
+  EXPECT_EQ(solution.ineq_multipliers.size(), 0);
+  // Numbered after the q = 0 rows: lower bound of x₁ is 0 + 1, upper bound of x₀ is 0 + 3 + 0.
+  EXPECT_EQ(solution.active_inequalities, (std::vector<Index>{1, 3}));
+  EXPECT_EQ(lower_bound_index(problem, 1), 1);
+  EXPECT_EQ(upper_bound_index(problem, 0), 3);
+}
+
+TEST(GoldfarbIdnaniBoundsTest, RandomProblemsMatchTheBoundsWrittenAsRows) {
+  Random rng(21);
+  GoldfarbIdnaniSolver solver;
+  int active_bounds = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Index n = rng.integer(1, 40);
+    const Index p = rng.integer(0, std::min<Index>(3, n - 1));
+    const Index q = rng.integer(0, 2 * n);
+    Planted planted = planted_problem(n, p, q, trial % 2 == 0, rng);
+    planted.problem.gradient = 3.0 * rng.normal_vector(n);  // pushes x against the bounds
+    const Bounded bounded = with_random_bounds(planted.problem, planted.optimum, rng);
+    SCOPED_TRACE("trial " + std::to_string(trial) + ", n " + std::to_string(n));
+    const QpSolution with_bounds = solver.solve(bounded.problem);
+    const QpSolution as_rows = solver.solve(bounded.rows);
+    expect_optimal(bounded.problem, with_bounds);
+    expect_optimal(bounded.rows, as_rows);
+    expect_bounds_hold(bounded.problem, with_bounds);
+    EXPECT_LT(relative_difference(with_bounds.x, as_rows.x), 1e-9);
+    EXPECT_NEAR(with_bounds.objective, as_rows.objective, 1e-9 * std::max(1.0, std::abs(as_rows.objective)));
+    // The bound multipliers are those of the rows, in the same stationarity equation.
+    const Vector row_force = bounded.rows.ineq_matrix.bottomRows(bounded.rows.num_inequalities() - q).transpose() *
+                             as_rows.ineq_multipliers.tail(bounded.rows.num_inequalities() - q);
+    const Vector bound_force = with_bounds.lower_multipliers - with_bounds.upper_multipliers;
+    EXPECT_LT((bound_force - row_force).lpNorm<Eigen::Infinity>(),
+              1e-7 * std::max(1.0, row_force.lpNorm<Eigen::Infinity>()));
+    for (const Index i : with_bounds.active_inequalities) active_bounds += i >= q;
+
+    // Its active set, bounds included, is a warm start that finds the same optimum.
+    const QpSolution warm = solver.solve(bounded.problem, with_bounds.active_inequalities);
+    expect_optimal(bounded.problem, warm);
+    EXPECT_LT(relative_difference(warm.x, with_bounds.x), 1e-12);
+    EXPECT_LE(warm.iterations, with_bounds.iterations);
+  }
+  EXPECT_GT(active_bounds, 1000) << "the cases exercise active bounds";
+}
+
+TEST(GoldfarbIdnaniBoundsTest, ControllerShapeWithBoundsMatchesTheRows) {
+  Random rng(14);
+  ControllerShape shape = controller_problem(rng);
+  // The same problem with its 2·160 box rows as bounds and slack ≥ 0 as a bound.
+  QpProblem bounded = shape.problem;
+  constexpr Index kInputs = 160;
+  const Index box_rows = 2 * kInputs;
+  bounded.lower = Vector::Constant(192, -std::numeric_limits<double>::infinity());
+  bounded.upper = Vector::Constant(192, std::numeric_limits<double>::infinity());
+  bounded.lower.head(kInputs) = shape.lower;
+  bounded.upper.head(kInputs) = shape.upper;
+  bounded.lower.tail(32).setZero();
+  bounded.ineq_matrix = shape.problem.ineq_matrix.bottomRows(32);
+  bounded.ineq_vector = shape.problem.ineq_vector.tail(32);
+  ASSERT_EQ(shape.problem.ineq_matrix.rows(), box_rows + 64);
+
+  GoldfarbIdnaniSolver solver;
+  QpSolution rows, bounds, warm;
+  solver.solve(shape.problem, {}, rows);
+  solver.solve(bounded, {}, bounds);
+  expect_optimal(shape.problem, rows);
+  expect_optimal(bounded, bounds);
+  expect_bounds_hold(bounded, bounds);
+  EXPECT_LT(relative_difference(bounds.x, rows.x), 1e-12);
+  for (int step = 0; step < 10; ++step) {
+    const std::vector<Index> previous = bounds.active_inequalities;
+    const Vector change = 0.02 * rng.normal_vector(kInputs);
+    shape.problem.gradient.head(kInputs) += change;
+    bounded.gradient.head(kInputs) += change;
+    solver.solve(shape.problem, {}, rows);
+    solver.solve(bounded, previous, warm);
+    solver.solve(bounded, {}, bounds);
+    expect_optimal(bounded, warm);
+    EXPECT_LT(relative_difference(warm.x, rows.x), 1e-12);
+    EXPECT_LT(relative_difference(bounds.x, rows.x), 1e-12);
+    EXPECT_LT(warm.iterations, bounds.iterations);
+  }
+}
+
+TEST(GoldfarbIdnaniBoundsTest, CrossedBoundsAreInfeasibleAndBadOnesInvalid) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  GoldfarbIdnaniSolver solver;
+  QpProblem crossed = identity_problem(2, Vector2(1.0, -1.0));
+  crossed.lower = Vector2(0.0, 1.0);
+  crossed.upper = Vector2(1.0, 0.5);
+  EXPECT_EQ(solver.solve(crossed).status, QpStatus::Infeasible);
+
+  // A bound against a row: x₀ ≥ 1 and x₀ + x₁ ≤ 0 with x₁ ≤ −2 is fine, with x₁ ≥ 0 infeasible.
+  QpProblem against_row = identity_problem(2, Vector2::Zero());
+  against_row.ineq_matrix = (Matrix(1, 2) << -1, -1).finished();
+  against_row.ineq_vector = Vector::Zero(1);
+  against_row.lower = Vector2(1.0, -kInf);
+  against_row.upper = Vector2(kInf, -2.0);
+  const QpSolution fine = solver.solve(against_row);
+  expect_optimal(against_row, fine);
+  EXPECT_LT(relative_difference(fine.x, Vector2(1.0, -2.0)), 1e-15);
+  against_row.lower[1] = 0.0;
+  against_row.upper[1] = kInf;
+  EXPECT_EQ(solver.solve(against_row).status, QpStatus::Infeasible);
+
+  for (const auto& [lower, upper] : {std::pair{std::numeric_limits<double>::quiet_NaN(), 1.0},
+                                     std::pair{kInf, kInf}, std::pair{0.0, -kInf}}) {
+    QpProblem bad = identity_problem(2, Vector2(1.0, -1.0));
+    bad.lower = Vector2(0.0, lower);
+    bad.upper = Vector2(1.0, upper);
+    const QpSolution invalid = solver.solve(bad);
+    EXPECT_EQ(invalid.status, QpStatus::InvalidInput) << lower << " " << upper;
+    EXPECT_EQ(invalid.lower_multipliers.size(), 2);
+  }
+
+  QpProblem short_bounds = identity_problem(3, Vector::Zero(3));
+  short_bounds.upper = Vector::Zero(2);
+  try {
+    solver.solve(short_bounds);
+    ADD_FAILURE() << "accepted 2 upper bounds for 3 variables";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("upper has 2 entries"), std::string::npos) << error.what();
+  }
+}
+
+TEST(KktResidualsTest, BoundsCountAsRows) {
+  // min ½‖x‖² − x₀ s.t. x₀ ≤ 0.5 as a bound: x = (0.5, 0), z_u0 = 0.5.
+  QpProblem problem = identity_problem(2, Vector2(-1.0, 0.0));
+  problem.upper = Vector2(0.5, std::numeric_limits<double>::infinity());
+  QpSolution exact;
+  exact.x = Vector2(0.5, 0.0);
+  exact.eq_multipliers.resize(0);
+  exact.ineq_multipliers.resize(0);
+  exact.lower_multipliers = Vector2::Zero();
+  exact.upper_multipliers = Vector2(0.5, 0.0);
+  EXPECT_EQ(kkt_residuals(problem, exact).max(), 0.0);
+
+  QpSolution moved = exact;
+  moved.x[0] = 0.6;  // violates the bound by 0.1 on a scale of 0.6
+  EXPECT_NEAR(kkt_residuals(problem, moved).inequality, 0.1 / 0.6, 1e-15);
+  QpSolution unbalanced = exact;
+  unbalanced.upper_multipliers[0] = 0.0;  // Hx + g = (−0.5, 0) against G = ‖g‖ = 1
+  EXPECT_NEAR(kkt_residuals(problem, unbalanced).stationarity, 0.5, 1e-15);
+  QpSolution negative = exact;
+  negative.upper_multipliers[0] = -0.5;
+  EXPECT_GT(kkt_residuals(problem, negative).dual_feasibility, 0.1);
+  QpSolution slack_force = exact;  // a multiplier on a bound that is not tight
+  slack_force.x[0] = 0.0;
+  EXPECT_GT(kkt_residuals(problem, slack_force).complementarity, 0.1);
 }
 
 }  // namespace

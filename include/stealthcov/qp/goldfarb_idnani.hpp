@@ -33,9 +33,10 @@ class GoldfarbIdnaniSolver {
  private:
   using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-  void resize(Index n, Index p, Index q);
+  void resize(Index n, Index p, Index q, Index num_bounds);
   bool factorize_hessian(const Matrix& hessian);
   bool load_constraints(const QpProblem& problem);
+  void load_bounds(const QpProblem& problem);
   void find_redundant_equalities();
   void make_active_set(const std::vector<Index>& warm_start);
   void add_equality(Index k);
@@ -61,12 +62,19 @@ class GoldfarbIdnaniSolver {
 
   Index n_ = 0;
   Index num_eq_ = 0;
-  Index num_in_ = 0;
+  Index num_in_ = 0;      // rows of A_in
+  Index num_bounds_ = 0;  // finite bounds
+  Index num_rows_ = 0;    // p + q + num_bounds_
+  // Bound constraint k = p + q + b is public inequality bound_public_[b] (lower_bound_index or
+  // upper_bound_index); bound_constraint_[public − q] is k, or −1 for an infinite bound.
+  std::vector<Index> bound_public_;
+  std::vector<Index> bound_constraint_;
   bool diagonal_hessian_ = false;
   Eigen::LLT<Matrix> llt_;
 
-  // Constraint k < p is equality row k, k ≥ p is inequality row k − p. A row with at most n/4
-  // nonzeros (a bound, a per-drone row) is kept as a list of entries, so that its products cost
+  // Constraint k < p is equality row k, p ≤ k < p + q is inequality row k − p, and the finite
+  // bounds follow as rows ±e_jᵀx ≥ ±bound_j of one entry each. A row with at most n/4 nonzeros
+  // (a bound, a per-drone row) is kept as a list of entries, so that its products cost
   // O(nonzeros) instead of O(n); the other rows are copied row-major.
   RowMajorMatrix dense_rows_;  // row k set only when dense_row_[k]
   std::vector<char> dense_row_;
