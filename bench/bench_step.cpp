@@ -45,11 +45,13 @@ void BM_Qp32Drones(benchmark::State& state) {
   const core::AveragePose average = core::average_pose(simulation.swarm());
   core::CoverageEvaluation coverage;
   evaluator.evaluate(simulation.swarm(), average, phi, 0.0, coverage);
-  core::StealthController controller(benchmark.config.controller);
+  const core::StealthController controller(benchmark.config.controller);
+  core::ControllerData data = controller.create_data(simulation.swarm().size());
   const core::VirtualDrone virtual_drone = core::VirtualDrone::from_average(average);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(controller.compute(simulation.swarm(), average, virtual_drone,
-                                                Vector5::Zero(), coverage, core::StealthMode::Exact));
+    controller.compute(data, simulation.swarm(), average, virtual_drone, Vector5::Zero(), coverage,
+                       core::StealthMode::Exact);
+    benchmark::DoNotOptimize(data.decision.kkt_residual);
   }
 }
 

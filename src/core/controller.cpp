@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "stealthcov/core/geometry.hpp"
 
@@ -36,120 +39,210 @@ Barrier virtual_barrier(const SafetyParams& safety, const VirtualDrone& virtual_
   return barrier(safety, virtual_drone.position[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
 }
 
-// Rows (over the 5n inputs of U_a, right-hand side 0) that keep U_a out of sight: Vᵀ U_a^p = 0 and
-// Qᵀ U_a^θ = 0, with the orientation basis or the paper's projector; positions only without a
-// Jacobian (degenerate axis).
-Matrix stealth_rows(const Matrix* axis_jacobian, const StealthParams& stealth, Index n,
-                    int& orientation_rank) {
-  Matrix orientation_rows(0, kAngleDofs * n);
-  if (axis_jacobian != nullptr) {
-    if (stealth.basis == OrientationBasis::Svd) {
-      orientation_rows = orientation_basis(*axis_jacobian, stealth.rank_tolerance).transpose();
-    } else {
-      const Matrix projector =
-          deleted_column_projector(*axis_jacobian, stealth.deleted_column).projector;
-      orientation_rows = Matrix::Identity(kAngleDofs * n, kAngleDofs * n) - projector;
-    }
-  }
-  orientation_rank = static_cast<int>(orientation_rows.rows());
+// One QP of a step with its solver and solution, sized by its first solve and then reused.
+struct StageQp {
+  qp::QpProblem problem;
+  qp::QpSolution solution;
+  qp::GoldfarbIdnaniSolver solver;
+  std::vector<Index> warm_start;  // the active set of the last solve
 
-  Matrix rows = Matrix::Zero(kPositionDofs + orientation_rows.rows(), kDroneDofs * n);
+  // Sized for its usual shape (p equalities, q rows, num_bounds bounds), so that the first step
+  // that reaches this stage allocates nothing either.
+  StageQp(Index num_vars, Index p, Index q, Index num_bounds) {
+    problem.hessian.setZero(num_vars, num_vars);
+    problem.gradient.setZero(num_vars);
+    problem.eq_matrix.setZero(p, num_vars);
+    problem.eq_vector.setZero(p);
+    problem.ineq_matrix.setZero(q, num_vars);
+    problem.ineq_vector.setZero(q);
+    problem.lower.setZero(num_vars);
+    problem.upper.setZero(num_vars);
+    solver.reserve(num_vars, p, q, num_bounds);
+    solution.x.setZero(num_vars);
+    solution.eq_multipliers.setZero(p);
+    solution.ineq_multipliers.setZero(q);
+    solution.lower_multipliers.setZero(num_vars);
+    solution.upper_multipliers.setZero(num_vars);
+    solution.active_inequalities.reserve(static_cast<std::size_t>(num_vars));
+    warm_start.reserve(static_cast<std::size_t>(num_vars));
+  }
+};
+
+// The three solves of a step, tried in this order (SPEC section 7).
+enum class CommandStage {
+  Fixed,    // u_h' = u_h: the command as given
+  Chosen,   // u_h' a decision of the QP, cost w_h‖u_h' − u_h‖²
+  Relaxed,  // u_h' chosen, stealth a penalty of weight w_t (the last resort)
+};
+
+}  // namespace
+
+struct ControllerData::Workspace {
+  Workspace(Index num_drones, const StealthParams& stealth);
+
+  Index n;
+  Matrix jacobian;             // ∂ō/∂θ, 3×2n
+  Matrix axis_transpose;       // E = (∂ō/∂θ)ᵀ, 2n×3
+  TruncatedSvd basis_svd;      // of E: the orientation basis Q
+  TruncatedSvd jacobian_svd;   // of ∂ō/∂θ: its pseudo-inverse
+  Matrix pseudo_inverse;       // 2n×3
+  Vector angular;              // 2n: one column of the exact map
+  Matrix command_map;          // M (5n×5): U_h = M u_h'
+  Matrix stealth_rows;         // on U_a, right-hand side 0: the first num_stealth_rows rows
+  Index num_stealth_rows = 0;
+  Vector nominal;              // M u_h, 5n
+  Vector clipped;              // its per-drone clip
+  StageQp fixed, chosen, relaxed;
+  // `off`: one drone's QP, reused for every drone with a warm start of its own.
+  StageQp single;
+  std::vector<std::vector<Index>> single_warm_starts;
+  Swarm single_drone;
+  Matrix single_map;       // I₅
+  Matrix no_rows;          // 0×5
+  Vector single_nominal;   // the drone's share of U_h, 5
+  Vector single_human;     // 5
+  Vector5 single_applied;
+};
+
+namespace {
+
+using Workspace = ControllerData::Workspace;
+
+// One step's data shared by its solves.
+struct StepView {
+  const Swarm& swarm;
+  const VirtualDrone* virtual_drone;  // its limits bound u_h'; null: none (`off`, per drone)
+  Vector5 command;                    // u_h
+  const Matrix& command_map;          // M: U_h = M u_h'
+  const Matrix& stealth_rows;         // on U_a, right-hand side 0: the first num_stealth_rows
+  Index num_stealth_rows;             // no rows in `off`
+  const Vector& nominal;              // M u_h
+  std::span<const DroneCoverage> drones;
+};
+
+// Where a solve writes its answer (the decision's vectors, or one drone's part of them).
+struct StageOutput {
+  Eigen::Ref<Vector> autonomous;  // U_a
+  Eigen::Ref<Vector> human;       // U_h = M u_h'
+  Eigen::Ref<Vector> slacks;      // s
+  Vector5& applied;               // u_h'
+  double& kkt_residual;
+};
+
+// Rows that keep U_a out of sight: Vᵀ U_a^p = 0 and Qᵀ U_a^θ = 0, with the orientation basis or
+// the paper's projector; positions only without a Jacobian (degenerate axis). Returns the
+// orientation rank.
+int write_stealth_rows(Workspace& ws, bool has_jacobian, const StealthParams& stealth) {
+  const Index n = ws.n;
+  Matrix& rows = ws.stealth_rows;
+  rows.setZero();
   for (Index i = 0; i < n; ++i) {
     for (Index k = 0; k < kPositionDofs; ++k) rows(k, var(i, k)) = 1.0;
-    for (Index r = 0; r < orientation_rows.rows(); ++r) {
-      rows(kPositionDofs + r, var(i, 3)) = orientation_rows(r, kAngleDofs * i);
-      rows(kPositionDofs + r, var(i, 4)) = orientation_rows(r, kAngleDofs * i + 1);
+  }
+  Index rank = 0;
+  if (has_jacobian && stealth.basis == OrientationBasis::Svd) {
+    ws.axis_transpose = ws.jacobian.transpose();
+    ws.basis_svd.compute(ws.axis_transpose, stealth.rank_tolerance);
+    rank = ws.basis_svd.rank();
+    const auto basis = ws.basis_svd.range_basis();
+    for (Index r = 0; r < rank; ++r) {
+      for (Index i = 0; i < n; ++i) {
+        rows(kPositionDofs + r, var(i, 3)) = basis(kAngleDofs * i, r);
+        rows(kPositionDofs + r, var(i, 4)) = basis(kAngleDofs * i + 1, r);
+      }
+    }
+  } else if (has_jacobian) {  // a demonstration of errata E2 only: it allocates
+    const Matrix orientation_rows =
+        Matrix::Identity(kAngleDofs * n, kAngleDofs * n) -
+        deleted_column_projector(ws.jacobian, stealth.deleted_column).projector;
+    rank = orientation_rows.rows();
+    for (Index r = 0; r < rank; ++r) {
+      for (Index i = 0; i < n; ++i) {
+        rows(kPositionDofs + r, var(i, 3)) = orientation_rows(r, kAngleDofs * i);
+        rows(kPositionDofs + r, var(i, 4)) = orientation_rows(r, kAngleDofs * i + 1);
+      }
     }
   }
-  return rows;
+  ws.num_stealth_rows = kPositionDofs + rank;
+  return static_cast<int>(rank);
 }
 
 // The linear map M (5n×5) with U_h = M u_h': 1ₙ⊗u_h', in `exact` mode with the angular part
 // through the pinv map of SPEC section 7 (linear in the angular rates).
-Matrix command_map(Index n, const Matrix* axis_jacobian, const VirtualDrone& virtual_drone,
-                   StealthMode mode, double rank_tolerance) {
-  Matrix map = Matrix::Zero(kDroneDofs * n, kDroneDofs);
-  for (Index i = 0; i < n; ++i) map.block<kDroneDofs, kDroneDofs>(var(i, 0), 0).setIdentity();
-  if (mode != StealthMode::Exact || axis_jacobian == nullptr) return map;
+void write_command_map(Workspace& ws, bool has_jacobian, const VirtualDrone& virtual_drone,
+                       StealthMode mode, double rank_tolerance) {
+  Matrix& map = ws.command_map;
+  map.setZero();
+  for (Index i = 0; i < ws.n; ++i) map.block<kDroneDofs, kDroneDofs>(var(i, 0), 0).setIdentity();
+  if (mode != StealthMode::Exact || !has_jacobian) return;
+  ws.jacobian_svd.compute(ws.jacobian, rank_tolerance);
+  ws.jacobian_svd.pseudo_inverse(ws.pseudo_inverse);
   for (Index c = 0; c < kAngleDofs; ++c) {
-    const Vector angular = exact_angular_human_input(*axis_jacobian, virtual_drone,
-                                                     Vector2::Unit(c), rank_tolerance);
-    for (Index i = 0; i < n; ++i) map.block<kAngleDofs, 1>(var(i, 3), 3 + c) = angular.segment<2>(2 * i);
+    exact_angular_human_input(ws.jacobian, ws.pseudo_inverse, virtual_drone, Vector2::Unit(c), ws.angular);
+    for (Index i = 0; i < ws.n; ++i) map.block<kAngleDofs, 1>(var(i, 3), 3 + c) = ws.angular.segment<2>(2 * i);
   }
-  return map;
 }
 
-}  // namespace
-
-const char* to_string(ControlOutcome outcome) {
-  switch (outcome) {
-    case ControlOutcome::Optimal: return "optimal";
-    case ControlOutcome::StealthRelaxed: return "stealth_relaxed";
-    case ControlOutcome::Fallback: return "fallback";
-  }
-  return "unknown";
-}
-
-// One step's data shared by its solves.
-struct StealthController::Step {
-  const Swarm& swarm;
-  const VirtualDrone* virtual_drone;  // its limits bound u_h'; null: none (`off`, per drone)
-  Vector5 command;                    // u_h
-  Matrix command_map;                 // M: U_h = M u_h'
-  Matrix stealth_rows;                // on U_a, right-hand side 0; no rows in `off`
-  std::span<const DroneCoverage> drones;
-};
-
-StealthController::StealthController(const ControllerParams& params) : params_(params) {}
-
-Vector StealthController::clip_human_input(const Swarm& swarm, const Vector& nominal) const {
-  // A drone's share of the command beyond its barrier by more than u_max cannot be made up by
-  // its own autonomous input.
-  const double limit = params_.safety.input_limit;
-  Vector applied = nominal;
+// A drone's share of the command beyond its barrier by more than u_max cannot be made up by its
+// own autonomous input.
+void clip_human_input(const SafetyParams& safety, const Swarm& swarm, const Vector& nominal,
+                      Vector& clipped) {
+  clipped = nominal;
   for (Index i = 0; i < swarm.size(); ++i) {
     for (Index dof : kBarrierDofs) {
-      const Barrier b = drone_barrier(params_.safety, swarm, i, dof);
-      applied[var(i, dof)] = std::clamp(nominal[var(i, dof)], b.lower - limit, b.upper + limit);
+      const Barrier b = drone_barrier(safety, swarm, i, dof);
+      clipped[var(i, dof)] = std::clamp(nominal[var(i, dof)], b.lower - safety.input_limit,
+                                        b.upper + safety.input_limit);
     }
   }
-  return applied;
 }
 
-// Variables x = [U_a (5n) | δ = u_h' − u_h (5) | s (n)];
-// cost ‖U_a‖² + w_h‖δ‖² + w_s‖s‖² (δ = 0 in the fixed stage).
-bool StealthController::solve_joint(const Step& step, CommandStage stage, std::vector<Index>& warm,
-                                    ControlDecision& decision) {
-  const SafetyParams& safety = params_.safety;
+// Variables x = [U_a (5n) | δ = u_h' − u_h (5) | s (n)]; cost ‖U_a‖² + w_h‖δ‖² + w_s‖s‖² (δ = 0 in
+// the fixed stage). The input limits and s ≥ 0 are bounds; safety, the virtual drone's limits
+// and performance are rows.
+bool solve_joint(const ControllerParams& params, const StepView& step, CommandStage stage,
+                 StageQp& qp, std::vector<Index>& warm, StageOutput out,
+                 ControlDecision& decision) {
+  constexpr double kInfinity = std::numeric_limits<double>::infinity();
+  const SafetyParams& safety = params.safety;
   const Index n = step.swarm.size();
   const Index num_inputs = kDroneDofs * n;
   const Index command_var = num_inputs;
   const Index slack_var = num_inputs + kDroneDofs;
   const Index num_vars = slack_var + n;
   const Matrix& map = step.command_map;
-  const Vector human_nominal = map * step.command;  // U_h for u_h' = u_h
+  const Vector& human_nominal = step.nominal;  // U_h for u_h' = u_h
 
-  // The problem and solution buffers are members: same-size steps reuse their storage.
-  qp::QpProblem& problem = problem_;
+  qp::QpProblem& problem = qp.problem;
   problem.hessian.setZero(num_vars, num_vars);
   problem.hessian.diagonal().head(num_inputs).setConstant(2.0);
-  problem.hessian.diagonal().segment<kDroneDofs>(command_var).setConstant(2.0 * params_.stealth.command_weight);
-  problem.hessian.diagonal().tail(n).setConstant(2.0 * params_.slack_weight);
+  problem.hessian.diagonal().segment<kDroneDofs>(command_var).setConstant(2.0 * params.stealth.command_weight);
+  problem.hessian.diagonal().tail(n).setConstant(2.0 * params.slack_weight);
   problem.gradient.setZero(num_vars);
-  const Matrix& stealth = step.stealth_rows;
+  const auto stealth = step.stealth_rows.topRows(step.num_stealth_rows);
   const Index num_command_rows = stage == CommandStage::Fixed ? kDroneDofs : 0;
   const Index num_stealth_rows = stage == CommandStage::Relaxed ? 0 : stealth.rows();
   if (stage == CommandStage::Relaxed) {
-    problem.hessian.topLeftCorner(num_inputs, num_inputs) +=
-        2.0 * params_.stealth.penalty_weight * stealth.transpose() * stealth;
+    // H += 2 w_t SᵀS entry by entry: a matrix product would allocate its blocking workspace.
+    const double weight = 2.0 * params.stealth.penalty_weight;
+    for (Index b = 0; b < num_inputs; ++b) {
+      for (Index a = 0; a < num_inputs; ++a) {
+        problem.hessian(a, b) += weight * stealth.col(a).dot(stealth.col(b));
+      }
+    }
   }
   problem.eq_matrix.setZero(num_stealth_rows + num_command_rows, num_vars);
   problem.eq_vector.setZero(num_stealth_rows + num_command_rows);
   problem.eq_matrix.topLeftCorner(num_stealth_rows, num_inputs) = stealth.topRows(num_stealth_rows);
   for (Index k = 0; k < num_command_rows; ++k) problem.eq_matrix(num_stealth_rows + k, command_var + k) = 1.0;
+  problem.lower.setConstant(num_vars, -kInfinity);
+  problem.upper.setConstant(num_vars, kInfinity);
+  problem.lower.head(num_inputs).setConstant(-safety.input_limit);
+  problem.upper.head(num_inputs).setConstant(safety.input_limit);
+  problem.lower.tail(n).setZero();  // s ≥ 0
 
   const Index num_virtual_rows = step.virtual_drone != nullptr ? 2 * kNumBarrierDofs : 0;
-  const Index num_rows = 2 * num_inputs + 2 * n * kNumBarrierDofs + num_virtual_rows + 2 * n;
+  const Index num_rows = 2 * n * kNumBarrierDofs + num_virtual_rows + n;
   problem.ineq_matrix.setZero(num_rows, num_vars);
   problem.ineq_vector.setZero(num_rows);
   Index row = 0;
@@ -161,8 +254,6 @@ bool StealthController::solve_joint(const Step& step, CommandStage stage, std::v
       problem.ineq_vector[row++] = sign > 0 ? lower : -upper;
     }
   };
-  const Eigen::Matrix<double, 1, kDroneDofs> no_command = Eigen::Matrix<double, 1, kDroneDofs>::Zero();
-  for (Index v = 0; v < num_inputs; ++v) add_interval(v, no_command, -safety.input_limit, safety.input_limit);
   // Safety on the total input U_h + U_a (hard).
   for (Index i = 0; i < n; ++i) {
     for (Index dof : kBarrierDofs) {
@@ -188,9 +279,8 @@ bool StealthController::solve_joint(const Step& step, CommandStage stage, std::v
   for (Index i = 0; i < n; ++i) {
     const DroneCoverage& drone = step.drones[static_cast<std::size_t>(i)];
     const double beta_norm = drone.beta.norm();
-    problem.ineq_matrix(row + i, slack_var + i) = 1.0;  // s_i ≥ 0
     if (beta_norm < kMinRowNorm) continue;
-    const Index perf_row = row + n + i;
+    const Index perf_row = row + i;
     const Vector5 direction = drone.beta / beta_norm;
     const double reach = safety.input_limit * (direction.lpNorm<1>() + 1.0);
     problem.ineq_matrix.block<1, kDroneDofs>(perf_row, var(i, 0)) = direction.transpose();
@@ -202,112 +292,188 @@ bool StealthController::solve_joint(const Step& step, CommandStage stage, std::v
     return false;
   }
 
-  qp::QpSolution& solution = solution_;
-  solver_.solve(problem, warm, solution);
+  qp::QpSolution& solution = qp.solution;
+  qp.solver.solve(problem, warm, solution);
   decision.qp_iterations += solution.iterations;
   decision.qp_status = solution.status;
   if (solution.status != qp::QpStatus::Optimal) {
     warm.clear();
     return false;
   }
-  const Vector autonomous = solution.x.head(num_inputs);
-  const Vector5 applied = stage == CommandStage::Fixed
-                              ? step.command
-                              : Vector5(step.command + solution.x.segment<kDroneDofs>(command_var));
-  const Vector human = map * applied;
+  out.autonomous = solution.x.head(num_inputs);
+  out.applied = step.command;
+  if (stage != CommandStage::Fixed) out.applied += solution.x.segment<kDroneDofs>(command_var);
+  out.human.noalias() = map * out.applied;
   // An answer that misses the limits, the barriers or (hard stages) the stealth rows by more than
   // rounding of the inputs is no answer.
-  double miss = (autonomous.cwiseAbs().array() - safety.input_limit).maxCoeff();
+  double miss = (out.autonomous.cwiseAbs().array() - safety.input_limit).maxCoeff();
   for (Index i = 0; i < n; ++i) {
     for (Index dof : kBarrierDofs) {
       const Barrier b = drone_barrier(safety, step.swarm, i, dof);
-      const double total = human[var(i, dof)] + autonomous[var(i, dof)];
+      const double total = out.human[var(i, dof)] + out.autonomous[var(i, dof)];
       miss = std::max({miss, b.lower - total, total - b.upper});
     }
   }
   if (step.virtual_drone != nullptr) {
     for (Index dof : kBarrierDofs) {
       const Barrier b = virtual_barrier(safety, *step.virtual_drone, dof);
-      miss = std::max({miss, b.lower - applied[dof], applied[dof] - b.upper});
+      miss = std::max({miss, b.lower - out.applied[dof], out.applied[dof] - b.upper});
     }
   }
-  if (stage != CommandStage::Relaxed && stealth.rows() > 0) {
-    miss = std::max(miss, (stealth * autonomous).cwiseAbs().maxCoeff());
+  if (stage != CommandStage::Relaxed) {
+    for (Index r = 0; r < stealth.rows(); ++r) miss = std::max(miss, std::abs(stealth.row(r).dot(out.autonomous)));
   }
   if (!(miss <= kInputTolerance)) {
     warm.clear();
     return false;
   }
   warm = solution.active_inequalities;
-  decision.applied_command = applied;
-  decision.human_input = human;
-  decision.autonomous_input = autonomous;
-  decision.slacks = solution.x.tail(n);
-  decision.kkt_residual = qp::kkt_residuals(problem, solution).max();
+  out.slacks = solution.x.tail(n);
+  out.kkt_residual = qp::kkt_residuals(problem, solution).max();
   return true;
 }
 
-bool StealthController::solve_off(const Swarm& swarm, const Vector& human_input,
-                                  const CoverageEvaluation& coverage, ControlDecision& decision) {
-  const Index n = swarm.size();
-  warm_start_off_.resize(static_cast<std::size_t>(n));
-  decision.autonomous_input = Vector::Zero(kDroneDofs * n);
-  decision.slacks = Vector::Zero(n);
+// The baseline's per-drone QPs of section 6: each drone its own, its share of the command fixed.
+bool solve_off(const ControllerParams& params, Workspace& ws, const Swarm& swarm,
+               const CoverageEvaluation& coverage, ControlDecision& decision) {
+  decision.autonomous_input.setZero();
+  decision.slacks.setZero();
   decision.kkt_residual = 0.0;
-  for (Index i = 0; i < n; ++i) {
-    // Each drone its own QP, its share of the command fixed.
-    const Swarm drone(swarm.pose(i));
-    const Step drone_step{drone, nullptr, human_input.segment<kDroneDofs>(var(i, 0)),
-                          Matrix::Identity(kDroneDofs, kDroneDofs), Matrix::Zero(0, kDroneDofs),
-                          std::span(coverage.drones).subspan(static_cast<std::size_t>(i), 1)};
-    ControlDecision drone_decision;
-    const bool ok = solve_joint(drone_step, CommandStage::Fixed,
-                                warm_start_off_[static_cast<std::size_t>(i)], drone_decision);
-    decision.qp_iterations += drone_decision.qp_iterations;
-    decision.qp_status = drone_decision.qp_status;
-    if (!ok) return false;
-    decision.autonomous_input.segment<kDroneDofs>(var(i, 0)) = drone_decision.autonomous_input;
-    decision.slacks[i] = drone_decision.slacks[0];
-    decision.kkt_residual = std::max(decision.kkt_residual, drone_decision.kkt_residual);
+  for (Index i = 0; i < swarm.size(); ++i) {
+    ws.single_drone.state() = swarm.pose(i);
+    ws.single_nominal = decision.human_input.segment<kDroneDofs>(var(i, 0));
+    const StepView drone_step{ws.single_drone, nullptr, ws.single_nominal, ws.single_map, ws.no_rows, 0,
+                              ws.single_nominal,
+                              std::span(coverage.drones).subspan(static_cast<std::size_t>(i), 1)};
+    double kkt_residual = 0.0;
+    StageOutput out{decision.autonomous_input.segment(var(i, 0), kDroneDofs), ws.single_human,
+                          decision.slacks.segment(i, 1), ws.single_applied, kkt_residual};
+    if (!solve_joint(params, drone_step, CommandStage::Fixed, ws.single,
+                     ws.single_warm_starts[static_cast<std::size_t>(i)], out, decision)) {
+      return false;
+    }
+    decision.kkt_residual = std::max(decision.kkt_residual, kkt_residual);
   }
   return true;
 }
 
-ControlDecision StealthController::compute(const Swarm& swarm, const AveragePose& average,
-                                           const VirtualDrone& virtual_drone,
-                                           const Vector5& human_command,
-                                           const CoverageEvaluation& coverage, StealthMode mode) {
+// The shape of a stage's QP for n drones (with a virtual drone when there is more than one):
+// variables, equalities (for an orientation basis of rank 2), rows and finite bounds.
+Index joint_variables(Index n) { return kDroneDofs * n + kDroneDofs + n; }
+StageQp stage_qp(Index n, CommandStage stage, bool has_virtual_drone) {
+  const Index stealth_rows = has_virtual_drone ? kPositionDofs + 2 : 0;
+  const Index p = (stage == CommandStage::Relaxed ? 0 : stealth_rows) + (stage == CommandStage::Fixed ? kDroneDofs : 0);
+  const Index q = 2 * n * kNumBarrierDofs + (has_virtual_drone ? 2 * kNumBarrierDofs : 0) + n;
+  return StageQp(joint_variables(n), p, q, 2 * kDroneDofs * n + n);
+}
+
+}  // namespace
+
+const char* to_string(ControlOutcome outcome) {
+  switch (outcome) {
+    case ControlOutcome::Optimal: return "optimal";
+    case ControlOutcome::StealthRelaxed: return "stealth_relaxed";
+    case ControlOutcome::Fallback: return "fallback";
+  }
+  return "unknown";
+}
+
+ControllerData::Workspace::Workspace(Index num_drones, const StealthParams& stealth)
+    : n(num_drones),
+      jacobian(3, kAngleDofs * num_drones),
+      axis_transpose(kAngleDofs * num_drones, 3),
+      basis_svd(kAngleDofs * num_drones, 3),
+      jacobian_svd(3, kAngleDofs * num_drones),
+      pseudo_inverse(kAngleDofs * num_drones, 3),
+      angular(kAngleDofs * num_drones),
+      command_map(kDroneDofs * num_drones, kDroneDofs),
+      // Q has at most 3 columns; the paper's projector has 2n rows.
+      stealth_rows(kPositionDofs + (stealth.basis == OrientationBasis::Svd ? 3 : kAngleDofs * num_drones),
+                   kDroneDofs * num_drones),
+      nominal(kDroneDofs * num_drones),
+      clipped(kDroneDofs * num_drones),
+      fixed(stage_qp(num_drones, CommandStage::Fixed, true)),
+      chosen(stage_qp(num_drones, CommandStage::Chosen, true)),
+      relaxed(stage_qp(num_drones, CommandStage::Relaxed, true)),
+      single(stage_qp(1, CommandStage::Fixed, false)),
+      single_warm_starts(static_cast<std::size_t>(num_drones)),
+      single_drone(Vector::Zero(kDroneDofs)),
+      single_map(Matrix::Identity(kDroneDofs, kDroneDofs)),
+      no_rows(0, kDroneDofs),
+      single_nominal(kDroneDofs),
+      single_human(kDroneDofs) {
+  for (std::vector<Index>& warm : single_warm_starts) warm.reserve(static_cast<std::size_t>(3 * joint_variables(1)));
+}
+
+ControllerData::ControllerData(std::unique_ptr<Workspace> workspace) : workspace_(std::move(workspace)) {
+  const Index n = workspace_->n;
+  decision.human_input = Vector::Zero(kDroneDofs * n);
+  decision.autonomous_input = Vector::Zero(kDroneDofs * n);
+  decision.slacks = Vector::Zero(n);
+}
+ControllerData::ControllerData(ControllerData&&) noexcept = default;
+ControllerData& ControllerData::operator=(ControllerData&&) noexcept = default;
+ControllerData::~ControllerData() = default;
+
+Index ControllerData::num_drones() const { return workspace_->n; }
+
+StealthController::StealthController(const ControllerParams& params) : params_(params) {}
+
+ControllerData StealthController::create_data(Index num_drones) const {
+  if (num_drones < 1) throw std::invalid_argument("the controller needs at least one drone");
+  return ControllerData(std::make_unique<ControllerData::Workspace>(num_drones, params_.stealth));
+}
+
+void StealthController::compute(ControllerData& data, const Swarm& swarm, const AveragePose& average,
+                                const VirtualDrone& virtual_drone, const Vector5& human_command,
+                                const CoverageEvaluation& coverage, StealthMode mode) const {
   const Index n = swarm.size();
-  ControlDecision decision;
-  decision.degenerate_axis = average.degenerate;
+  if (n != data.num_drones() || static_cast<Index>(coverage.drones.size()) != n) {
+    throw std::invalid_argument("StealthController::compute: data for " + std::to_string(data.num_drones()) +
+                                " drones, swarm of " + std::to_string(n) + ", coverage of " +
+                                std::to_string(coverage.drones.size()));
+  }
+  Workspace& ws = *data.workspace_;
+  ControlDecision& decision = data.decision;
   decision.applied_command = human_command;
+  decision.outcome = ControlOutcome::Optimal;
+  decision.human_clipped = false;
+  decision.degenerate_axis = average.degenerate;
+  decision.orientation_rank = 0;
+  decision.qp_status = qp::QpStatus::Optimal;
+  decision.qp_iterations = 0;
+  decision.kkt_residual = 0.0;
 
   bool solved = false;
   if (mode == StealthMode::Off) {
     // No stealth to protect: every drone flies its share of the command as far as its own
     // barriers let it, the baseline's per-drone QPs of section 6.
-    const Vector nominal = human_command.replicate(n, 1);
-    decision.human_input = clip_human_input(swarm, nominal);
-    decision.human_clipped = decision.human_input != nominal;
-    solved = solve_off(swarm, decision.human_input, coverage, decision);
+    for (Index i = 0; i < n; ++i) ws.nominal.segment<kDroneDofs>(var(i, 0)) = human_command;
+    clip_human_input(params_.safety, swarm, ws.nominal, decision.human_input);
+    decision.human_clipped = decision.human_input != ws.nominal;
+    solved = solve_off(params_, ws, swarm, coverage, decision);
   } else {
-    Matrix jacobian;
-    if (!average.degenerate) jacobian = average_axis_jacobian(swarm, average);
-    const Matrix* jacobian_ptr = average.degenerate ? nullptr : &jacobian;
-    const Step step{swarm, &virtual_drone, human_command,
-                    command_map(n, jacobian_ptr, virtual_drone, mode, params_.stealth.rank_tolerance),
-                    stealth_rows(jacobian_ptr, params_.stealth, n, decision.orientation_rank),
-                    coverage.drones};
-    if (step.command_map.allFinite() && step.stealth_rows.allFinite()) {
+    const bool has_jacobian = !average.degenerate;
+    if (has_jacobian) average_axis_jacobian(swarm, average, ws.jacobian);
+    write_command_map(ws, has_jacobian, virtual_drone, mode, params_.stealth.rank_tolerance);
+    decision.orientation_rank = write_stealth_rows(ws, has_jacobian, params_.stealth);
+    const StepView step{swarm, &virtual_drone, human_command, ws.command_map, ws.stealth_rows,
+                        ws.num_stealth_rows, ws.nominal, coverage.drones};
+    if (ws.command_map.allFinite() && ws.stealth_rows.allFinite()) {
       // The command as given wherever the swarm can follow it (the per-drone clip tells cheaply
       // when it surely cannot), else the applied command the QP chooses; u_h' = 0 is always
       // feasible, so the relaxed form is the last resort against numerical failure only.
-      const Vector nominal = step.command_map * human_command;
-      solved = clip_human_input(swarm, nominal) == nominal &&
-               solve_joint(step, CommandStage::Fixed, warm_start_fixed_, decision);
-      if (!solved) solved = solve_joint(step, CommandStage::Chosen, warm_start_chosen_, decision);
+      ws.nominal.noalias() = ws.command_map * human_command;
+      clip_human_input(params_.safety, swarm, ws.nominal, ws.clipped);
+      StageOutput out{decision.autonomous_input, decision.human_input, decision.slacks,
+                            decision.applied_command, decision.kkt_residual};
+      solved = ws.clipped == ws.nominal &&
+               solve_joint(params_, step, CommandStage::Fixed, ws.fixed, ws.fixed.warm_start, out, decision);
       if (!solved) {
-        solved = solve_joint(step, CommandStage::Relaxed, warm_start_relaxed_, decision);
+        solved = solve_joint(params_, step, CommandStage::Chosen, ws.chosen, ws.chosen.warm_start, out, decision);
+      }
+      if (!solved) {
+        solved = solve_joint(params_, step, CommandStage::Relaxed, ws.relaxed, ws.relaxed.warm_start, out, decision);
         if (solved) decision.outcome = ControlOutcome::StealthRelaxed;
       }
     } else {
@@ -316,15 +482,15 @@ ControlDecision StealthController::compute(const Swarm& swarm, const AveragePose
     if (!solved) {
       // No input at all is safe and stealthy: the average stops.
       decision.applied_command.setZero();
-      decision.human_input = Vector::Zero(kDroneDofs * n);
+      decision.human_input.setZero();
     }
     decision.human_clipped = decision.applied_command != human_command;
   }
 
   if (!solved) {
     decision.outcome = ControlOutcome::Fallback;
-    decision.autonomous_input = Vector::Zero(kDroneDofs * n);
-    decision.slacks = Vector::Zero(n);
+    decision.autonomous_input.setZero();
+    decision.slacks.setZero();
     decision.kkt_residual = 0.0;
   }
   // Safety is hard: remove the rounding a solver may leave at an active bound.
@@ -338,7 +504,6 @@ ControlDecision StealthController::compute(const Swarm& swarm, const AveragePose
     }
   }
   u = u.cwiseMax(-limit).cwiseMin(limit);
-  return decision;
 }
 
 PerformanceOnlyInputs solve_performance_only(const Swarm& swarm, const AveragePose& average,
@@ -382,9 +547,11 @@ PerformanceOnlyInputs solve_performance_only(const Swarm& swarm, const AveragePo
   result.paper_status = paper_solution.status;
   if (paper_solution.status == qp::QpStatus::Optimal) result.paper_form = projector * paper_solution.x;
 
-  int orientation_rank = 0;
   qp::QpProblem equality = paper;
-  equality.eq_matrix = stealth_rows(&jacobian, StealthParams{.rank_tolerance = rank_tolerance}, n, orientation_rank);
+  Workspace ws(n, StealthParams{.rank_tolerance = rank_tolerance});
+  ws.jacobian = jacobian;
+  write_stealth_rows(ws, true, StealthParams{.rank_tolerance = rank_tolerance});
+  equality.eq_matrix = ws.stealth_rows.topRows(ws.num_stealth_rows);
   equality.eq_vector = Vector::Zero(equality.eq_matrix.rows());
   equality.ineq_matrix = rows;
   const qp::QpSolution equality_solution = solver.solve(equality);

@@ -3,7 +3,6 @@
 #include <limits>
 
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
 #include "stealthcov/core/geometry.hpp"
 
@@ -22,11 +21,34 @@ Index numerical_rank(const Vector& singular_values, double rank_tolerance) {
 
 }  // namespace
 
+TruncatedSvd::TruncatedSvd(Index rows, Index cols)
+    : svd_(rows, cols, Eigen::ComputeThinU | Eigen::ComputeThinV) {}
+
+void TruncatedSvd::compute(const Matrix& a, double rank_tolerance) {
+  svd_.compute(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  rank_ = numerical_rank(svd_.singularValues(), rank_tolerance);
+}
+
+// V_r Σ_r⁻¹ U_rᵀ entry by entry: a product of the scaled blocks would evaluate into temporaries.
+void TruncatedSvd::pseudo_inverse(Matrix& out) const {
+  const Matrix& u = svd_.matrixU();
+  const Matrix& v = svd_.matrixV();
+  const Vector& sigma = svd_.singularValues();
+  out.resize(v.rows(), u.rows());
+  for (Index col = 0; col < u.rows(); ++col) {
+    for (Index row = 0; row < v.rows(); ++row) {
+      double sum = 0.0;
+      for (Index k = 0; k < rank_; ++k) sum += v(row, k) * (1.0 / sigma[k]) * u(col, k);
+      out(row, col) = sum;
+    }
+  }
+}
+
 Matrix orientation_basis(const Matrix& axis_jacobian, double rank_tolerance) {
   const Matrix e = axis_jacobian.transpose();
-  Eigen::JacobiSVD<Matrix> svd(e, Eigen::ComputeThinU);
-  const Index rank = numerical_rank(svd.singularValues(), rank_tolerance);
-  return svd.matrixU().leftCols(rank);
+  TruncatedSvd svd(e.rows(), e.cols());
+  svd.compute(e, rank_tolerance);
+  return svd.range_basis();
 }
 
 DeletedColumnProjector deleted_column_projector(const Matrix& axis_jacobian, int deleted_column) {
@@ -46,11 +68,11 @@ DeletedColumnProjector deleted_column_projector(const Matrix& axis_jacobian, int
 }
 
 Matrix truncated_pseudo_inverse(const Matrix& a, double rank_tolerance) {
-  Eigen::JacobiSVD<Matrix> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Index rank = numerical_rank(svd.singularValues(), rank_tolerance);
-  const Vector inverse_values = svd.singularValues().head(rank).cwiseInverse();
-  return svd.matrixV().leftCols(rank) * inverse_values.asDiagonal() *
-         svd.matrixU().leftCols(rank).transpose();
+  TruncatedSvd svd(a.rows(), a.cols());
+  svd.compute(a, rank_tolerance);
+  Matrix inverse;
+  svd.pseudo_inverse(inverse);
+  return inverse;
 }
 
 VirtualDrone VirtualDrone::from_average(const AveragePose& average) {
@@ -62,25 +84,51 @@ Vector3 VirtualDrone::axis() const { return optical_axis(yaw, pitch); }
 
 Vector exact_angular_human_input(const Matrix& axis_jacobian, const VirtualDrone& virtual_drone,
                                  const Vector2& angular_rate, double rank_tolerance) {
-  const Index n = axis_jacobian.cols() / 2;
-  Vector uniform = angular_rate.replicate(n, 1);
-  const Vector3 wanted = optical_axis_jacobian(virtual_drone.yaw, virtual_drone.pitch) * angular_rate;
-  const Vector3 achieved = axis_jacobian * uniform;
-  return uniform + truncated_pseudo_inverse(axis_jacobian, rank_tolerance) * (wanted - achieved);
+  Vector mapped(axis_jacobian.cols());
+  exact_angular_human_input(axis_jacobian, truncated_pseudo_inverse(axis_jacobian, rank_tolerance),
+                            virtual_drone, angular_rate, mapped);
+  return mapped;
 }
+
+void exact_angular_human_input(const Matrix& axis_jacobian, const Matrix& jacobian_pseudo_inverse,
+                               const VirtualDrone& virtual_drone, const Vector2& angular_rate,
+                               RefVector out) {
+  const Index n = axis_jacobian.cols() / 2;
+  for (Index i = 0; i < n; ++i) out.segment<2>(2 * i) = angular_rate;  // 1ₙ⊗ω
+  const Vector3 wanted = optical_axis_jacobian(virtual_drone.yaw, virtual_drone.pitch) * angular_rate;
+  const Vector3 achieved = axis_jacobian * out;
+  out.noalias() += jacobian_pseudo_inverse * (wanted - achieved);
+}
+
+RestorationWorkspace::RestorationWorkspace(Index num_drones)
+    : jacobian(3, 2 * num_drones),
+      svd(3, 2 * num_drones),
+      pseudo_inverse(2 * num_drones, 3),
+      correction(2 * num_drones) {}
 
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance) {
+  RestorationWorkspace workspace(swarm.size());
+  return restore_average_axis(swarm, target_axis, pitch_min, pitch_max, iterations, rank_tolerance,
+                              workspace);
+}
+
+double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
+                            double pitch_max, int iterations, double rank_tolerance,
+                            RestorationWorkspace& workspace) {
   const Index n = swarm.size();
+  Matrix& jacobian = workspace.jacobian;
+  Vector& correction = workspace.correction;
   AveragePose average = average_pose(swarm);
   for (int iteration = 0; iteration < iterations && !average.degenerate; ++iteration) {
     const Vector3 error = target_axis - average.axis;
     if (angle_between(average.axis, target_axis) == 0.0) break;
-    Matrix jacobian = average_axis_jacobian(swarm, average);
-    Vector correction;
+    average_axis_jacobian(swarm, average, jacobian);
     // Leave out the pitch of any drone the correction would push past a limit, and solve again.
     for (Index attempt = 0; attempt <= n; ++attempt) {
-      correction = truncated_pseudo_inverse(jacobian, rank_tolerance) * error;
+      workspace.svd.compute(jacobian, rank_tolerance);
+      workspace.svd.pseudo_inverse(workspace.pseudo_inverse);
+      correction.noalias() = workspace.pseudo_inverse * error;
       bool clipped = false;
       for (Index i = 0; i < n; ++i) {
         const double pitch = swarm.pitch(i) + correction[2 * i + 1];

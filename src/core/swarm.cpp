@@ -31,15 +31,20 @@ AveragePose average_pose(const Swarm& swarm) {
 }
 
 Matrix average_axis_jacobian(const Swarm& swarm, const AveragePose& average) {
+  Matrix jacobian;
+  average_axis_jacobian(swarm, average, jacobian);
+  return jacobian;
+}
+
+void average_axis_jacobian(const Swarm& swarm, const AveragePose& average, Matrix& jacobian) {
   assert(!average.degenerate);
   const Matrix3 tangent_projector =
       (Matrix3::Identity() - average.axis * average.axis.transpose()) / average.axis_sum_norm;
-  Matrix jacobian(3, 2 * swarm.size());
+  jacobian.resize(3, 2 * swarm.size());
   for (Index i = 0; i < swarm.size(); ++i) {
     jacobian.block<3, 2>(0, 2 * i) =
         tangent_projector * optical_axis_jacobian(swarm.yaw(i), swarm.pitch(i));
   }
-  return jacobian;
 }
 
 }  // namespace stealthcov::core

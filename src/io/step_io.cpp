@@ -8,8 +8,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include "stealthcov/core/controller.hpp"
-#include "stealthcov/core/safety.hpp"
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/sim/control_step.hpp"
 
 namespace stealthcov::io {
 namespace {
@@ -113,8 +113,8 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
                              const std::filesystem::path& base_dir, std::span<const double> phi_values) {
   if (!request.is_object()) fail(source, "(top level)", "must be an object", request);
   for (const auto& [key, value] : request.items()) {
-    if (key != "drones" && key != "u_h" && key != "phi" && key != "config") {
-      fail(source, key, "is not a known key (known: drones, u_h, phi, config)", value);
+    if (key != "drones" && key != "u_h" && key != "phi" && key != "config" && key != "virtual_drone") {
+      fail(source, key, "is not a known key (known: drones, u_h, phi, config, virtual_drone)", value);
     }
   }
   if (!request.contains("drones") || !request["drones"].is_array() || request["drones"].empty()) {
@@ -146,30 +146,33 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
                                              "(" + std::to_string(phi_values.size()) + " values)");
   const core::Swarm swarm = core::Swarm::from_poses(sim.initial_poses);
   const core::AveragePose average = core::average_pose(swarm);
-  const core::VirtualDrone virtual_drone = core::VirtualDrone::from_average(average);
-  const sim::GatedCommand gated = sim::gate_command(sim::HumanCommand{0.0, human_input}, 0.0, sim.command_limits);
-  const Vector5 command = core::safe_virtual_command(virtual_drone, gated.value, sim.controller.safety);
-
-  core::CoverageEvaluator evaluator(grid, sim.coverage);
-  core::CoverageEvaluation coverage;
-  evaluator.evaluate(swarm, average, phi, 0.0, coverage);
-
-  nlohmann::json out;
-  out["m"] = grid.num_cells();
-  out["J"] = coverage.cost;
-  out["Jdot"] = coverage.cost_rate;
-  out["pbar"] = vec_json(average.position);
-  out["obar"] = vec_json(average.axis);
-  out["u_h"] = vec_json(command);
-  out["drones"] = nlohmann::json::array();
-  for (const core::DroneCoverage& drone : coverage.drones) {
-    out["drones"].push_back({{"cells", drone.cells}, {"J", drone.cost}, {"b", drone.b},
-                             {"beta", vec_json(drone.beta)}, {"c", drone.c}});
+  core::VirtualDrone virtual_drone = core::VirtualDrone::from_average(average);
+  if (request.contains("virtual_drone")) {
+    const Vector5 pose = read_five(request["virtual_drone"], source, "virtual_drone");
+    virtual_drone = {pose.head<3>(), pose[3], pose[4]};
   }
+
+  // The decision of a step of `run` from this state (φ left as it is), per mode, each cold.
+  sim::ControlStep control_step(grid, sim.coverage, sim.controller, sim.command_limits);
+  const sim::HumanCommand command{0.0, human_input};
+  nlohmann::json out;
   for (core::StealthMode mode : {core::StealthMode::Off, core::StealthMode::Paper, core::StealthMode::Exact}) {
-    core::StealthController controller(sim.controller);
-    const core::ControlDecision decision =
-        controller.compute(swarm, average, virtual_drone, command, coverage, mode);
+    sim::ControlStepData step = control_step.create_data(swarm.size());
+    control_step.compute(step, command.time, swarm, virtual_drone, command, phi, 0.0, mode);
+    if (mode == core::StealthMode::Exact) {  // the state's figures, the same in every mode
+      out["m"] = grid.num_cells();
+      out["J"] = step.coverage.cost;
+      out["Jdot"] = step.coverage.cost_rate;
+      out["pbar"] = vec_json(average.position);
+      out["obar"] = vec_json(average.axis);
+      out["u_h"] = vec_json(step.human_command);
+      out["drones"] = nlohmann::json::array();
+      for (const core::DroneCoverage& drone : step.coverage.drones) {
+        out["drones"].push_back({{"cells", drone.cells}, {"J", drone.cost}, {"b", drone.b},
+                                 {"beta", vec_json(drone.beta)}, {"c", drone.c}});
+      }
+    }
+    const core::ControlDecision& decision = step.decision();
     const Vector total = decision.total_input();
     nlohmann::json per_drone = nlohmann::json::array();
     for (Index i = 0; i < swarm.size(); ++i) per_drone.push_back(vec_json(total.segment<5>(5 * i)));

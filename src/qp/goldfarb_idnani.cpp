@@ -87,6 +87,11 @@ void GoldfarbIdnaniSolver::solve(const QpProblem& problem, const std::vector<Ind
   write_solution(iterate(max_iterations), problem, solution);
 }
 
+void GoldfarbIdnaniSolver::reserve(Index n, Index p, Index q, Index num_bounds) {
+  resize(n, p, q, num_bounds);
+  if (llt_.matrixLLT().rows() != n) llt_ = Eigen::LLT<Matrix>(n);
+}
+
 void GoldfarbIdnaniSolver::resize(Index n, Index p, Index q, Index num_bounds) {
   n_ = n;
   num_eq_ = p;
@@ -119,6 +124,10 @@ void GoldfarbIdnaniSolver::resize(Index n, Index p, Index q, Index num_bounds) {
   active_.clear();
   active_.reserve(static_cast<std::size_t>(n));
   redundant_eq_.clear();
+  redundant_eq_.reserve(static_cast<std::size_t>(p));
+  // The most sparse entries there can be, so that a later solve of this size never reallocates.
+  entry_col_.reserve(static_cast<std::size_t>((p + q) * (n / 4) + num_bounds));
+  entry_value_.reserve(entry_col_.capacity());
   eq_basis_.resize(n, p);
   eq_coeff_.resize(p);
   iterations_ = 0;
@@ -560,6 +569,7 @@ void GoldfarbIdnaniSolver::write_solution(QpStatus status, const QpProblem& prob
   solution.lower_multipliers.setZero(n_);
   solution.upper_multipliers.setZero(n_);
   solution.active_inequalities.clear();
+  solution.active_inequalities.reserve(static_cast<std::size_t>(n_));  // at most n are active
   for (std::size_t pos = 0; pos < active_.size(); ++pos) {
     const Index k = active_[pos];
     const double u = u_[static_cast<Index>(pos)];

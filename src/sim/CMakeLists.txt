@@ -1,4 +1,5 @@
 add_library(stealthcov_sim STATIC
+  control_step.cpp
   operator_input.cpp
   simulation.cpp
 )

@@ -1,5 +1,6 @@
 #include "stealthcov/sim/simulation.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 
@@ -30,10 +31,11 @@ Simulation::Simulation(const SimulationConfig& config, std::unique_ptr<OperatorI
     : config_(config),
       input_(std::move(input)),
       grid_(config.grid),
-      evaluator_(grid_, config.coverage),
-      controller_(config.controller),
+      control_step_(grid_, config.coverage, config.controller, config.command_limits),
       swarm_(core::Swarm::from_poses(config.initial_poses)),
-      importance_(grid_.num_cells(), config.coverage.importance.initial) {
+      importance_(grid_.num_cells(), config.coverage.importance.initial),
+      control_(control_step_.create_data(std::max<Index>(swarm_.size(), 1))),
+      restoration_(swarm_.size()) {
   if (config.initial_poses.empty()) throw std::invalid_argument("the swarm needs at least one drone");
   const core::AveragePose average = core::average_pose(swarm_);
   if (average.degenerate) {
@@ -53,32 +55,28 @@ const StepRecord& Simulation::step() {
   const core::SafetyParams& safety = config_.controller.safety;
   StepRecord& record = record_;
 
-  const GatedCommand gated = gate_command(input_->latest(t, virtual_drone_), t, config_.command_limits);
   record.time = t;
-  record.deadman = gated.deadman;
-  record.command_saturated = gated.saturated;
-  record.human_command = core::safe_virtual_command(virtual_drone_, gated.value, safety);
   record.state = swarm_.state();
-  record.average = core::average_pose(swarm_);
   record.virtual_drone = virtual_drone_;
+  control_step_.compute(control_, t, swarm_, virtual_drone_, input_->latest(t, virtual_drone_),
+                        importance_, dt, config_.mode);
+  record.deadman = control_.gated.deadman;
+  record.command_saturated = control_.gated.saturated;
+  record.human_command = control_.human_command;
+  record.average = control_.average;
   const Deviations now = deviations(record.average, virtual_drone_, initial_axis_);
   record.position_deviation = now.position;
   record.axis_deviation = now.axis;
   record.axis_drift = now.drift;
-
-  auto phase_start = Clock::now();
-  evaluator_.evaluate(swarm_, record.average, importance_, dt, coverage_);
-  record.coverage_ms = elapsed_ms(phase_start);
-  record.cost = coverage_.cost;
-  record.cost_rate = coverage_.cost_rate;
-  phase_start = Clock::now();
-  record.decision = controller_.compute(swarm_, record.average, virtual_drone_,
-                                        record.human_command, coverage_, config_.mode);
-  record.control_ms = elapsed_ms(phase_start);
-  phase_start = Clock::now();
+  record.coverage_ms = control_.coverage_ms;
+  record.cost = control_.coverage.cost;
+  record.cost_rate = control_.coverage.cost_rate;
+  record.decision = control_.decision();
+  record.control_ms = control_.control_ms;
+  const auto phase_start = Clock::now();
 
   Vector& g = swarm_.state();
-  g += dt * record.decision.total_input();
+  g += dt * (record.decision.human_input + record.decision.autonomous_input);
   for (Index i = 0; i < swarm_.size(); ++i) {
     g[core::kDroneDofs * i + 3] = core::wrap_angle(g[core::kDroneDofs * i + 3]);
   }
@@ -99,7 +97,7 @@ const StepRecord& Simulation::step() {
     record.restoration_residual =
         core::restore_average_axis(swarm_, virtual_drone_.axis(), safety.pitch_min,
                                    safety.pitch_max, stealth.restoration_iterations,
-                                   stealth.rank_tolerance);
+                                   stealth.rank_tolerance, restoration_);
     // With every camera at a gimbal limit the swarm's axis is at the edge of what it can reach,
     // where the first-order QP and the restoration leave an O(dt²) gap; the virtual drone then
     // takes the swarm's axis, as it is kept inside P: the operator is never shown an axis the

@@ -14,6 +14,23 @@
 namespace stealthcov::core {
 namespace {
 
+// A decision from data made for this swarm; `data` keeps the warm starts between calls.
+const ControlDecision& decide(const StealthController& controller, ControllerData& data,
+                              const Swarm& swarm, const AveragePose& average,
+                              const VirtualDrone& virtual_drone, const Vector5& command,
+                              const CoverageEvaluation& coverage, StealthMode mode) {
+  controller.compute(data, swarm, average, virtual_drone, command, coverage, mode);
+  return data.decision;
+}
+
+// A cold decision: fresh data.
+ControlDecision decide(const StealthController& controller, const Swarm& swarm,
+                       const AveragePose& average, const VirtualDrone& virtual_drone,
+                       const Vector5& command, const CoverageEvaluation& coverage, StealthMode mode) {
+  ControllerData data = controller.create_data(swarm.size());
+  return decide(controller, data, swarm, average, virtual_drone, command, coverage, mode);
+}
+
 using test_support::small_grid;
 
 struct Case {
@@ -114,7 +131,7 @@ TEST(Controller, DecisionsAreSafeStealthyAndOptimal) {
     const Vector5 command = (Vector5() << 0.2 * v(rng), 0.2 * v(rng), 0.0, 0.1 * w(rng), 0.1 * w(rng)).finished();
     for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
       StealthController controller(params);
-      const ControlDecision d = controller.compute(c.swarm, c.average, virtual_drone, command, c.coverage, mode);
+      const ControlDecision d = decide(controller, c.swarm, c.average, virtual_drone, command, c.coverage, mode);
       EXPECT_EQ(d.outcome, ControlOutcome::Optimal) << "trial " << trial;
       EXPECT_FALSE(d.human_clipped) << "trial " << trial;
       EXPECT_EQ(d.applied_command, command) << "nothing binds: the command exactly as given";
@@ -131,8 +148,9 @@ TEST(Controller, WarmStartGivesTheSameDecision) {
   const Case c = random_case(rng, grid, 3);
   const VirtualDrone virtual_drone = VirtualDrone::from_average(c.average);
   StealthController controller{ControllerParams{}};
-  const ControlDecision cold = controller.compute(c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
-  const ControlDecision warm = controller.compute(c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
+  ControllerData data = controller.create_data(c.swarm.size());
+  const ControlDecision cold = decide(controller, data, c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
+  const ControlDecision warm = decide(controller, data, c.swarm, c.average, virtual_drone, Vector5::Zero(), c.coverage, StealthMode::Exact);
   EXPECT_LT((cold.autonomous_input - warm.autonomous_input).norm(), 1e-12);
   EXPECT_LE(warm.qp_iterations, cold.qp_iterations);
 }
@@ -152,7 +170,7 @@ TEST(Controller, PitchingIntoTheGimbalFloorLimitsTheCommandNotStealth) {
   const Vector5 command = (Vector5() << 0, 0, 0, 0, -0.15).finished();
   for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
     StealthController controller(params);
-    const ControlDecision d = controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, mode);
+    const ControlDecision d = decide(controller, swarm, average, VirtualDrone::from_average(average), command, coverage, mode);
     EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
     EXPECT_EQ(d.qp_status, qp::QpStatus::Optimal);
     EXPECT_TRUE(d.human_clipped);
@@ -189,9 +207,10 @@ TEST(Controller, AWallLimitsTheCommandAndRowsThatCannotBeMetStayBounded) {
     }
     const Vector5 command = (Vector5() << 0.5, 0.3 * y(rng), 0, 0, 0).finished();
     StealthController controller(params);
+    ControllerData data = controller.create_data(swarm.size());
     for (int step = 0; step < 3; ++step) {  // warm starts too
-      const ControlDecision d =
-          controller.compute(swarm, average, VirtualDrone::from_average(average), command, coverage, StealthMode::Exact);
+      const ControlDecision& d =
+          decide(controller, data, swarm, average, VirtualDrone::from_average(average), command, coverage, StealthMode::Exact);
       SCOPED_TRACE("trial " + std::to_string(trial) + ", step " + std::to_string(step));
       EXPECT_EQ(d.outcome, ControlOutcome::Optimal);
       EXPECT_TRUE(d.human_clipped);
@@ -228,7 +247,7 @@ TEST(Controller, PaperFormOfTheEnlargedQpGivesTheSameDecisionAtAWall) {
     const CoverageEvaluation coverage = unobserved_field_coverage(grid, swarm, average);
     const Vector5 command = (Vector5() << 0.5, 0.2 * y(rng), 0, 0, 0).finished();
     StealthController controller(params);
-    const ControlDecision d = controller.compute(swarm, average, virtual_drone, command, coverage, StealthMode::Paper);
+    const ControlDecision d = decide(controller, swarm, average, virtual_drone, command, coverage, StealthMode::Paper);
     ASSERT_EQ(d.outcome, ControlOutcome::Optimal);
     ASSERT_TRUE(d.human_clipped) << "the case this test is about";
 
@@ -317,7 +336,7 @@ TEST(Controller, UnsolvableProblemFallsBackSafely) {
   const Vector5 command = (Vector5() << 0.1, 0, 0, 0, 0).finished();
   for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
     StealthController controller(params);
-    const ControlDecision d = controller.compute(c.swarm, c.average, VirtualDrone::from_average(c.average),
+    const ControlDecision d = decide(controller, c.swarm, c.average, VirtualDrone::from_average(c.average),
                                                  command, c.coverage, mode);
     EXPECT_EQ(d.outcome, ControlOutcome::Fallback);
     EXPECT_EQ(d.qp_status, qp::QpStatus::InvalidInput);

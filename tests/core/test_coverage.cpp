@@ -161,11 +161,13 @@ TEST(Coverage, FastPathEqualsReferenceOverSteps) {
 
       const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
       for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
-        StealthController on_fast{ControllerParams{}}, on_reference{ControllerParams{}};
-        const Vector u_fast =
-            on_fast.compute(swarm, average, virtual_drone, Vector5::Zero(), fast, mode).total_input();
-        const Vector u_reference =
-            on_reference.compute(swarm, average, virtual_drone, Vector5::Zero(), reference, mode).total_input();
+        const StealthController controller{ControllerParams{}};
+        ControllerData on_fast = controller.create_data(swarm.size());
+        ControllerData on_reference = controller.create_data(swarm.size());
+        controller.compute(on_fast, swarm, average, virtual_drone, Vector5::Zero(), fast, mode);
+        controller.compute(on_reference, swarm, average, virtual_drone, Vector5::Zero(), reference, mode);
+        const Vector u_fast = on_fast.decision.total_input();
+        const Vector u_reference = on_reference.decision.total_input();
         // A row that cannot be met has its right-hand side bounded (controller.cpp), which leaves
         // the components of u_ai along small |β̂_k| unsaturated, with a gain w_s·s ≲ 3e3 on the
         // rows' rounding (φ is float in the fast pass): 1e−5 relative, where 1e−6 was enough while

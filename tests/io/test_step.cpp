@@ -7,6 +7,7 @@
 #include "stealthcov/core/coverage.hpp"
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/step_io.hpp"
+#include "stealthcov/sim/simulation.hpp"
 
 namespace stealthcov::io {
 namespace {
@@ -91,6 +92,59 @@ TEST(Step, BadStatesNameTheKey) {
       EXPECT_NE(message.find("state.json"), std::string::npos) << message;
       EXPECT_NE(message.find(std::string("'") + key), std::string::npos) << message;
     }
+  }
+}
+
+// `stealthcov step` on the state of step k of a run (the drones, the virtual drone, φ and the
+// operator's command) gives the decision of step k: the inputs, u_h' and the status. The
+// decision is the same computation (sim::ControlStep) on the same data, but not bitwise the same
+// numbers: the run's QPs are warm-started from step k − 1 and the step command's are cold, and
+// the two active-set paths round differently (about 1e−17 here). Hence within 1e−12, and the
+// iteration counts are not compared.
+TEST(Step, GivesTheDecisionOfTheRunsStepFromItsState) {
+  json config = small_request()["config"];
+  config["drones"] = {{"initial", small_request()["drones"]}};
+  // Beyond the limits: saturated, and into the z floor and the gimbal floor at times, so that
+  // the QP chooses the applied command on some steps.
+  const Vector5 command = (Vector5() << 0.7, -0.2, -0.3, 0.1, -0.2).finished();
+  for (core::StealthMode mode : {core::StealthMode::Off, core::StealthMode::Paper, core::StealthMode::Exact}) {
+    ScenarioConfig scenario = scenario_from_json(config, "test", ".");
+    scenario.simulation.mode = mode;
+    sim::Simulation simulation(scenario.simulation, std::make_unique<sim::ConstantInput>(command));
+    int clipped = 0;
+    for (int k = 0; k < 40; ++k) {
+      const std::vector<double> phi(simulation.importance().values.begin(), simulation.importance().values.end());
+      const sim::StepRecord& r = simulation.step();
+      if (k % 3 != 0) continue;
+      json drones = json::array();
+      for (Index i = 0; i < 3; ++i) {
+        const Vector5 pose = r.state.segment<5>(5 * i);
+        drones.push_back(std::vector<double>(pose.data(), pose.data() + 5));
+      }
+      const core::VirtualDrone& v = r.virtual_drone;
+      const json request = {{"drones", drones},
+                            {"u_h", std::vector<double>(command.data(), command.data() + 5)},
+                            {"virtual_drone", {v.position.x(), v.position.y(), v.position.z(), v.yaw, v.pitch}},
+                            {"config", small_request()["config"]}};
+      const json out = evaluate_step(request, "state.json", ".", phi);
+      const std::string name = to_string(mode);
+      SCOPED_TRACE(name + ", step " + std::to_string(k));
+      EXPECT_EQ(out["J"].get<double>(), r.cost);
+      for (int c = 0; c < 5; ++c) EXPECT_EQ(out["u_h"][static_cast<std::size_t>(c)].get<double>(), r.human_command[c]);
+      const json& status = out["status"][name];
+      EXPECT_EQ(status["outcome"], core::to_string(r.decision.outcome));
+      EXPECT_EQ(status["qp_status"], qp::to_string(r.decision.qp_status));
+      EXPECT_EQ(status["human_clipped"].get<bool>(), r.decision.human_clipped);
+      EXPECT_EQ(status["orientation_rank"].get<int>(), r.decision.orientation_rank);
+      for (int c = 0; c < 5; ++c) EXPECT_NEAR(status["u_h_applied"][static_cast<std::size_t>(c)].get<double>(), r.u_h_applied[c], 1e-12);
+      const Vector total = r.decision.total_input();
+      for (Index i = 0; i < 3; ++i) {
+        for (int c = 0; c < 5; ++c) EXPECT_NEAR(out["u"][name][static_cast<std::size_t>(i)][static_cast<std::size_t>(c)].get<double>(),
+                      total[5 * i + c], 1e-12);
+      }
+      clipped += r.decision.human_clipped;
+    }
+    EXPECT_GT(clipped, 0) << "some compared steps have the QP choose the command";
   }
 }
 

@@ -1,2 +1,3 @@
 stealthcov_add_test(test_simulation SOURCES test_simulation.cpp LIBS stealthcov_sim)
 stealthcov_add_test(test_random_missions SOURCES test_random_missions.cpp LIBS stealthcov_sim)
+stealthcov_add_test(test_step_allocations SOURCES test_step_allocations.cpp LIBS stealthcov_sim)

@@ -2,6 +2,7 @@
 // Step 3 of SPEC section 8: the quadratic programs of section 6 that turn the coverage rows into
 // the autonomous input U_a, under safety (hard), stealth (hard while feasible) and performance
 // (soft), with the fallbacks of sections 6–7.
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -45,40 +46,48 @@ struct ControlDecision {
   Vector total_input() const { return human_input + autonomous_input; }
 };
 
+// The controller's mutable side (Crocoddyl's data, as CoverageEvaluation is the coverage pass'):
+// the decision it writes and every buffer a step needs (the Jacobian and its SVDs, the command map,
+// the stealth rows, one QP with its solver and warm start per stage, the per-drone QPs of `off`).
+// Created once per swarm size by StealthController::create_data and reused: a step allocates
+// nothing once each stage it reaches has been sized by a first solve.
+class ControllerData {
+ public:
+  ControllerData(ControllerData&&) noexcept;
+  ControllerData& operator=(ControllerData&&) noexcept;
+  ~ControllerData();
+
+  Index num_drones() const;
+
+  ControlDecision decision;  // of the last compute
+
+  struct Workspace;  // defined where it is used, in controller.cpp
+
+ private:
+  friend class StealthController;
+  explicit ControllerData(std::unique_ptr<Workspace> workspace);
+  std::unique_ptr<Workspace> workspace_;
+};
+
+// The model: parameters only. compute() is const, so one controller serves any number of data
+// objects (one per swarm or per thread).
 class StealthController {
  public:
   explicit StealthController(const ControllerParams& params);
 
   const ControllerParams& params() const { return params_; }
 
-  // The virtual drone supplies θ̄ for the exact mapping and its own safety limits for u_h';
-  // `human_command` is u_h after the deadman, saturation and the virtual drone's own safety clip.
-  ControlDecision compute(const Swarm& swarm, const AveragePose& average,
-                          const VirtualDrone& virtual_drone, const Vector5& human_command,
-                          const CoverageEvaluation& coverage, StealthMode mode);
+  ControllerData create_data(Index num_drones) const;
+
+  // Writes data.decision. The virtual drone supplies θ̄ for the exact mapping and its own safety
+  // limits for u_h'; `human_command` is u_h after the deadman, saturation and the virtual drone's
+  // own safety clip. Throws std::invalid_argument when data was made for another swarm size.
+  void compute(ControllerData& data, const Swarm& swarm, const AveragePose& average,
+               const VirtualDrone& virtual_drone, const Vector5& human_command,
+               const CoverageEvaluation& coverage, StealthMode mode) const;
 
  private:
-  // The three solves of a step, tried in this order (SPEC section 7).
-  enum class CommandStage {
-    Fixed,    // u_h' = u_h: the command as given
-    Chosen,   // u_h' a decision of the QP, cost w_h‖u_h' − u_h‖²
-    Relaxed,  // u_h' chosen, stealth a penalty of weight w_t (the last resort)
-  };
-  struct Step;  // one step's data shared by its solves
-
-  Vector clip_human_input(const Swarm& swarm, const Vector& nominal) const;
-  bool solve_joint(const Step& step, CommandStage stage, std::vector<Index>& warm,
-                   ControlDecision& decision);
-  bool solve_off(const Swarm& swarm, const Vector& human_input, const CoverageEvaluation& coverage,
-                 ControlDecision& decision);
-
   ControllerParams params_;
-  qp::GoldfarbIdnaniSolver solver_;
-  qp::QpProblem problem_;
-  qp::QpSolution solution_;
-  // Active sets of the last solves, the next warm starts.
-  std::vector<Index> warm_start_fixed_, warm_start_chosen_, warm_start_relaxed_;
-  std::vector<std::vector<Index>> warm_start_off_;  // per drone
 };
 
 // The two ways of writing the stealthy performance QP without safety and slack (section 6):

@@ -1,6 +1,8 @@
 #pragma once
 // Stealth (SPEC sections 6–7): the orientation nullspace basis, the exact mapping of the human
 // command, the restoration step, and the virtual drone the operator steers.
+#include <Eigen/SVD>
+
 #include "stealthcov/core/swarm.hpp"
 #include "stealthcov/fwd.hpp"
 
@@ -25,6 +27,24 @@ struct StealthParams {
   double penalty_weight = 1e6;     // w_t when the stealth equalities are relaxed
   double command_weight = 1e6;     // w_h of ‖u_h' − u_h‖² when the command cannot be followed
   int restoration_iterations = 3;
+};
+
+// A thin SVD cut at the numerical rank (singular values below rank_tolerance·σ_max count as
+// zero), sized once for rows×cols: compute() then allocates nothing.
+class TruncatedSvd {
+ public:
+  TruncatedSvd(Index rows, Index cols);
+
+  void compute(const Matrix& a, double rank_tolerance);
+  Index rank() const { return rank_; }
+  // Orthonormal basis of range(a): the first rank() left singular vectors.
+  auto range_basis() const { return svd_.matrixU().leftCols(rank_); }
+  // The Moore–Penrose pseudo-inverse cut at the rank, into `out` (cols×rows).
+  void pseudo_inverse(Matrix& out) const;
+
+ private:
+  Eigen::JacobiSVD<Matrix> svd_;
+  Index rank_ = 0;
 };
 
 // Orthonormal basis Q (2n×r, r ≤ 2) of range(E), E = (∂ō/∂θ)ᵀ.
@@ -55,11 +75,27 @@ struct VirtualDrone {
 // (∂ō/∂θ) U_h*^θ = (∂o/∂θ̄) ω. Returns the 2n angular components (θh, θv per drone).
 Vector exact_angular_human_input(const Matrix& axis_jacobian, const VirtualDrone& virtual_drone,
                                  const Vector2& angular_rate, double rank_tolerance);
+// The same with pinv(∂ō/∂θ) (cut at the numerical rank) given, into `out` (2n): allocates nothing.
+void exact_angular_human_input(const Matrix& axis_jacobian, const Matrix& jacobian_pseudo_inverse,
+                               const VirtualDrone& virtual_drone, const Vector2& angular_rate,
+                               RefVector out);
 
 // Gauss–Newton θ += pinv(∂ō/∂θ)(target − ō), at most `iterations` times; drones whose pitch the
 // correction would push outside [pitch_min, pitch_max] are left out of the step. Returns the
 // remaining angle between ō and target.
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance);
+
+// The buffers of the restoration for one swarm size, so that it allocates nothing per step.
+struct RestorationWorkspace {
+  explicit RestorationWorkspace(Index num_drones);
+  Matrix jacobian;        // 3×2n
+  TruncatedSvd svd;       // of the jacobian
+  Matrix pseudo_inverse;  // 2n×3
+  Vector correction;      // 2n
+};
+double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
+                            double pitch_max, int iterations, double rank_tolerance,
+                            RestorationWorkspace& workspace);
 
 }  // namespace stealthcov::core

@@ -40,5 +40,7 @@ AveragePose average_pose(const Swarm& swarm);
 
 // ∂ō/∂θ ∈ R^{3×2n}: block i is (I − ōōᵀ)/‖s‖ · ∂o/∂θ_i. Requires a non-degenerate average.
 Matrix average_axis_jacobian(const Swarm& swarm, const AveragePose& average);
+// The same into `jacobian`, which allocates nothing once it is 3×2n.
+void average_axis_jacobian(const Swarm& swarm, const AveragePose& average, Matrix& jacobian);
 
 }  // namespace stealthcov::core

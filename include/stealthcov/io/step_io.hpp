@@ -12,7 +12,8 @@
 namespace stealthcov::io {
 
 // request: {"drones": [[x,y,z,yaw,pitch],...], "u_h": [5], "phi": number | {"file": path},
-// "config": {overrides, same keys as the YAML}}; the φ file holds m little-endian float64 values
+// "virtual_drone": [x,y,z,yaw,pitch] (default: the drones' average pose), "config": {overrides,
+// same keys as the YAML}}; the decision is that of a step of `run` from this state. The φ file holds m little-endian float64 values
 // in cell index order, relative paths resolved against base_dir. Throws ConfigError naming
 // `source`, the key and the value on bad input.
 // phi_values: φ given as m values in cell index order instead of the request's "phi" (which must

@@ -28,6 +28,10 @@ class GoldfarbIdnaniSolver {
   QpSolution solve(const QpProblem& problem, const std::vector<Index>& warm_start = {});
   void solve(const QpProblem& problem, const std::vector<Index>& warm_start, QpSolution& solution);
 
+  // Sizes every workspace for problems of n variables, p equalities, q rows of A_in and
+  // num_bounds finite bounds, so that even the first solve of that size allocates nothing.
+  void reserve(Index n, Index p, Index q, Index num_bounds);
+
   const QpSettings& settings() const { return settings_; }
 
  private:

@@ -6,6 +6,8 @@
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/coverage.hpp"
 #include "stealthcov/core/grid.hpp"
+#include "stealthcov/core/stealth.hpp"
+#include "stealthcov/sim/control_step.hpp"
 #include "stealthcov/sim/operator_input.hpp"
 
 namespace stealthcov::sim {
@@ -53,7 +55,7 @@ class Simulation {
  public:
   Simulation(const SimulationConfig& config, std::unique_ptr<OperatorInput> input);
 
-  // Advances one step and returns its record.
+  // Advances one step and returns its record. A warm step allocates nothing.
   const StepRecord& step();
 
   double time() const { return static_cast<double>(steps_) * config_.dt; }
@@ -71,12 +73,12 @@ class Simulation {
   SimulationConfig config_;
   std::unique_ptr<OperatorInput> input_;
   core::CellGrid grid_;
-  core::CoverageEvaluator evaluator_;
-  core::StealthController controller_;
+  ControlStep control_step_;
   core::Swarm swarm_;
   core::VirtualDrone virtual_drone_;
   core::ImportanceField importance_;
-  core::CoverageEvaluation coverage_;
+  ControlStepData control_;
+  core::RestorationWorkspace restoration_;
   Vector3 initial_axis_;
   StepRecord record_;
   long steps_ = 0;
