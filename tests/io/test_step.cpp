@@ -96,11 +96,12 @@ TEST(Step, BadStatesNameTheKey) {
 }
 
 // `stealthcov step` on the state of step k of a run (the drones, the virtual drone, φ and the
-// operator's command) gives the decision of step k: the inputs, u_h' and the status. The
-// decision is the same computation (sim::ControlStep) on the same data, but not bitwise the same
-// numbers: the run's QPs are warm-started from step k − 1 and the step command's are cold, and
-// the two active-set paths round differently (about 1e−17 here). Hence within 1e−12, and the
-// iteration counts are not compared.
+// operator's command) gives the decision of step k: the inputs, u_h' and the status. It is the
+// same computation (sim::ControlStep) on the same data, so the state's figures and the gated
+// command are bitwise equal; the inputs are not: the run's QPs are warm-started from step k − 1
+// and the step command's are cold, the two active-set paths round differently, and the command
+// weight w_h = 1e6 in the Hessian magnifies that rounding to about 3e−12 (with cold starts in
+// the run too they agree to 1e−12). Hence 1e−11, and the iteration counts are not compared.
 TEST(Step, GivesTheDecisionOfTheRunsStepFromItsState) {
   json config = small_request()["config"];
   config["drones"] = {{"initial", small_request()["drones"]}};
@@ -136,11 +137,11 @@ TEST(Step, GivesTheDecisionOfTheRunsStepFromItsState) {
       EXPECT_EQ(status["qp_status"], qp::to_string(r.decision.qp_status));
       EXPECT_EQ(status["human_clipped"].get<bool>(), r.decision.human_clipped);
       EXPECT_EQ(status["orientation_rank"].get<int>(), r.decision.orientation_rank);
-      for (int c = 0; c < 5; ++c) EXPECT_NEAR(status["u_h_applied"][static_cast<std::size_t>(c)].get<double>(), r.u_h_applied[c], 1e-12);
+      for (int c = 0; c < 5; ++c) EXPECT_NEAR(status["u_h_applied"][static_cast<std::size_t>(c)].get<double>(), r.u_h_applied[c], 1e-11);
       const Vector total = r.decision.total_input();
       for (Index i = 0; i < 3; ++i) {
         for (int c = 0; c < 5; ++c) EXPECT_NEAR(out["u"][name][static_cast<std::size_t>(i)][static_cast<std::size_t>(c)].get<double>(),
-                      total[5 * i + c], 1e-12);
+                      total[5 * i + c], 1e-11);
       }
       clipped += r.decision.human_clipped;
     }
