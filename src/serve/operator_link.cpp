@@ -1,7 +1,5 @@
 #include "stealthcov/serve/operator_link.hpp"
 
-#include <algorithm>
-
 namespace stealthcov::serve {
 
 Verdict OperatorLink::take(ConnectionId connection, const std::string& client) {
@@ -55,10 +53,7 @@ Verdict OperatorLink::command(ConnectionId connection, const std::string& client
   last_seq_ = seq;
   has_command_ = true;
   raw_ = value;
-  for (int k = 0; k < 5; ++k) {
-    const double limit = k < 3 ? limits_.linear : limits_.angular;
-    saturated_[k] = std::clamp(value[k], -limit, limit);
-  }
+  saturated_ = sim::saturate_command(value, limits_);
   received_ = received;
   ++generation_;
   return {true, saturated_ != raw_ ? "command accepted, saturated" : "command accepted"};

@@ -60,12 +60,18 @@ GatedCommand gate_command(const std::optional<HumanCommand>& latest, double t,
     gated.deadman = true;
     return gated;
   }
-  for (int k = 0; k < 5; ++k) {
-    const double limit = k < 3 ? limits.linear : limits.angular;
-    gated.value[k] = std::clamp(latest->value[k], -limit, limit);
-  }
+  gated.value = saturate_command(latest->value, limits);
   gated.saturated = gated.value != latest->value;
   return gated;
+}
+
+Vector5 saturate_command(const Vector5& value, const CommandLimits& limits) {
+  Vector5 saturated;
+  for (int k = 0; k < 5; ++k) {
+    const double limit = k < 3 ? limits.linear : limits.angular;
+    saturated[k] = std::clamp(value[k], -limit, limit);
+  }
+  return saturated;
 }
 
 }  // namespace stealthcov::sim

@@ -117,4 +117,7 @@ struct GatedCommand {
 GatedCommand gate_command(const std::optional<HumanCommand>& latest, double t,
                           const CommandLimits& limits);
 
+// The per-component saturation of the gate, the one place the command is saturated.
+Vector5 saturate_command(const Vector5& value, const CommandLimits& limits);
+
 }  // namespace stealthcov::sim
