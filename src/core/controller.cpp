@@ -39,7 +39,7 @@ Barrier virtual_barrier(const SafetyParams& safety, const VirtualDrone& virtual_
   return barrier(safety, virtual_drone.position[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
 }
 
-// One QP of a step with its solver and solution, sized by its first solve and then reused.
+// One QP of a step with its solver and solution, sized once and reused.
 struct StageQp {
   qp::QpProblem problem;
   qp::QpSolution solution;

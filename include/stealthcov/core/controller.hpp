@@ -49,8 +49,10 @@ struct ControlDecision {
 // The controller's mutable side (Crocoddyl's data, as CoverageEvaluation is the coverage pass'):
 // the decision it writes and every buffer a step needs (the Jacobian and its SVDs, the command map,
 // the stealth rows, one QP with its solver and warm start per stage, the per-drone QPs of `off`).
-// Created once per swarm size by StealthController::create_data and reused: a step allocates
-// nothing once each stage it reaches has been sized by a first solve.
+// Created once per swarm size by StealthController::create_data, sized there for every stage's QP
+// (with an orientation basis of rank 2), and reused: a step allocates nothing. Only a step where
+// the orientation rank changes resizes the equality rows, and the paper's deleted-column projector
+// (errata E2, a demonstration) allocates.
 class ControllerData {
  public:
   ControllerData(ControllerData&&) noexcept;
