@@ -400,6 +400,22 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
     integrate_block(*blocks[b], view, voxel_length, float(trunc));
   });
   ++frames_integrated_;
+  record_view(frame);
+}
+
+void TsdfFusion::record_view(const RgbdFrame& frame) {
+  constexpr int stride = FusedView::kStride;
+  const CameraIntrinsics& k = frame.intrinsics;
+  FusedView view{.intrinsics = k, .pose = frame.pose, .columns = k.width / stride, .rows = k.height / stride};
+  view.depth.resize(std::size_t(view.columns) * view.rows);
+  for (int j = 0; j < view.rows; ++j) {
+    for (int i = 0; i < view.columns; ++i) {
+      const float d = frame.depth[std::size_t(stride * j + stride / 2) * k.width + stride * i + stride / 2];
+      view.depth[std::size_t(j) * view.columns + i] = std::isfinite(d) && d > 0 ? d : 0.0f;
+    }
+  }
+  if (views_.size() == kViewHistory) views_.pop_front();
+  views_.push_back(std::move(view));
 }
 
 LabelledMesh TsdfFusion::extract_mesh() const { return MarchingCubes(*volume_).run(); }
@@ -407,6 +423,7 @@ LabelledMesh TsdfFusion::extract_mesh() const { return MarchingCubes(*volume_).r
 void TsdfFusion::reset() {
   volume_->Reset();
   frames_integrated_ = 0;
+  views_.clear();
 }
 
 std::size_t TsdfFusion::allocated_blocks() const { return volume_->volume_units_.size(); }

@@ -154,7 +154,7 @@ std::unique_ptr<sim::OperatorInput> make_operator_input(const io::OperatorInputS
           spec.guidance.patrol, operators::oracle_scorer(*reconstruction, spec.guidance.oracle));
     case io::InputKind::Confidence:
       return std::make_unique<operators::PatchOperator>(
-          spec.guidance.patrol, operators::confidence_scorer(*reconstruction, spec.guidance.confidence));
+          spec.guidance.patrol, operators::confidence_scorer(reconstruction->fusion(), spec.guidance.confidence));
   }
   return std::make_unique<sim::ZeroInput>();
 }

@@ -68,7 +68,7 @@ TEST_F(PatchScoring, OracleFindsEverythingMissingBeforeTheFirstViewAndTheUnseenH
 }
 
 TEST_F(PatchScoring, ConfidenceSeesOnlyTheModelWithNormalsTowardItsObservedSide) {
-  const PatchScorer confidence = confidence_scorer(session_, {.patch_size = 0.4, .saturation_weight = 30});
+  const PatchScorer confidence = confidence_scorer(session_.fusion(), {.patch_size = 0.4, .saturation_weight = 30});
   EXPECT_TRUE(confidence(0.0).empty()) << "no model, nothing to judge";
   ASSERT_TRUE(session_.maybe_capture(1.0, east_half_views()));
   const std::vector<ScoredPatch> once = confidence(1.0);
@@ -77,7 +77,7 @@ TEST_F(PatchScoring, ConfidenceSeesOnlyTheModelWithNormalsTowardItsObservedSide)
   for (const ScoredPatch& patch : once) {
     EXPECT_GT(patch.area, 0.0);
     EXPECT_GT(patch.badness, 0.0);
-    EXPECT_LT(patch.badness, 1.0);
+    EXPECT_LE(patch.badness, 1.0);
     EXPECT_GT(patch.centre.x(), -1.0) << "only what was seen (the nearest cameras see 1.6 m behind them)";
     // Pieces of floor (slivers of a few cm² where the floor meets furniture or walls aside).
     if (patch.centre.z() < 0.05 && patch.area > 0.01 && std::abs(patch.normal.z()) > 0.5) {
@@ -94,6 +94,35 @@ TEST_F(PatchScoring, ConfidenceSeesOnlyTheModelWithNormalsTowardItsObservedSide)
   for (const ScoredPatch& patch : once) badness_once += patch.area * patch.badness;
   for (const ScoredPatch& patch : twice) badness_twice += patch.area * patch.badness;
   EXPECT_LT(badness_twice, badness_once);
+}
+
+// The confidence model is given the volume only; the same frames fused without any scene, truth
+// or session give the same judgement.
+TEST_F(PatchScoring, ConfidenceJudgesTheSameFramesFusedWithoutTheSceneIdentically) {
+  const core::Swarm views = east_half_views();
+  ASSERT_TRUE(session_.maybe_capture(1.0, views));
+  const recon::ReconstructionConfig config = room_config();
+  const recon::Scene scene = recon::Scene::from_config(recon::load_scene_config(config.scene));
+  const recon::RayTracer tracer(scene);
+  recon::Renderer renderer(tracer, recon::CameraIntrinsics::from_horizontal_fov(
+                                       config.width, config.height, config.hfov_deg * std::numbers::pi / 180.0));
+  recon::TsdfFusion alone(config.fusion);
+  for (Index i = 0; i < views.size(); ++i) {
+    alone.integrate(
+        renderer.render(recon::CameraPose::from_drone_state(views.position(i), views.yaw(i), views.pitch(i))).frame);
+  }
+  const std::vector<PatchConfidence> in_session = judge_model(session_.fusion());
+  const std::vector<PatchConfidence> without_scene = judge_model(alone);
+  ASSERT_FALSE(in_session.empty());
+  ASSERT_EQ(in_session.size(), without_scene.size());
+  long floaters = 0;
+  for (std::size_t k = 0; k < in_session.size(); ++k) {
+    EXPECT_EQ(in_session[k].patch.key, without_scene[k].patch.key);
+    EXPECT_EQ(in_session[k].patch.badness, without_scene[k].patch.badness);
+    floaters += in_session[k].free_space > 0.5;
+  }
+  // Exact depth seen from 36 views: the views that reach a surface confirm it, almost never see past it.
+  EXPECT_LT(double(floaters), 0.02 * double(in_session.size()));
 }
 
 }  // namespace

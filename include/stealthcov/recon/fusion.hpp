@@ -8,6 +8,7 @@
 // team per block, which costs several times the work when the cores are busy (e.g. with the
 // renderer), and its extraction is single-threaded. Results equal Open3D's up to float rounding.
 #include <cstddef>
+#include <deque>
 #include <memory>
 #include <vector>
 
@@ -35,6 +36,23 @@ struct FusionConfig {
 struct VoxelObservation {
   float weight = 0;
   float tsdf = 0;
+};
+
+// One fused frame as view statistics need it later: the camera, and its depth on a coarse grid of
+// pixels (the frame as it came, before the depth_max cut, so depth beyond it still says "free up
+// to here").
+struct FusedView {
+  static constexpr int kStride = 8;  // pixels between the kept samples along each image axis
+
+  CameraIntrinsics intrinsics;  // of the full frame
+  CameraPose pose;
+  int columns = 0, rows = 0;
+  std::vector<float> depth;  // pixel (kStride·i + kStride/2, kStride·j + kStride/2) at j·columns + i; 0 = none
+
+  // Sample (i, j), 0 outside the grid.
+  float sample(int i, int j) const {
+    return i >= 0 && j >= 0 && i < columns && j < rows ? depth[std::size_t(j) * columns + i] : 0.0f;
+  }
 };
 
 // What the volume knows about a set of voxels.
@@ -66,6 +84,9 @@ class TsdfFusion {
   void reset();
 
   std::size_t frames_integrated() const { return frames_integrated_; }
+  // The last kViewHistory frames integrated (oldest first), for statistics over viewpoints.
+  static constexpr std::size_t kViewHistory = 8192;
+  const std::deque<FusedView>& views() const { return views_; }
   std::size_t allocated_blocks() const;
   const FusionConfig& config() const { return config_; }
 
@@ -77,9 +98,12 @@ class TsdfFusion {
   RegionConfidence confidence(const Eigen::AlignedBox3d& box) const;
 
  private:
+  void record_view(const RgbdFrame& frame);
+
   FusionConfig config_;
   std::unique_ptr<open3d::pipelines::integration::ScalableTSDFVolume> volume_;
   std::size_t frames_integrated_ = 0;
+  std::deque<FusedView> views_;
 };
 
 }  // namespace stealthcov::recon
