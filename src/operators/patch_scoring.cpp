@@ -132,9 +132,9 @@ struct Probe {
 // How the view's depth around the probe relates to the probe. Confirms when one of the four
 // samples around its pixel lies within tolerance of it (and the view faces its front); looked
 // through when all four lie farther; otherwise (something in front, holes) it says nothing.
-void test_against(Probe& probe, const recon::FusedView& view, const ConfidenceScoring& scoring) {
-  const Eigen::Isometry3d& world_from_camera = view.pose.world_from_camera;
-  const Vector3 p = world_from_camera.inverse() * probe.centre;
+void test_against(Probe& probe, const recon::FusedView& view, const Eigen::Isometry3d& camera_from_world,
+                  const ConfidenceScoring& scoring) {
+  const Vector3 p = camera_from_world * probe.centre;
   if (!(p.z() > 1e-3)) return;
   const recon::CameraIntrinsics& k = view.intrinsics;
   const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
@@ -150,8 +150,8 @@ void test_against(Probe& probe, const recon::FusedView& view, const ConfidenceSc
     confirms = confirms || std::abs(d - p.z()) <= tolerance;
     farther += d > p.z() + tolerance;
   }
-  const Vector3 to_camera = (world_from_camera.translation() - probe.centre).normalized();
   if (confirms) {
+    const Vector3 to_camera = (view.pose.world_from_camera.translation() - probe.centre).normalized();
     if (to_camera.dot(probe.normal) <= 0) return;  // a surface cannot be seen from behind
     probe.confirmations += 1;
     probe.toward_confirming_cameras += to_camera;
@@ -215,8 +215,11 @@ std::vector<PatchConfidence> judge_model(const recon::TsdfFusion& fusion, const 
     p.normal = p.normal.norm() > 0 ? p.normal.normalized() : Vector3::UnitZ();
   }
   const std::deque<recon::FusedView>& views = fusion.views();
+  std::vector<Eigen::Isometry3d> camera_from_world;
+  camera_from_world.reserve(views.size());
+  for (const recon::FusedView& view : views) camera_from_world.push_back(view.pose.world_from_camera.inverse());
   tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t k) {
-    for (const recon::FusedView& view : views) test_against(probes[k], view, scoring);
+    for (std::size_t v = 0; v < views.size(); ++v) test_against(probes[k], views[v], camera_from_world[v], scoring);
   });
 
   struct Evidence {
@@ -239,7 +242,7 @@ std::vector<PatchConfidence> judge_model(const recon::TsdfFusion& fusion, const 
     const Evidence& e = evidence[index];
     PatchConfidence j{.patch = {.key = key, .centre = s.weighted_centre / s.area, .area = s.area}};
     j.patch.normal = s.weighted_normal.norm() > 0 ? s.weighted_normal.normalized() : Vector3::UnitZ();
-    j.support = scoring.saturation_weight / (scoring.saturation_weight + s.weighted_weight / s.area);
+    j.support = std::max(0.0, 1.0 - s.weighted_weight / s.area / scoring.saturation_weight);
     j.free_space = e.free_space / e.area;
     const double directional_spread = e.confirmations > 0 ? 1.0 - e.toward_cameras.norm() / e.confirmations : 0.0;
     j.spread = std::clamp(1.0 - directional_spread / scoring.full_spread, 0.0, 1.0);

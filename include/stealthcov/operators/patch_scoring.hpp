@@ -18,7 +18,7 @@ PatchScorer oracle_scorer(const recon::ReconstructionSession& session, const Ora
 
 struct ConfidenceScoring {
   double patch_size = 0.4;          // m
-  double saturation_weight = 30;    // frames: the support cue is this / (this + w̄)
+  double saturation_weight = 30;    // frames: a surface fused from this many is fully supported
   double probe_spacing = 0.1;       // m: each patch is tested against the views once per cube of this edge
   double depth_tolerance = 0.05;    // m, plus
   double relative_tolerance = 0.03; // this fraction of the depth: a view's depth this close confirms a probe
@@ -29,7 +29,7 @@ struct ConfidenceScoring {
 // Why the confidence model finds a patch bad, each cue in [0, 1], 0 = no sign of trouble.
 struct PatchConfidence {
   ScoredPatch patch;    // badness = 1 − Π (1 − cue): each cue an independent reason to distrust it
-  double support = 1;     // saturation_weight / (saturation_weight + w̄), w̄ its mean TSDF weight
+  double support = 1;     // 1 − w̄ / saturation_weight, clamped, w̄ its area-weighted mean TSDF weight
   double free_space = 0;  // of the views whose rays reached it, the fraction that saw farther through it
   double spread = 1;      // 1 − (1 − |mean direction to the confirming cameras|) / full_spread, clamped
   double fragment = 0;    // 1 − (area of its connected piece of model) / fragment_area, clamped
