@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
 
@@ -106,6 +107,43 @@ double central_floor_mean(const std::vector<PatchConfidence>& judged, double (*c
   }
   EXPECT_GT(area, 0.3) << "the centre of the floor is in the model";
   return sum / area;
+}
+
+// What the confidence model reads: each fused frame's pose and every 8th pixel's depth, as given
+// (beyond depth_max too: such a view still saw free space up to there), the last kViewHistory only.
+TEST(Confidence, TheVolumeKeepsTheLastFusedViewsCoarsely) {
+  recon::RgbdFrame frame = floor_view(around(1, false)[0]);
+  frame.depth[std::size_t(4 + 8 * 2) * 160 + 4 + 8 * 3] = 9.0f;  // sample (3, 2), beyond depth_max
+  frame.depth[std::size_t(4 + 8 * 5) * 160 + 4 + 8 * 1] = std::numeric_limits<float>::quiet_NaN();
+  const recon::TsdfFusion fusion = fused({frame});
+  ASSERT_EQ(fusion.views().size(), 1u);
+  const recon::FusedView& view = fusion.views().front();
+  EXPECT_TRUE(view.pose.world_from_camera.isApprox(frame.pose.world_from_camera));
+  ASSERT_EQ(view.columns, 20);
+  ASSERT_EQ(view.rows, 15);
+  for (int j = 0; j < view.rows; ++j) {
+    for (int i = 0; i < view.columns; ++i) {
+      const float given = frame.depth[std::size_t(4 + 8 * j) * 160 + 4 + 8 * i];
+      EXPECT_EQ(view.sample(i, j), std::isfinite(given) ? given : 0.0f) << i << ", " << j;
+    }
+  }
+  EXPECT_EQ(view.sample(3, 2), 9.0f);
+  EXPECT_EQ(view.sample(-1, 0), 0.0f);
+  EXPECT_EQ(view.sample(20, 0), 0.0f);
+
+  // A bounded history: the oldest view goes first.
+  recon::RgbdFrame tiny{.intrinsics = recon::CameraIntrinsics::from_horizontal_fov(16, 16, 1.5)};
+  tiny.depth.assign(16 * 16, 0.0f);
+  tiny.rgb.assign(3 * 16 * 16, 0);
+  recon::TsdfFusion many;
+  for (std::size_t k = 0; k <= recon::TsdfFusion::kViewHistory; ++k) {
+    tiny.pose.world_from_camera.translation().x() = double(k);
+    many.integrate(tiny);
+  }
+  ASSERT_EQ(many.views().size(), recon::TsdfFusion::kViewHistory);
+  EXPECT_EQ(many.views().front().pose.world_from_camera.translation().x(), 1.0);
+  many.reset();
+  EXPECT_TRUE(many.views().empty());
 }
 
 TEST(Confidence, AnEmptyVolumeOrOneWithoutDepthHasNothingToJudge) {
