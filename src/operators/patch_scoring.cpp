@@ -5,6 +5,7 @@
 #include <memory>
 #include <numeric>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "stealthcov/recon/metrics.hpp"
@@ -218,9 +219,17 @@ std::vector<PatchConfidence> judge_model(const recon::TsdfFusion& fusion, const 
   std::vector<Eigen::Isometry3d> camera_from_world;
   camera_from_world.reserve(views.size());
   for (const recon::FusedView& view : views) camera_from_world.push_back(view.pose.world_from_camera.inverse());
-  tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t k) {
-    for (std::size_t v = 0; v < views.size(); ++v) test_against(probes[k], views[v], camera_from_world[v], scoring);
-  });
+  // A block of probes against one view after another: the view's pose and depth stay in cache
+  // for the whole block, and each probe still meets the views in order.
+  constexpr std::size_t kProbesPerBlock = 256;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, probes.size(), kProbesPerBlock),
+                    [&](const tbb::blocked_range<std::size_t>& block) {
+                      for (std::size_t v = 0; v < views.size(); ++v) {
+                        for (std::size_t k = block.begin(); k < block.end(); ++k) {
+                          test_against(probes[k], views[v], camera_from_world[v], scoring);
+                        }
+                      }
+                    });
 
   struct Evidence {
     double area = 0, free_space = 0, confirmations = 0;
