@@ -30,7 +30,7 @@ target_include_directories(stealthcov_recon PUBLIC ${PROJECT_SOURCE_DIR}/include
 # Only Eigen and (session.hpp) the core types appear in the public headers.
 target_link_libraries(stealthcov_recon
   PUBLIC Eigen3::Eigen stealthcov_core
-  PRIVATE yaml-cpp embree Open3D::Open3D TBB::tbb opencv_core opencv_imgproc opencv_calib3d
+  PRIVATE stealthcov_config_reader embree Open3D::Open3D TBB::tbb opencv_core opencv_imgproc opencv_calib3d
 )
 # metrics.hpp declares to_json(nlohmann::json&, ...) through <nlohmann/json_fwd.hpp>.
 target_link_libraries(stealthcov_recon PUBLIC nlohmann_json::nlohmann_json)

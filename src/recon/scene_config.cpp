@@ -1,161 +1,60 @@
-// YAML loader for SceneConfig. Every error names the file, the key path and the value.
-#include <algorithm>
-#include <cmath>
+// YAML loader for SceneConfig, on the one configuration reader (io/config_reader.hpp): every
+// error names the file, the key path and the value.
 #include <cstdio>
-#include <initializer_list>
 #include <numbers>
+#include <optional>
 #include <set>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
-#include <yaml-cpp/yaml.h>
-
+#include "stealthcov/io/config_reader.hpp"
 #include "stealthcov/recon/scene.hpp"
 
 namespace stealthcov::recon {
 namespace {
 
+using io::ConfigSection;
+using io::kRequired;
+using io::Range;
+
 constexpr double kMaxCoordinate = 100.0;  // metres
 constexpr double kMaxBoxSize = 50.0;      // metres
-constexpr double kMaxYawDeg = 360.0;
+constexpr Range kCoordinate{-kMaxCoordinate, kMaxCoordinate};
+constexpr Range kYawDeg{-360.0, 360.0};
+constexpr double kDegree = std::numbers::pi / 180.0;
 
-std::string flow_text(const YAML::Node& node) {
-  YAML::Emitter emitter;
-  emitter.SetSeqFormat(YAML::Flow);
-  emitter.SetMapFormat(YAML::Flow);
-  emitter << node;
-  return emitter.c_str();
+const io::Names<TextureKind> kTextures{{"flat", TextureKind::flat},
+                                       {"plaster", TextureKind::plaster},
+                                       {"wood", TextureKind::wood},
+                                       {"tiles", TextureKind::tiles},
+                                       {"fabric", TextureKind::fabric}};
+const io::Names<ObjectKind> kObjectKinds{{"structure", ObjectKind::structure}, {"furniture", ObjectKind::furniture}};
+
+Eigen::Vector3f color(ConfigSection& section, const std::string& key, const std::optional<Eigen::Vector3f>& fallback) {
+  const std::optional<Eigen::VectorXd> fallback_d =
+      fallback ? std::optional<Eigen::VectorXd>(fallback->cast<double>()) : std::nullopt;
+  return section.numbers(key, 3, fallback_d, Range{0.0, 1.0}).cast<float>();
 }
 
-class ConfigReader {
- public:
-  explicit ConfigReader(std::string file) : file_(std::move(file)) {}
-
-  [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) const {
-    throw std::runtime_error(file_ + ": key '" + key + "' = '" + value + "': " + why);
-  }
-  [[noreturn]] void fail(const std::string& key, const YAML::Node& node, const std::string& why) const {
-    fail(key, flow_text(node), why);
-  }
-
-  void require_map(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsMap()) fail(key, node, "expected a mapping");
-  }
-
-  void check_keys(const YAML::Node& node, const std::string& key, std::initializer_list<const char*> allowed) const {
-    require_map(node, key);
-    for (const auto& entry : node) {
-      const std::string name = entry.first.as<std::string>();
-      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return name == a; })) {
-        std::string expected;
-        for (const char* a : allowed) expected += std::string(expected.empty() ? "" : ", ") + a;
-        fail(join(key, name), entry.second, "unknown key (expected one of: " + expected + ")");
-      }
-    }
-  }
-
-  YAML::Node child(const YAML::Node& node, const std::string& key, const char* name) const {
-    const YAML::Node value = node[name];
-    if (!value) throw std::runtime_error(file_ + ": missing key '" + join(key, name) + "'");
-    return value;
-  }
-
-  double number(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(key, node, "expected a number");
-    double value = 0.0;
-    if (!YAML::convert<double>::decode(node, value) || !std::isfinite(value)) fail(key, node, "expected a finite number");
-    return value;
-  }
-
-  double number_in(const YAML::Node& node, const std::string& key, double lo, double hi, const char* what) const {
-    const double value = number(node, key);
-    if (value < lo || value > hi) fail(key, node, std::string("out of range: ") + what);
-    return value;
-  }
-
-  bool boolean(const YAML::Node& node, const std::string& key) const {
-    bool value = false;
-    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value)) fail(key, node, "expected true or false");
-    return value;
-  }
-
-  std::string text(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(key, node, "expected a string");
-    return node.Scalar();
-  }
-
-  Eigen::VectorXd numbers(const YAML::Node& node, const std::string& key, int n) const {
-    if (!node.IsSequence() || static_cast<int>(node.size()) != n) {
-      fail(key, node, "expected a list of " + std::to_string(n) + " numbers");
-    }
-    Eigen::VectorXd v(n);
-    for (int i = 0; i < n; ++i) v[i] = number(node[i], key + "[" + std::to_string(i) + "]");
-    return v;
-  }
-
-  static std::string join(const std::string& key, const std::string& name) { return key.empty() ? name : key + "." + name; }
-
- private:
-  std::string file_;
-};
-
-TextureKind texture_kind(const ConfigReader& reader, const YAML::Node& node, const std::string& key) {
-  const std::string name = reader.text(node, key);
-  if (name == "flat") return TextureKind::flat;
-  if (name == "plaster") return TextureKind::plaster;
-  if (name == "wood") return TextureKind::wood;
-  if (name == "tiles") return TextureKind::tiles;
-  if (name == "fabric") return TextureKind::fabric;
-  reader.fail(key, node, "unknown texture (expected flat, plaster, wood, tiles or fabric)");
-}
-
-Eigen::Vector3f color(const ConfigReader& reader, const YAML::Node& node, const std::string& key) {
-  const Eigen::VectorXd c = reader.numbers(node, key, 3);
-  if (c.minCoeff() < 0.0 || c.maxCoeff() > 1.0) reader.fail(key, node, "out of range: colour components lie in [0, 1]");
-  return c.cast<float>();
-}
-
-Material read_material(const ConfigReader& reader, const YAML::Node& name_node, const YAML::Node& node,
-                       const std::string& key) {
-  reader.check_keys(node, key, {"texture", "color", "color2", "scale"});
+Material read_material(const std::string& name, ConfigSection& section) {
+  section.allow_only({"texture", "color", "color2", "scale"});
   Material m;
-  m.name = reader.text(name_node, key);
-  m.texture = texture_kind(reader, reader.child(node, key, "texture"), key + ".texture");
-  m.color = color(reader, reader.child(node, key, "color"), key + ".color");
-  if (node["color2"]) m.color2 = color(reader, node["color2"], key + ".color2");
-  if (node["scale"]) {
-    m.scale = static_cast<float>(reader.number_in(node["scale"], key + ".scale", 1e-3, 10.0, "scale lies in [0.001, 10] m"));
-  }
+  m.name = name;
+  m.texture = section.choice<TextureKind>("texture", kRequired, kTextures);
+  m.color = color(section, "color", kRequired);
+  m.color2 = color(section, "color2", m.color2);
+  m.scale = static_cast<float>(section.number("scale", m.scale, Range{1e-3, 10.0}));
   return m;
 }
 
-double yaw_rad(const ConfigReader& reader, const YAML::Node& node, const std::string& key) {
-  if (!node["yaw_deg"]) return 0.0;
-  const double deg = reader.number_in(node["yaw_deg"], key + ".yaw_deg", -kMaxYawDeg, kMaxYawDeg, "yaw_deg lies in [-360, 360]");
-  return deg * std::numbers::pi / 180.0;
-}
-
-Eigen::Vector3d position(const ConfigReader& reader, const YAML::Node& node, const std::string& key) {
-  const Eigen::Vector3d p = reader.numbers(node, key, 3);
-  if (p.cwiseAbs().maxCoeff() > kMaxCoordinate) reader.fail(key, node, "out of range: coordinates lie in [-100, 100] m");
-  return p;
-}
-
-SceneBox read_box(const ConfigReader& reader, const YAML::Node& node, const std::string& key,
-                  const std::set<std::string>& materials) {
-  reader.check_keys(node, key, {"centre", "size", "yaw_deg", "material"});
+SceneBox read_box(ConfigSection& section, const std::set<std::string>& materials) {
+  section.allow_only({"centre", "size", "yaw_deg", "material"});
   SceneBox box;
-  box.centre = position(reader, reader.child(node, key, "centre"), key + ".centre");
-  const YAML::Node size = reader.child(node, key, "size");
-  box.size = reader.numbers(size, key + ".size", 3);
-  if (box.size.minCoeff() <= 0.0 || box.size.maxCoeff() > kMaxBoxSize) {
-    reader.fail(key + ".size", size, "out of range: box sizes lie in (0, 50] m");
-  }
-  box.yaw = yaw_rad(reader, node, key);
-  const YAML::Node material = reader.child(node, key, "material");
-  box.material = reader.text(material, key + ".material");
-  if (!materials.contains(box.material)) reader.fail(key + ".material", material, "no such material under 'materials'");
+  box.centre = section.numbers("centre", 3, kRequired, kCoordinate);
+  box.size = section.numbers("size", 3, kRequired, Range{0.0, kMaxBoxSize, true, false});
+  box.yaw = section.number("yaw_deg", 0.0, kYawDeg) * kDegree;
+  box.material = section.text("material", kRequired);
+  if (!materials.contains(box.material)) section.fail("material", "names no material under 'materials'");
   return box;
 }
 
@@ -166,120 +65,93 @@ std::string point_text(const Eigen::Vector3d& p) {
 }
 
 // Furniture must stay inside the footprint and below the height limit.
-void check_furniture_box(const ConfigReader& reader, const SceneConfig& config, const SceneObjectConfig& object,
-                         const SceneBox& box, const YAML::Node& node, const std::string& key) {
+void check_furniture_box(const SceneConfig& config, const SceneObjectConfig& object, const SceneBox& box,
+                         ConfigSection& boxes, std::size_t index) {
   const Eigen::Isometry3d pose = world_from_box(object, box);
+  const std::string key = boxes.key_path("boxes") + "[" + std::to_string(index) + "]";
+  const io::ConfigValue value = boxes.get("boxes")[index];
   for (int i = 0; i < 8; ++i) {
     const Eigen::Vector3d corner =
         pose * (0.5 * box.size).cwiseProduct(Eigen::Vector3d((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1));
     const bool inside = (corner.head<2>().array() >= config.furniture_min.array() - 1e-9).all() &&
                         (corner.head<2>().array() <= config.furniture_max.array() + 1e-9).all();
     if (!inside) {
-      reader.fail(key, node, "furniture reaches outside furniture_footprint (world corner " + point_text(corner) + ")");
+      boxes.fail_at(key, "reaches outside furniture_footprint (world corner " + point_text(corner) + ")", value);
     }
     if (corner.z() >= config.max_furniture_top) {
-      reader.fail(key, node, "furniture reaches max_furniture_top (world corner " + point_text(corner) + ")");
+      boxes.fail_at(key, "reaches max_furniture_top (world corner " + point_text(corner) + ")", value);
     }
   }
 }
 
-SceneObjectConfig read_object(const ConfigReader& reader, const YAML::Node& node, const std::string& key,
+SceneObjectConfig read_object(ConfigSection& section, const SceneConfig& config,
                               const std::set<std::string>& materials) {
-  reader.check_keys(node, key, {"name", "kind", "origin", "yaw_deg", "scored", "boxes"});
+  section.allow_only({"name", "kind", "origin", "yaw_deg", "scored", "boxes"});
   SceneObjectConfig object;
-  const YAML::Node name = reader.child(node, key, "name");
-  object.name = reader.text(name, key + ".name");
-  if (object.name.empty()) reader.fail(key + ".name", name, "object names must not be empty");
-  const YAML::Node kind = reader.child(node, key, "kind");
-  const std::string kind_name = reader.text(kind, key + ".kind");
-  if (kind_name == "structure") {
-    object.kind = ObjectKind::structure;
-  } else if (kind_name == "furniture") {
-    object.kind = ObjectKind::furniture;
-  } else {
-    reader.fail(key + ".kind", kind, "expected structure or furniture");
-  }
-  if (node["origin"]) object.origin = position(reader, node["origin"], key + ".origin");
-  object.yaw = yaw_rad(reader, node, key);
-  if (node["scored"]) object.scored = reader.boolean(node["scored"], key + ".scored");
-  const YAML::Node boxes = reader.child(node, key, "boxes");
-  if (!boxes.IsSequence() || boxes.size() == 0) reader.fail(key + ".boxes", boxes, "expected a non-empty list of boxes");
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    object.boxes.push_back(read_box(reader, boxes[i], key + ".boxes[" + std::to_string(i) + "]", materials));
+  object.name = section.text("name", kRequired);
+  if (object.name.empty()) section.fail("name", "must not be empty");
+  object.kind = section.choice<ObjectKind>("kind", kRequired, kObjectKinds);
+  object.origin = section.numbers("origin", 3, Eigen::VectorXd(object.origin), kCoordinate);
+  object.yaw = section.number("yaw_deg", 0.0, kYawDeg) * kDegree;
+  object.scored = section.boolean("scored", object.scored);
+  std::vector<ConfigSection> boxes = section.sections("boxes");
+  if (boxes.empty()) section.fail("boxes", "is required: a non-empty list of boxes");
+  for (ConfigSection& box : boxes) object.boxes.push_back(read_box(box, materials));
+  if (object.kind == ObjectKind::furniture) {
+    for (std::size_t b = 0; b < object.boxes.size(); ++b) check_furniture_box(config, object, object.boxes[b], section, b);
   }
   return object;
 }
 
-RegionConfig read_region(const ConfigReader& reader, const YAML::Node& node, const std::string& key,
-                         const std::set<std::string>& objects) {
-  reader.check_keys(node, key, {"name", "object", "margin", "z"});
+RegionConfig read_region(ConfigSection& section, const std::set<std::string>& objects) {
+  section.allow_only({"name", "object", "margin", "z"});
   RegionConfig region;
-  const YAML::Node name = reader.child(node, key, "name");
-  region.name = reader.text(name, key + ".name");
-  if (region.name.empty()) reader.fail(key + ".name", name, "region names must not be empty");
-  const YAML::Node object = reader.child(node, key, "object");
-  region.object = reader.text(object, key + ".object");
-  if (!objects.contains(region.object)) reader.fail(key + ".object", object, "no such object under 'objects'");
-  region.margin = reader.number_in(reader.child(node, key, "margin"), key + ".margin", 0.0, 10.0, "margin lies in [0, 10] m");
-  const YAML::Node z = reader.child(node, key, "z");
-  const Eigen::VectorXd heights = reader.numbers(z, key + ".z", 2);
-  if (std::abs(heights.maxCoeff()) > kMaxCoordinate || std::abs(heights.minCoeff()) > kMaxCoordinate) {
-    reader.fail(key + ".z", z, "out of range: heights lie in [-100, 100] m");
-  }
-  if (!(heights[1] > heights[0])) reader.fail(key + ".z", z, "expected [z_min, z_max] with z_max > z_min");
+  region.name = section.text("name", kRequired);
+  if (region.name.empty()) section.fail("name", "must not be empty");
+  region.object = section.text("object", kRequired);
+  if (!objects.contains(region.object)) section.fail("object", "names no object under 'objects'");
+  region.margin = section.number("margin", kRequired, Range{0.0, 10.0});
+  const Eigen::VectorXd heights = section.numbers("z", 2, kRequired, kCoordinate);
+  if (!(heights[1] > heights[0])) section.fail("z", "must be [z_min, z_max] with z_max > z_min");
   region.z_min = heights[0];
   region.z_max = heights[1];
   return region;
 }
 
-SceneConfig parse(const ConfigReader& reader, const YAML::Node& root) {
-  reader.check_keys(root, "", {"furniture_footprint", "max_furniture_top", "materials", "objects", "regions"});
+SceneConfig parse(ConfigSection& root) {
+  root.allow_only({"furniture_footprint", "max_furniture_top", "materials", "objects", "regions"});
   SceneConfig config;
-
-  const YAML::Node footprint = reader.child(root, "", "furniture_footprint");
-  reader.check_keys(footprint, "furniture_footprint", {"min", "max"});
-  config.furniture_min = reader.numbers(reader.child(footprint, "furniture_footprint", "min"), "furniture_footprint.min", 2);
-  config.furniture_max = reader.numbers(reader.child(footprint, "furniture_footprint", "max"), "furniture_footprint.max", 2);
+  ConfigSection footprint = root.section("furniture_footprint");
+  footprint.allow_only({"min", "max"});
+  if (!root.has("furniture_footprint")) root.fail("furniture_footprint", "is required: {min: [x, y], max: [x, y]}");
+  config.furniture_min = footprint.numbers("min", 2, kRequired, kCoordinate);
+  config.furniture_max = footprint.numbers("max", 2, kRequired, kCoordinate);
   if ((config.furniture_max.array() <= config.furniture_min.array()).any()) {
-    reader.fail("furniture_footprint", footprint, "max must exceed min in x and y");
+    root.fail("furniture_footprint", "must have max above min in x and y");
   }
-  config.max_furniture_top =
-      reader.number_in(reader.child(root, "", "max_furniture_top"), "max_furniture_top", 0.0, 10.0, "lies in [0, 10] m");
+  config.max_furniture_top = root.number("max_furniture_top", kRequired, Range{0.0, 10.0});
 
-  const YAML::Node materials = reader.child(root, "", "materials");
-  reader.require_map(materials, "materials");
   std::set<std::string> material_names;
-  for (const auto& entry : materials) {
-    const std::string key = "materials." + entry.first.as<std::string>();
-    config.materials.push_back(read_material(reader, entry.first, entry.second, key));
-    material_names.insert(config.materials.back().name);
+  for (auto& [name, section] : root.named_sections("materials")) {
+    config.materials.push_back(read_material(name, section));
+    material_names.insert(name);
   }
+  if (material_names.empty()) root.fail("materials", "is required: a mapping of names to materials");
 
-  const YAML::Node objects = reader.child(root, "", "objects");
-  if (!objects.IsSequence()) reader.fail("objects", objects, "expected a list of objects");
+  std::vector<ConfigSection> objects = root.sections("objects");
+  if (objects.empty()) root.fail("objects", "is required: a non-empty list of objects");
   std::set<std::string> object_names;
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    const std::string key = "objects[" + std::to_string(i) + "]";
-    SceneObjectConfig object = read_object(reader, objects[i], key, material_names);
-    if (!object_names.insert(object.name).second) reader.fail(key + ".name", object.name, "duplicate object name");
-    if (object.kind == ObjectKind::furniture) {
-      for (std::size_t b = 0; b < object.boxes.size(); ++b) {
-        check_furniture_box(reader, config, object, object.boxes[b], objects[i]["boxes"][b],
-                            key + ".boxes[" + std::to_string(b) + "]");
-      }
-    }
+  for (ConfigSection& section : objects) {
+    SceneObjectConfig object = read_object(section, config, material_names);
+    if (!object_names.insert(object.name).second) section.fail("name", "is a duplicate object name");
     config.objects.push_back(std::move(object));
   }
 
-  if (const YAML::Node regions = root["regions"]) {
-    if (!regions.IsSequence()) reader.fail("regions", regions, "expected a list of regions");
-    std::set<std::string> region_names;
-    for (std::size_t i = 0; i < regions.size(); ++i) {
-      const std::string key = "regions[" + std::to_string(i) + "]";
-      RegionConfig region = read_region(reader, regions[i], key, object_names);
-      if (!region_names.insert(region.name).second) reader.fail(key + ".name", region.name, "duplicate region name");
-      config.regions.push_back(std::move(region));
-    }
+  std::set<std::string> region_names;
+  for (ConfigSection& section : root.sections("regions")) {
+    RegionConfig region = read_region(section, object_names);
+    if (!region_names.insert(region.name).second) section.fail("name", "is a duplicate region name");
+    config.regions.push_back(std::move(region));
   }
   return config;
 }
@@ -287,20 +159,8 @@ SceneConfig parse(const ConfigReader& reader, const YAML::Node& root) {
 }  // namespace
 
 SceneConfig load_scene_config(const std::filesystem::path& path) {
-  const ConfigReader reader(path.string());
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path.string());
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path.string() + ": cannot open the scene file");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path.string() + ": YAML syntax error: " + e.what());
-  }
-  try {
-    return parse(reader, root);
-  } catch (const YAML::Exception& e) {  // e.g. a mapping used as a key
-    throw std::runtime_error(path.string() + ": unexpected YAML structure: " + e.what());
-  }
+  ConfigSection root(io::load_yaml_file(path.string()), "", path.string());
+  return parse(root);
 }
 
 }  // namespace stealthcov::recon
