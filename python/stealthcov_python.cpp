@@ -88,7 +88,7 @@ class PySimulation {
  public:
   PySimulation(const py::object& config, const std::string& mode) {
     io::ScenarioConfig scenario =
-        io::scenario_from_json(to_json(config), "stealthcov.Simulation", std::filesystem::current_path());
+        io::parse_scenario_json(to_json(config), "stealthcov.Simulation", std::filesystem::current_path());
     const core::StealthMode chosen = mode.empty() ? scenario.variants.front() : parse_mode(mode);
     mission_ = std::make_unique<run::Mission>(scenario, chosen);
   }

@@ -259,6 +259,8 @@ int main(int argc, char** argv) {
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
   step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
 
+  CLI::App* keys = app.add_subcommand("keys", "print every config key as the README's Markdown table");
+
   std::vector<std::string> bench_cases{"paper", "large"};
   int bench_threads = 0, bench_steps = 0;
   bool bench_json = false;
@@ -278,6 +280,10 @@ int main(int argc, char** argv) {
     }
     if (*summarize) return summarize_command(summarize_dir);
     if (*step) return step_command(state_path);
+    if (*keys) {
+      std::cout << io::configuration_keys_markdown();
+      return 0;
+    }
     if (*bench) return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
   } catch (const std::exception& error) {
     std::cerr << "stealthcov: error: " << error.what() << '\n';

@@ -1,345 +1,595 @@
 #include "stealthcov/io/config.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
-#include <functional>
 #include <iostream>
 #include <iterator>
 #include <limits>
-#include <system_error>
 #include <map>
 #include <numbers>
-#include <set>
 #include <sstream>
+#include <system_error>
 #include <variant>
 
 #include <yaml-cpp/yaml.h>
 
+#include "config_table.hpp"
+
 namespace stealthcov::io {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using config_table::Context;
+using config_table::Key;
+using config_table::SectionKeys;
 
-std::string describe(const YAML::Node& node) {
-  if (!node.IsDefined() || node.IsNull()) return "null";
-  YAML::Emitter emitter;
-  emitter << YAML::Flow << node;
-  return emitter.c_str();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kHalfPi = std::numbers::pi / 2.0;
+
+const Names<core::StealthMode> kModes{
+    {"off", core::StealthMode::Off}, {"paper", core::StealthMode::Paper}, {"exact", core::StealthMode::Exact}};
+const Names<core::ObserverRule> kObservers{
+    {"best", core::ObserverRule::Best}, {"paper_literal", core::ObserverRule::PaperLiteral}};
+const Names<core::OrientationBasis> kBases{
+    {"svd", core::OrientationBasis::Svd}, {"delete_column", core::OrientationBasis::DeleteColumn}};
+const Names<InputKind> kInputs{{"none", InputKind::Zero},
+                               {"zero", InputKind::Zero},
+                               {"constant", InputKind::Constant},
+                               {"circle", InputKind::Circle},
+                               {"waypoints", InputKind::Waypoints},
+                               {"replay", InputKind::Replay},
+                               {"oracle", InputKind::Oracle},
+                               {"confidence", InputKind::Confidence}};
+const Names<InputKind> kExperimentOperators{{"none", InputKind::Zero},
+                                            {"oracle", InputKind::Oracle},
+                                            {"confidence", InputKind::Confidence},
+                                            {"replay", InputKind::Replay}};
+const Names<recon::DepthNoiseMode> kNoiseModels{
+    {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
+const Names<recon::SceneMaterials> kSceneMaterials{
+    {"textured", recon::SceneMaterials::textured}, {"flat_furniture", recon::SceneMaterials::flat_furniture}};
+const Names<recon::ReconstructionMode> kReconstructionModes{
+    {"depth", recon::ReconstructionMode::depth}, {"rgb_stereo", recon::ReconstructionMode::rgb_stereo}};
+
+std::filesystem::path resolve(const std::string& file, const std::filesystem::path& base_dir) {
+  return std::filesystem::path(file).is_absolute() ? std::filesystem::path(file) : base_dir / file;
 }
 
-struct Range {
-  double lo = -kInf, hi = kInf;
-  bool lo_open = false, hi_open = false;
+std::function<bool(const ScenarioConfig&)> input_is(InputKind kind) {
+  return [kind](const ScenarioConfig& c) { return c.input.kind == kind; };
+}
 
-  bool contains(double v) const {
-    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
-  std::string text() const {
-    std::ostringstream out;
-    out << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
-    return out.str();
-  }
-};
-constexpr Range kPositive{0.0, kInf, true, true};
-constexpr Range kNonNegative{0.0, kInf, false, true};
-constexpr Range kAny{-kInf, kInf, true, true};
+// Every key of a scenario file, in the README's order.
+std::vector<Key> make_scenario_keys() {
+  std::vector<Key> keys;
+  using config_table::vector_json;
 
-// Reads one mapping of the tree, remembering which keys were read so that any other key is
-// reported as unknown.
-class Section {
+  SectionKeys scenario(keys, "scenario", [](auto& c) -> auto& { return c; });
+  scenario.text("name", &ScenarioConfig::name, "name used in plots and the summary")
+      .number("duration", &ScenarioConfig::duration, kPositive, "simulated seconds");
+  SectionKeys(keys, "scenario", [](auto& c) -> auto& { return c.simulation; })
+      .number("dt", &sim::SimulationConfig::dt, Range{0.0, 1.0, true, false}, "control step, s");
+  scenario.custom(
+      "variants", "list of `off`, `paper`, `exact`", "stealth modes to run one after the other (or `stealth.mode`)",
+      [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+        std::vector<core::StealthMode> variants = s.choices("variants", kModes);
+        if (!variants.empty()) c.variants = std::move(variants);
+      },
+      [](const ScenarioConfig& c) {
+        nlohmann::json names = nlohmann::json::array();
+        for (core::StealthMode mode : c.variants) names.push_back(to_string(mode));
+        return names;
+      });
+
+  SectionKeys(keys, "drones", [](auto& c) -> auto& { return c.simulation; })
+      .custom(
+          "initial", "rows of 5 numbers", "one `[x, y, z, yaw, pitch]` per drone, inside P and the pitch limits",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.simulation.initial_poses.clear();
+            for (const Vector& pose : s.rows("initial", 5, 1)) c.simulation.initial_poses.push_back(pose);
+            if (c.simulation.initial_poses.empty()) s.fail("initial", "is required: a list of [x, y, z, yaw, pitch] rows");
+          },
+          [](const ScenarioConfig& c) {
+            nlohmann::json rows = nlohmann::json::array();
+            for (const Vector5& pose : c.simulation.initial_poses) rows.push_back(vector_json(pose));
+            return rows;
+          })
+      .default_is("—");
+
+  SectionKeys grid(keys, "grid", [](auto& c) -> auto& { return c.simulation.grid; });
+  using core::GridSpec;
+  grid.numbers("lo", &GridSpec::lo, kAnyNumber, "lower corner of Q; every side a whole number of cells")
+      .numbers("hi", &GridSpec::hi, kAnyNumber, "upper corner of Q")
+      .number("cell_size", &GridSpec::cell_size, kPositive, "Δq")
+      .integer("yaw_bins", &GridSpec::num_yaw_bins, 1, 360, "nh")
+      .integer("pitch_bins", &GridSpec::num_pitch_bins, 1, 90, "nv")
+      .custom(
+          "pitch_range", "2 increasing numbers, each " + config_table::allowed_text(Range{0.0, kHalfPi}),
+          "Φv = (lo, hi]",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            GridSpec& g = c.simulation.grid;
+            const Vector range = s.numbers("pitch_range", 2, Vector2(g.pitch_lo, g.pitch_hi), Range{0.0, kHalfPi});
+            if (!(range[1] > range[0])) s.fail("pitch_range", "must be increasing");
+            g.pitch_lo = range[0];
+            g.pitch_hi = range[1];
+          },
+          [](const ScenarioConfig& c) {
+            return nlohmann::json{c.simulation.grid.pitch_lo, c.simulation.grid.pitch_hi};
+          });
+
+  using core::SensingParams;
+  SectionKeys(keys, "sensing", [](auto& c) -> auto& { return c.simulation.coverage.sensing; })
+      .number("D", &SensingParams::distance, kPositive, "ideal viewing distance")
+      .number("sigma1", &SensingParams::sigma_axis, kPositive, "width of f1 across the optical axis")
+      .number("sigma2", &SensingParams::sigma_direction, kPositive, "width of f1 in direction")
+      .number("sigma3", &SensingParams::sigma_distance, kPositive, "width of f1 in distance")
+      .number("sigma_bar1", &SensingParams::sigma_bar_axis, kPositive, "width of f2 across the optical axis")
+      .number("sigma_bar2", &SensingParams::sigma_bar_direction, kPositive, "width of f2 in direction");
+
+  using core::ImportanceParams;
+  SectionKeys(keys, "importance", [](auto& c) -> auto& { return c.simulation.coverage.importance; })
+      .number("delta", &ImportanceParams::delta, kPositive, "δ")
+      .number("initial", &ImportanceParams::initial, Range{0.0, 1.0}, "φ0")
+      .choice("observer", &ImportanceParams::observer, kObservers, "the observer of φ; `paper_literal` is the paper's (errata E1)");
+
+  SectionKeys(keys, "performance", [](auto& c) -> auto& { return c.simulation.coverage.performance; })
+      .number("gamma", &core::PerformanceParams::gamma, kNonNegative, "γ, required decay rate of J")
+      .number("a", &core::PerformanceParams::alpha_gain, kPositive, "α(b) = a·b");
+  SectionKeys(keys, "performance", [](auto& c) -> auto& { return c.simulation.controller; })
+      .number("slack_weight", &core::ControllerParams::slack_weight, kPositive, "w_s");
+
+  using core::SafetyParams;
+  SectionKeys(keys, "safety", [](auto& c) -> auto& { return c.simulation.controller.safety; })
+      .numbers("flight_lo", &SafetyParams::flight_lo, kAnyNumber, "lower corner of P")
+      .numbers("flight_hi", &SafetyParams::flight_hi, kAnyNumber, "upper corner of P")
+      .number("pitch_min", &SafetyParams::pitch_min, Range{0.0, kHalfPi, true, false}, "gimbal limit on θv, below")
+      .number("pitch_max", &SafetyParams::pitch_max, Range{0.0, kHalfPi, true, false}, "gimbal limit on θv, above")
+      .number("barrier_gain", &SafetyParams::barrier_gain, kPositive, "a_f; a_f·dt ≤ 1 so that no step leaves P")
+      .number("input_limit", &SafetyParams::input_limit, kPositive, "u_max per component of u_a");
+
+  SectionKeys(keys, "stealth", [](auto& c) -> auto& { return c; })
+      .custom(
+          "mode", "`exact`, `off`, `paper`",
+          "the one stealth mode to run (SPEC 7), short for `scenario.variants: [mode]`; give one of the two",
+          [](ConfigSection& s, ScenarioConfig& c, const Context& context) {
+            if (!s.has("mode")) return;
+            const core::StealthMode mode = s.choice<core::StealthMode>("mode", kRequired, kModes);
+            if (context.given("scenario.variants")) {
+              s.fail("mode", "and scenario.variants both choose the modes run: give one of the two");
+            }
+            c.variants = {mode};
+          },
+          nullptr)
+      .default_is("`exact`");
+  using core::StealthParams;
+  SectionKeys(keys, "stealth", [](auto& c) -> auto& { return c.simulation.controller.stealth; })
+      .choice("basis", &StealthParams::basis, kBases,
+              "basis of the orientation nullspace; `delete_column` is the paper's construction (errata E2)")
+      .integer("deleted_column", &StealthParams::deleted_column, 0, 2, "column deleted by `delete_column`")
+      .number("rank_tolerance", &StealthParams::rank_tolerance, Range{0.0, 1.0, true, true},
+              "relative singular-value cut of the basis and pseudo-inverses")
+      .number("penalty_weight", &StealthParams::penalty_weight, kPositive, "w_t when stealth is relaxed")
+      .integer("restoration_iterations", &StealthParams::restoration_iterations, 0, 20,
+               "Gauss–Newton restoration steps (`exact`)")
+      .number("command_weight", &StealthParams::command_weight, kPositive,
+              "w_h, the weight of ‖u_h′ − u_h‖² when the swarm cannot follow the command (SPEC 7; the command is "
+              "applied exactly whenever it can be)");
+
+  using sim::CommandLimits;
+  SectionKeys(keys, "operator", [](auto& c) -> auto& { return c.simulation.command_limits; })
+      .number("max_linear", &CommandLimits::linear, kPositive, "command limit per linear component")
+      .number("max_angular", &CommandLimits::angular, kPositive, "command limit per angular component")
+      .number("deadman_timeout", &CommandLimits::deadman_timeout, kPositive, "s without a fresh command → u_h = 0");
+
+  SectionKeys input(keys, "operator.input", [](auto& c) -> auto& { return c.input; });
+  input
+      .choice("type", &OperatorInputSpec::kind, kInputs,
+              "the operator model; `zero` is `none`; `oracle` and `confidence` need `reconstruction.enabled`")
+      .numbers("value", &OperatorInputSpec::value, kAnyNumber, "`constant`: `[vx, vy, vz, wh, wv]`")
+      .when(input_is(InputKind::Constant))
+      .number("omega", &OperatorInputSpec::angular_frequency, kAnyNumber, "`circle`: ω of E-circle")
+      .when(input_is(InputKind::Circle))
+      .numbers("angular_rate", &OperatorInputSpec::angular_rate, kAnyNumber, "`circle`: a constant `[wh, wv]` added")
+      .when(input_is(InputKind::Circle))
+      .custom(
+          "waypoints", "rows of 6 numbers, times increasing",
+          "`waypoints`: rows `[t, x, y, z, yaw, pitch]`; the command is the slope of the current segment",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            const std::vector<Vector> rows = s.rows("waypoints", 6, 2);
+            if (rows.empty()) s.fail("waypoints", "is required for type waypoints");
+            c.input.waypoints.clear();
+            for (std::size_t k = 0; k < rows.size(); ++k) {
+              if (k > 0 && !(rows[k][0] > rows[k - 1][0])) s.fail("waypoints", "times (first column) must increase strictly");
+              c.input.waypoints.push_back({rows[k][0], rows[k].tail<5>()});
+            }
+          },
+          [](const ScenarioConfig& c) {
+            nlohmann::json rows = nlohmann::json::array();
+            for (const sim::Waypoint& w : c.input.waypoints) {
+              nlohmann::json row = vector_json(w.pose);
+              row.insert(row.begin(), w.time);
+              rows.push_back(row);
+            }
+            return rows;
+          })
+      .when(input_is(InputKind::Waypoints))
+      .default_is("—")
+      .custom(
+          "file", "file name",
+          "`replay`: CSV `t,vx,vy,vz,wh,wv` (relative to the config), held until the deadman",
+          [](ConfigSection& s, ScenarioConfig& c, const Context& context) {
+            const std::string file = s.text("file", "");
+            if (file.empty()) s.fail("file", "is required for type replay");
+            c.input.file = resolve(file, context.base_dir);
+            c.input.commands = read_command_csv(c.input.file);  // read now: a bad file fails before any output
+          },
+          [](const ScenarioConfig& c) { return nlohmann::json(c.input.file.string()); })
+      .when(input_is(InputKind::Replay))
+      .default_is("—");
+
+  using operators::PatchOperatorParams;
+  SectionKeys guidance(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.patrol; });
+  guidance
+      .number("start", &PatchOperatorParams::start_time, kNonNegative,
+              "`oracle`/`confidence`: s before which the operator sends zero (hands off)")
+      .custom(
+          "patch_size", config_table::allowed_text(kPositive), "m, edge of the patch lattice",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            GuidanceSpec& g = c.input.guidance;
+            g.oracle.patch_size = g.confidence.patch_size = s.number("patch_size", g.oracle.patch_size, kPositive);
+          },
+          [](const ScenarioConfig& c) { return nlohmann::json(c.input.guidance.oracle.patch_size); });
+  SectionKeys(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.oracle; })
+      .number("threshold", &operators::OracleScoring::threshold, kPositive,
+              "m, `oracle`: local precision and recall at this distance");
+  SectionKeys(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.confidence; })
+      .number("saturation_weight", &operators::ConfidenceScoring::saturation_weight, kPositive,
+              "frames, `confidence`: badness = 1 / (1 + w̄ / this)");
+  guidance
+      .number("view_distance", &PatchOperatorParams::view_distance, kPositive,
+              "m from the patch to the viewing pose, along the patch normal")
+      .default_is("`sensing.D`")
+      .number("rescore_period", &PatchOperatorParams::rescore_period, kPositive, "s between looks at the model")
+      .number("dwell_timeout", &PatchOperatorParams::dwell_timeout, kPositive, "s at a patch before moving on")
+      .number("travel_timeout", &PatchOperatorParams::travel_timeout, kPositive,
+              "s to reach a patch's pose before giving it up")
+      .number("improvement", &PatchOperatorParams::improvement, Range{0.0, 1.0, false, true},
+              "a patch is done when its badness falls to this fraction of its badness when chosen")
+      .number("min_badness", &PatchOperatorParams::min_badness, Range{0.0, 1.0, false, true},
+              "patches better than this are never chosen")
+      .number("revisit_cooldown", &PatchOperatorParams::revisit_cooldown, kNonNegative,
+              "s before a finished patch may be chosen again")
+      .number("arrive_distance", &PatchOperatorParams::arrive_distance, kPositive,
+              "m from the pose that counts as arrived")
+      .number("arrive_angle", &PatchOperatorParams::arrive_angle, kPositive, "rad from the pose that counts as arrived")
+      .number("command_period", &PatchOperatorParams::command_period, kPositive,
+              "s between commands (held in between, so the deadman gate sees them age)");
+  SectionKeys(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.patrol.pilot; })
+      .number("position_gain", &operators::PilotParams::position_gain, kPositive,
+              "1/s, the pilot's proportional gain on position before saturation")
+      .number("angle_gain", &operators::PilotParams::angle_gain, kPositive,
+              "1/s, the pilot's proportional gain on angle before saturation");
+
+  SectionKeys experiment(keys, "experiment", [](auto& c) -> auto& { return c.experiment; });
+  experiment
+      .custom(
+          "operators", "list of `none`, `oracle`, `confidence`, `replay`",
+          "run the experiment: one run per operator model (`replay`: `operator.input`'s file) and seed",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.experiment.operators = s.choices("operators", kExperimentOperators);
+            c.experiment.enabled = !c.experiment.operators.empty();
+          },
+          [](const ScenarioConfig& c) {
+            nlohmann::json names;  // null (left out) without an experiment
+            for (InputKind kind : c.experiment.operators) names.push_back(to_string(kind));
+            return names;
+          })
+      .custom(
+          "seeds", "list of integers in [0, 2147483647]",
+          "each sets the depth-noise seed and the start jitter",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.experiment.seeds.clear();
+            for (double seed : s.list("seeds", Range{0.0, double(std::numeric_limits<int>::max())}, true)) {
+              c.experiment.seeds.push_back(static_cast<int>(seed));
+            }
+          },
+          [](const ScenarioConfig& c) { return c.experiment.seeds.empty() ? nlohmann::json() : nlohmann::json(c.experiment.seeds); })
+      .default_is("`[reconstruction.noise.seed]`")
+      .number("initial_jitter", &ExperimentConfig::initial_jitter, kNonNegative,
+              "m; each drone starts uniformly within ± this in x and y (clamped into P)")
+      .custom(
+          "snapshots", "list of numbers in [0, `scenario.duration`]", "s, times of the φ maps in the report",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.experiment.snapshot_times = s.list("snapshots", Range{0.0, c.duration});
+          },
+          [](const ScenarioConfig& c) {
+            return c.experiment.snapshot_times.empty() ? nlohmann::json() : nlohmann::json(c.experiment.snapshot_times);
+          });
+
+  using core::EvaluationParams;
+  SectionKeys(keys, "evaluation", [](auto& c) -> auto& { return c.simulation.coverage.evaluation; })
+      .integer("threads", &EvaluationParams::threads, 0, 1024, "worker threads of the coverage pass; 0 = every core")
+      .flag("culling", &EvaluationParams::culling, "skip cells with f1, f2 < ε (bounded error, below)")
+      .number("cull_epsilon", &EvaluationParams::cull_epsilon, Range{0.0, 1e-3, true, false}, "ε");
+
+  SectionKeys(keys, "output", [](auto& c) -> auto& { return c; })
+      .integer("record_every", &ScenarioConfig::record_every, 1, 1000000, "write every k-th step to the time series")
+      .flag("plots", &ScenarioConfig::plots, "write the SVG plots");
+
+  using recon::ReconstructionConfig;
+  SectionKeys reconstruction(keys, "reconstruction", [](auto& c) -> auto& { return c.reconstruction; });
+  reconstruction.flag("enabled", &ReconstructionConfig::enabled, "render, fuse and score the drones' images during the run")
+      .choice("mode", &ReconstructionConfig::mode, kReconstructionModes,
+              "`depth`: rendered depth with `reconstruction.noise`; `rgb_stereo`: depth from stereo matching of the "
+              "rendered images only (image noise seeded by `reconstruction.noise.seed`; resolution from "
+              "`reconstruction.camera`). The paper configs use `rgb_stereo`")
+      .custom(
+          "scene", "file name",
+          "scene file (YAML of boxes like `configs/scenes/paper_room.yaml`, or a PLY/OBJ/glTF mesh), relative to the "
+          "config; required when `enabled`",
+          [](ConfigSection& s, ScenarioConfig& c, const Context& context) {
+            const std::string scene = s.text("scene", "");
+            if (scene.empty()) return;
+            c.reconstruction.scene = resolve(scene, context.base_dir);
+            std::error_code error;  // a name too long for the file system is no file either, not a throw
+            if (!std::filesystem::is_regular_file(c.reconstruction.scene, error)) s.fail("scene", "names no file");
+          },
+          [](const ScenarioConfig& c) {
+            return c.reconstruction.scene.empty() ? nlohmann::json() : nlohmann::json(c.reconstruction.scene.string());
+          })
+      .choice("materials", &ReconstructionConfig::materials, kSceneMaterials,
+              "`flat_furniture`: every furniture box gets a flat copy of its material (its main colour; "
+              "floor and walls keep their texture; geometry unchanged), the ablation that must degrade stereo and not "
+              "depth; needs a scene YAML")
+      .number("capture_period", &ReconstructionConfig::capture_period, kPositive,
+              "s between captures; every drone captures one RGB-D frame");
+  SectionKeys(keys, "reconstruction.camera", reconstruction.project())
+      .integer("width", &ReconstructionConfig::width, 16, 8192, "pixels of the pinhole camera on each drone")
+      .integer("height", &ReconstructionConfig::height, 16, 8192, "pixels (optical axis o(θ), no roll)")
+      .number("hfov_deg", &ReconstructionConfig::hfov_deg, Range{0.0, 180.0, true, true}, "horizontal field of view");
+  SectionKeys(keys, "reconstruction.noise", reconstruction.project())
+      .choice("model", &ReconstructionConfig::noise, kNoiseModels,
+              "depth noise: Nguyen, Izadi and Lovell (2012) (axial, lateral, grazing dropouts), or `none`")
+      .integer("seed", &ReconstructionConfig::noise_seed, 0, std::numeric_limits<int>::max(),
+               "seeds the depth noise (`depth`) or the image noise (`rgb_stereo`)");
+  using recon::FusionConfig;
+  SectionKeys(keys, "reconstruction.fusion", [](auto& c) -> auto& { return c.reconstruction.fusion; })
+      .number("voxel", &FusionConfig::voxel_length, Range{0.0, 1.0, true, false}, "m, TSDF voxel edge")
+      .number("truncation", &FusionConfig::sdf_trunc, kPositive, "m, TSDF truncation; above `voxel`")
+      .number("depth_max", &FusionConfig::depth_max, kPositive, "m, depth beyond this is ignored");
+  reconstruction
+      .number("metrics_period", &ReconstructionConfig::metrics_period, kPositive,
+              "s between scorings of the live model (and once at the end)")
+      .number("sample_density", &ReconstructionConfig::sample_density, Range{1.0, 1e6},
+              "surface samples per m² for the metrics");
+  SectionKeys(keys, "reconstruction.observable", reconstruction.project())
+      .number("spacing", &ReconstructionConfig::observable_spacing, Range{0.01, kInf, false, true},
+              "m, viewpoint lattice over P for the observable ground truth")
+      .number("max_range", &ReconstructionConfig::observable_max_range, kPositive,
+              "m, range of a viewpoint for the observable ground truth");
+
+  SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo.image; })
+      .number("noise_sigma", &recon::ImageFormationParams::noise_sigma, Range{0.0, 64.0},
+              "grey levels of Gaussian sensor noise")
+      .number("blur_sigma", &recon::ImageFormationParams::blur_sigma, Range{0.0, 10.0},
+              "pixels of Gaussian blur before the noise");
+  using recon::KeyframeParams;
+  SectionKeys(keys, "reconstruction.stereo.keyframe", [](auto& c) -> auto& { return c.reconstruction.stereo.keyframes; })
+      .number("translation", &KeyframeParams::min_translation, kPositive,
+              "m: a drone's new keyframe after this much motion since its last")
+      .degrees("rotation_deg", &KeyframeParams::min_rotation, Range{0.0, 180.0, true, false},
+               "degrees: ... or this much rotation")
+      .integer("history", &KeyframeParams::max_keyframes, 2, 100000, "keyframes kept over all drones");
+  using recon::PairSelectionParams;
+  SectionKeys(keys, "reconstruction.stereo.pairs", [](auto& c) -> auto& { return c.reconstruction.stereo.pairs; })
+      .number("target_ratio", &PairSelectionParams::target_ratio, kPositive,
+              "baseline / expected depth of the preferred source; in [`min_ratio`, `max_ratio`]")
+      .number("min_ratio", &PairSelectionParams::min_ratio, kNonNegative, "least baseline / expected depth of a source")
+      .number("max_ratio", &PairSelectionParams::max_ratio, kPositive, "most baseline / expected depth of a source")
+      .degrees("max_rotation_deg", &PairSelectionParams::max_rotation, Range{0.0, 180.0, true, false},
+               "degrees between a source's orientation and the reference's")
+      .number("min_overlap", &PairSelectionParams::min_overlap, Range{0.0, 1.0},
+              "fraction of the reference's expected points a source must see; sources are also rejected when the "
+              "epipole is inside either image (forward motion)")
+      .integer("sources", &PairSelectionParams::max_sources, 1, 2, "sources per reference");
+  using recon::DepthRangeParams;
+  SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo.depth_range; })
+      .number("min_depth", &DepthRangeParams::min_depth, kPositive,
+              "m, nearest depth searched, below `reconstruction.fusion.depth_max` (the farthest)");
+  SectionKeys(keys, "reconstruction.stereo.prior", [](auto& c) -> auto& { return c.reconstruction.stereo.depth_range; })
+      .number("model_coverage", &DepthRangeParams::min_model_coverage, Range{0.0, 1.0},
+              "the disparity range comes from rays marched through the live TSDF once they hit it on this fraction "
+              "of the view; otherwise from the floor plane z = 0 (never from ground truth)")
+      .number("margin", &DepthRangeParams::model_margin, Range{0.0, 10.0},
+              "the model's depths widened by ± this fraction");
+  using recon::MatchingParams;
+  SectionKeys(keys, "reconstruction.stereo.sgbm", [](auto& c) -> auto& { return c.reconstruction.stereo.matching; })
+      .integer("block_size", &MatchingParams::block_size, 1, 11, "odd; OpenCV StereoSGBM (3-way mode) window")
+      .integer("p1", &MatchingParams::p1, 0, 1000000, "smoothness penalty; 0: 8·b² (b = `block_size`)")
+      .integer("p2", &MatchingParams::p2, 0, 1000000, "smoothness penalty, above `p1`; 0: 32·b²")
+      .integer("uniqueness", &MatchingParams::uniqueness, 0, 100, "percent margin of the best cost over the second")
+      .integer("speckle_window", &MatchingParams::speckle_window, 0, 100000,
+               "pixels; smaller regions of similar disparity are removed")
+      .integer("speckle_range", &MatchingParams::speckle_range, 0, 64, "disparity variation within a speckle region")
+      .integer("left_right_tolerance", &MatchingParams::left_right_tolerance, 0, 64, "pixels, SGBM's disp12MaxDiff")
+      .integer("pre_filter_cap", &MatchingParams::pre_filter_cap, 1, 63, "SGBM's preFilterCap")
+      .integer("max_disparities", &MatchingParams::max_disparities, 16, 512, "a multiple of 16, cap on the searched range");
+  SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo.matching; })
+      .number("texture_threshold", &MatchingParams::texture_threshold, Range{0.0, 255.0},
+              "grey levels of noise-free local contrast a pixel needs to be matched");
+  SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo; })
+      .number("consistency", &recon::StereoConfig::consistency, Range{0.0, 1.0, true, false},
+              "two sources' depths must agree within this fraction, else a hole");
+  return keys;
+}
+
+const std::vector<Key>& scenario_keys() {
+  static const std::vector<Key> keys = make_scenario_keys();
+  return keys;
+}
+
+// The sections of one document being read, each created once, so that every section knows its
+// subsections and reports any other key as unknown.
+class Sections {
  public:
-  Section(YAML::Node node, std::string path, const std::string& source)
-      : node_(std::move(node)), path_(std::move(path)), source_(source) {
-    if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-      fail_at(path_, "must be a mapping", node_);
-    }
+  Sections(const ConfigValue& root, const std::string& source) {
+    sections_.emplace("", ConfigSection(root, "", source));
   }
-
-  bool has(const std::string& key) const { return present() && node_[key].IsDefined(); }
-
-  Section section(const std::string& key) {
-    known_.insert(key);
-    return Section(present() ? node_[key] : YAML::Node(), key_path(key), source_);
+  ConfigSection& at(const std::string& path) {
+    if (const auto found = sections_.find(path); found != sections_.end()) return found->second;
+    const std::size_t dot = path.rfind('.');
+    ConfigSection& parent = at(dot == std::string::npos ? "" : path.substr(0, dot));
+    return sections_.emplace(path, parent.section(dot == std::string::npos ? path : path.substr(dot + 1)))
+        .first->second;
   }
-
-  double number(const std::string& key, double fallback, Range range = kAny) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    const double number = scalar_number(value, key_path(key));
-    if (!range.contains(number)) {
-      fail_at(key_path(key), "is out of range " + range.text(), value);
-    }
-    return number;
+  // Fails naming the key at a dotted path and its value.
+  [[noreturn]] void fail(const std::string& key_path, const std::string& problem) {
+    const std::size_t dot = key_path.rfind('.');
+    if (dot == std::string::npos) at("").fail(key_path, problem);
+    at(key_path.substr(0, dot)).fail(key_path.substr(dot + 1), problem);
   }
-
-  int integer(const std::string& key, int fallback, int lo, int hi) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    const double number = scalar_number(value, key_path(key));
-    if (number != std::floor(number)) fail_at(key_path(key), "must be an integer", value);
-    if (number < lo || number > hi) {
-      fail_at(key_path(key),
-              "is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", value);
-    }
-    return static_cast<int>(number);
-  }
-
-  bool boolean(const std::string& key, bool fallback) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    bool result = false;
-    if (!value.IsScalar() || !YAML::convert<bool>::decode(value, result)) {
-      fail_at(key_path(key), "must be true or false", value);
-    }
-    return result;
-  }
-
-  std::string text(const std::string& key, const std::string& fallback) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    if (!value.IsScalar()) fail_at(key_path(key), "must be a string", value);
-    return value.Scalar();
-  }
-
-  template <typename Enum>
-  Enum choice(const std::string& key, Enum fallback, const std::map<std::string, Enum>& allowed) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    if (value.IsScalar()) {
-      const auto found = allowed.find(value.Scalar());
-      if (found != allowed.end()) return found->second;
-    }
-    fail_at(key_path(key), "must be one of " + join_keys(allowed), value);
-  }
-
-  template <typename Enum>
-  std::vector<Enum> choices(const std::string& key, const std::map<std::string, Enum>& allowed) {
-    const YAML::Node value = get(key);
-    std::vector<Enum> result;
-    if (!value.IsDefined() || value.IsNull()) return result;
-    if (!value.IsSequence() || value.size() == 0) {
-      fail_at(key_path(key), "must be a non-empty list of " + join_keys(allowed), value);
-    }
-    for (std::size_t k = 0; k < value.size(); ++k) {
-      const auto found = value[k].IsScalar() ? allowed.find(value[k].Scalar()) : allowed.end();
-      if (found == allowed.end()) {
-        fail_at(key_path(key) + "[" + std::to_string(k) + "]", "must be one of " + join_keys(allowed),
-                value[k]);
-      }
-      result.push_back(found->second);
-    }
-    return result;
-  }
-
-  // A fixed-length list of numbers, each in range.
-  Vector numbers(const std::string& key, const Vector& fallback, Range range = kAny) {
-    const YAML::Node value = get(key);
-    if (!value.IsDefined() || value.IsNull()) return fallback;
-    return number_list(value, key_path(key), fallback.size(), range);
-  }
-
-  // A non-empty list of any length of numbers, each in range (and whole when integers is set).
-  std::vector<double> list(const std::string& key, Range range, bool integers = false) {
-    const YAML::Node value = get(key);
-    std::vector<double> result;
-    if (!value.IsDefined() || value.IsNull()) return result;
-    if (!value.IsSequence() || value.size() == 0) fail_at(key_path(key), "must be a non-empty list of numbers", value);
-    for (std::size_t k = 0; k < value.size(); ++k) {
-      const std::string entry = key_path(key) + "[" + std::to_string(k) + "]";
-      const double number = scalar_number(value[k], entry);
-      if (!range.contains(number)) fail_at(entry, "is out of range " + range.text(), value[k]);
-      if (integers && number != std::floor(number)) fail_at(entry, "must be an integer", value[k]);
-      result.push_back(number);
-    }
-    return result;
-  }
-
-  // A list of fixed-length rows of numbers.
-  std::vector<Vector> rows(const std::string& key, Index row_length, std::size_t min_rows) {
-    const YAML::Node value = get(key);
-    std::vector<Vector> result;
-    if (!value.IsDefined() || value.IsNull()) return result;
-    if (!value.IsSequence() || value.size() < min_rows) {
-      fail_at(key_path(key),
-              "must be a list of at least " + std::to_string(min_rows) + " rows of " +
-                  std::to_string(row_length) + " numbers",
-              value);
-    }
-    for (std::size_t k = 0; k < value.size(); ++k) {
-      result.push_back(
-          number_list(value[k], key_path(key) + "[" + std::to_string(k) + "]", row_length, kAny));
-    }
-    return result;
-  }
-
-  // Reports keys present in the file that no one read.
   void finish() const {
-    if (!present()) return;
-    for (const auto& entry : node_) {
-      if (!entry.first.IsScalar()) fail_at(key_path("?"), "has a key that is not a name", entry.first);
-      const std::string key = entry.first.as<std::string>();
-      if (!known_.count(key)) {
-        std::string known;
-        for (const std::string& k : known_) known += (known.empty() ? "" : ", ") + k;
-        fail_at(key_path(key), "is not a known key (known here: " + known + ")", entry.second);
-      }
-    }
-  }
-
-  [[noreturn]] void fail_at(const std::string& key, const std::string& problem,
-                            const YAML::Node& value) const {
-    throw ConfigError(source_ + ": key '" + key + "' " + problem + " (value: " + describe(value) +
-                      ")");
-  }
-  [[noreturn]] void fail(const std::string& key, const std::string& problem) {
-    fail_at(key_path(key), problem, get(key));
+    for (const auto& [path, section] : sections_) section.finish();
   }
 
  private:
-  bool present() const { return node_.IsDefined() && node_.IsMap(); }
-  YAML::Node get(const std::string& key) {
-    known_.insert(key);
-    return present() ? node_[key] : YAML::Node();
-  }
-  std::string key_path(const std::string& key) const {
-    return path_.empty() ? key : path_ + "." + key;
-  }
-  double scalar_number(const YAML::Node& value, const std::string& path) const {
-    double number = 0.0;
-    if (!value.IsScalar() || !YAML::convert<double>::decode(value, number) || !std::isfinite(number)) {
-      fail_at(path, "must be a finite number", value);
-    }
-    return number;
-  }
-  Vector number_list(const YAML::Node& value, const std::string& path, Index length,
-                     Range range) const {
-    if (!value.IsSequence() || static_cast<Index>(value.size()) != length) {
-      fail_at(path, "must be a list of " + std::to_string(length) + " numbers", value);
-    }
-    Vector result(length);
-    for (Index k = 0; k < length; ++k) {
-      result[k] = scalar_number(value[static_cast<std::size_t>(k)], path);
-      if (!range.contains(result[k])) fail_at(path, "has an entry out of range " + range.text(), value);
-    }
-    return result;
-  }
-  template <typename Enum>
-  static std::string join_keys(const std::map<std::string, Enum>& allowed) {
-    std::string joined;
-    for (const auto& entry : allowed) joined += (joined.empty() ? "" : ", ") + entry.first;
-    return joined;
-  }
-
-  YAML::Node node_;
-  std::string path_;
-  const std::string& source_;
-  std::set<std::string> known_;
+  std::map<std::string, ConfigSection> sections_;
 };
 
-const std::map<std::string, core::StealthMode> kModes{
-    {"off", core::StealthMode::Off}, {"paper", core::StealthMode::Paper},
-    {"exact", core::StealthMode::Exact}};
-const std::map<std::string, core::ObserverRule> kObservers{
-    {"best", core::ObserverRule::Best}, {"paper_literal", core::ObserverRule::PaperLiteral}};
-const std::map<std::string, core::OrientationBasis> kBases{
-    {"svd", core::OrientationBasis::Svd}, {"delete_column", core::OrientationBasis::DeleteColumn}};
-const std::map<std::string, InputKind> kInputs{{"none", InputKind::Zero},
-                                               {"zero", InputKind::Zero},
-                                               {"constant", InputKind::Constant},
-                                               {"circle", InputKind::Circle},
-                                               {"waypoints", InputKind::Waypoints},
-                                               {"replay", InputKind::Replay},
-                                               {"oracle", InputKind::Oracle},
-                                               {"confidence", InputKind::Confidence}};
-const std::map<std::string, InputKind> kExperimentOperators{{"none", InputKind::Zero},
-                                                            {"oracle", InputKind::Oracle},
-                                                            {"confidence", InputKind::Confidence},
-                                                            {"replay", InputKind::Replay}};
-
-void parse_guidance(Section& guidance, const sim::SimulationConfig& sim, GuidanceSpec& spec) {
-  operators::PatchOperatorParams& patrol = spec.patrol;
-  patrol.start_time = guidance.number("start", patrol.start_time, kNonNegative);
-  patrol.view_distance = guidance.number("view_distance", sim.coverage.sensing.distance, kPositive);
-  patrol.rescore_period = guidance.number("rescore_period", patrol.rescore_period, kPositive);
-  patrol.dwell_timeout = guidance.number("dwell_timeout", patrol.dwell_timeout, kPositive);
-  patrol.travel_timeout = guidance.number("travel_timeout", patrol.travel_timeout, kPositive);
-  patrol.improvement = guidance.number("improvement", patrol.improvement, Range{0.0, 1.0, false, true});
-  patrol.min_badness = guidance.number("min_badness", patrol.min_badness, Range{0.0, 1.0, false, true});
-  patrol.revisit_cooldown = guidance.number("revisit_cooldown", patrol.revisit_cooldown, kNonNegative);
-  patrol.arrive_distance = guidance.number("arrive_distance", patrol.arrive_distance, kPositive);
-  patrol.arrive_angle = guidance.number("arrive_angle", patrol.arrive_angle, kPositive);
-  patrol.command_period = guidance.number("command_period", patrol.command_period, kPositive);
-  patrol.pilot.position_gain = guidance.number("position_gain", patrol.pilot.position_gain, kPositive);
-  patrol.pilot.angle_gain = guidance.number("angle_gain", patrol.pilot.angle_gain, kPositive);
-  patrol.pilot.limits = sim.command_limits;
-  patrol.flight = sim.controller.safety;
-  const double patch_size = guidance.number("patch_size", spec.oracle.patch_size, kPositive);
-  spec.oracle.patch_size = patch_size;
-  spec.confidence.patch_size = patch_size;
-  spec.oracle.threshold = guidance.number("threshold", spec.oracle.threshold, kPositive);
-  spec.confidence.saturation_weight =
-      guidance.number("saturation_weight", spec.confidence.saturation_weight, kPositive);
-  guidance.finish();
-}
-const std::map<std::string, recon::DepthNoiseMode> kNoiseModels{
-    {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
-const std::map<std::string, recon::SceneMaterials> kSceneMaterials{
-    {"textured", recon::SceneMaterials::textured}, {"flat_furniture", recon::SceneMaterials::flat_furniture}};
-const std::map<std::string, recon::ReconstructionMode> kReconstructionModes{
-    {"depth", recon::ReconstructionMode::depth}, {"rgb_stereo", recon::ReconstructionMode::rgb_stereo}};
-
-constexpr double kDegree = std::numbers::pi / 180.0;
-
-// reconstruction.stereo (README: configuration keys). depth_max is reconstruction.fusion.depth_max.
-void parse_stereo(Section& stereo, recon::StereoConfig& sc, double depth_max) {
-  sc.image.noise_sigma = stereo.number("noise_sigma", sc.image.noise_sigma, Range{0.0, 64.0});
-  sc.image.blur_sigma = stereo.number("blur_sigma", sc.image.blur_sigma, Range{0.0, 10.0});
-  Section keyframe = stereo.section("keyframe");
-  sc.keyframes.min_translation = keyframe.number("translation", sc.keyframes.min_translation, kPositive);
-  sc.keyframes.min_rotation =
-      keyframe.number("rotation_deg", sc.keyframes.min_rotation / kDegree, Range{0.0, 180.0, true, false}) * kDegree;
-  sc.keyframes.max_keyframes = keyframe.integer("history", sc.keyframes.max_keyframes, 2, 100000);
-  keyframe.finish();
-  Section pairs = stereo.section("pairs");
-  sc.pairs.target_ratio = pairs.number("target_ratio", sc.pairs.target_ratio, kPositive);
-  sc.pairs.min_ratio = pairs.number("min_ratio", sc.pairs.min_ratio, kNonNegative);
-  sc.pairs.max_ratio = pairs.number("max_ratio", sc.pairs.max_ratio, kPositive);
-  if (!(sc.pairs.min_ratio <= sc.pairs.target_ratio && sc.pairs.target_ratio <= sc.pairs.max_ratio)) {
-    pairs.fail("target_ratio", "must lie in [min_ratio, max_ratio]");
+// The rules that tie keys together, and the defaults taken from other keys.
+void check_and_complete(ScenarioConfig& config, Sections& sections, const Context& context) {
+  sim::SimulationConfig& sim = config.simulation;
+  const core::GridSpec& g = sim.grid;
+  for (int k = 0; k < 3; ++k) {
+    const double cells = (g.hi[k] - g.lo[k]) / g.cell_size;
+    if (!(g.hi[k] > g.lo[k])) sections.fail("grid.hi", "must exceed grid.lo on every axis");
+    if (std::abs(cells - std::round(cells)) > 1e-9 * std::max(1.0, cells)) {
+      sections.fail("grid.cell_size", "must divide every side of [grid.lo, grid.hi] into whole cells");
+    }
   }
-  sc.pairs.max_rotation =
-      pairs.number("max_rotation_deg", sc.pairs.max_rotation / kDegree, Range{0.0, 180.0, true, false}) * kDegree;
-  sc.pairs.min_overlap = pairs.number("min_overlap", sc.pairs.min_overlap, Range{0.0, 1.0});
-  sc.pairs.max_sources = pairs.integer("sources", sc.pairs.max_sources, 1, 2);
-  pairs.finish();
-  sc.depth_range.min_depth = stereo.number("min_depth", sc.depth_range.min_depth, Range{0.0, depth_max, true, true});
-  Section prior = stereo.section("prior");
-  sc.depth_range.min_model_coverage = prior.number("model_coverage", sc.depth_range.min_model_coverage, Range{0.0, 1.0});
-  sc.depth_range.model_margin = prior.number("margin", sc.depth_range.model_margin, Range{0.0, 10.0});
-  prior.finish();
-  Section sgbm = stereo.section("sgbm");
-  recon::MatchingParams& m = sc.matching;
-  m.block_size = sgbm.integer("block_size", m.block_size, 1, 11);
-  if (m.block_size % 2 == 0) sgbm.fail("block_size", "must be odd");
-  m.p1 = sgbm.integer("p1", m.p1, 0, 1000000);
-  m.p2 = sgbm.integer("p2", m.p2, 0, 1000000);
+  const double num_cells = std::round((g.hi - g.lo).prod() / std::pow(g.cell_size, 3)) * g.num_yaw_bins * g.num_pitch_bins;
+  if (num_cells > 2e9) sections.fail("grid.cell_size", "gives more than 2e9 cells");
+
+  const core::SafetyParams& safe = sim.controller.safety;
+  if (!(safe.flight_hi.array() > safe.flight_lo.array()).all()) {
+    sections.fail("safety.flight_hi", "must exceed safety.flight_lo on every axis");
+  }
+  if (!(safe.pitch_max > safe.pitch_min)) sections.fail("safety.pitch_max", "must exceed safety.pitch_min");
+  if (safe.barrier_gain * sim.dt > 1.0) {
+    sections.fail("safety.barrier_gain", "times scenario.dt must be at most 1 (else a step can leave P)");
+  }
+  for (std::size_t i = 0; i < sim.initial_poses.size(); ++i) {
+    const Vector5& pose = sim.initial_poses[i];
+    const std::string row = "initial[" + std::to_string(i) + "]";
+    if (!(pose.head<3>().array() >= safe.flight_lo.array()).all() ||
+        !(pose.head<3>().array() <= safe.flight_hi.array()).all()) {
+      sections.fail("drones.initial", row + " lies outside the flight field [safety.flight_lo, safety.flight_hi]");
+    }
+    if (pose[4] < safe.pitch_min || pose[4] > safe.pitch_max) {
+      sections.fail("drones.initial", row + " has a pitch outside [safety.pitch_min, safety.pitch_max]");
+    }
+  }
+
+  operators::PatchOperatorParams& patrol = config.input.guidance.patrol;
+  if (!context.given("operator.guidance.view_distance")) patrol.view_distance = sim.coverage.sensing.distance;
+  patrol.pilot.limits = sim.command_limits;
+  patrol.flight = safe;
+
+  recon::ReconstructionConfig& rc = config.reconstruction;
+  if (rc.enabled && rc.scene.empty()) {
+    sections.fail("reconstruction.scene", "is required when reconstruction.enabled is true");
+  }
+  if (rc.materials == recon::SceneMaterials::flat_furniture && rc.scene.extension() != ".yaml" &&
+      rc.scene.extension() != ".yml") {
+    sections.fail("reconstruction.materials", "flat_furniture needs a scene YAML of boxes (reconstruction.scene)");
+  }
+  if (!(rc.fusion.sdf_trunc > rc.fusion.voxel_length)) {
+    sections.fail("reconstruction.fusion.truncation", "must exceed reconstruction.fusion.voxel");
+  }
+  const recon::StereoConfig& sc = rc.stereo;
+  if (!(sc.pairs.min_ratio <= sc.pairs.target_ratio && sc.pairs.target_ratio <= sc.pairs.max_ratio)) {
+    sections.fail("reconstruction.stereo.pairs.target_ratio", "must lie in [min_ratio, max_ratio]");
+  }
+  if (!(sc.depth_range.min_depth < rc.fusion.depth_max)) {
+    sections.fail("reconstruction.stereo.min_depth", "must be below reconstruction.fusion.depth_max");
+  }
+  const recon::MatchingParams& m = sc.matching;
+  if (m.block_size % 2 == 0) sections.fail("reconstruction.stereo.sgbm.block_size", "must be odd");
   const int area = m.block_size * m.block_size;
-  if ((m.p2 > 0 ? m.p2 : 32 * area) <= (m.p1 > 0 ? m.p1 : 8 * area)) sgbm.fail("p2", "must exceed p1");
-  m.uniqueness = sgbm.integer("uniqueness", m.uniqueness, 0, 100);
-  m.speckle_window = sgbm.integer("speckle_window", m.speckle_window, 0, 100000);
-  m.speckle_range = sgbm.integer("speckle_range", m.speckle_range, 0, 64);
-  m.left_right_tolerance = sgbm.integer("left_right_tolerance", m.left_right_tolerance, 0, 64);
-  m.pre_filter_cap = sgbm.integer("pre_filter_cap", m.pre_filter_cap, 1, 63);
-  m.max_disparities = sgbm.integer("max_disparities", m.max_disparities, 16, 512);
-  if (m.max_disparities % 16 != 0) sgbm.fail("max_disparities", "must be a multiple of 16");
-  sgbm.finish();
-  m.texture_threshold = stereo.number("texture_threshold", m.texture_threshold, Range{0.0, 255.0});
-  sc.consistency = stereo.number("consistency", sc.consistency, Range{0.0, 1.0, true, false});
-  stereo.finish();
+  if ((m.p2 > 0 ? m.p2 : 32 * area) <= (m.p1 > 0 ? m.p1 : 8 * area)) {
+    sections.fail("reconstruction.stereo.sgbm.p2", "must exceed p1");
+  }
+  if (m.max_disparities % 16 != 0) sections.fail("reconstruction.stereo.sgbm.max_disparities", "must be a multiple of 16");
+  if (looks_at_the_model(config.input.kind) && !rc.enabled) {
+    sections.fail("operator.input.type", "looks at the live model, so it needs reconstruction.enabled: true");
+  }
+
+  ExperimentConfig& ex = config.experiment;
+  if (ex.enabled && ex.seeds.empty()) ex.seeds = {static_cast<int>(rc.noise_seed)};
+  if (!ex.enabled && context.given("experiment.seeds")) sections.fail("experiment.seeds", "needs experiment.operators");
+  for (InputKind kind : ex.operators) {
+    if (looks_at_the_model(kind) && !rc.enabled) {
+      sections.fail("experiment.operators",
+                    "has an operator that looks at the live model, so it needs reconstruction.enabled: true");
+    }
+    if (kind == InputKind::Replay && config.input.kind != InputKind::Replay) {
+      sections.fail("experiment.operators",
+                    "has replay, which replays operator.input's file: set operator.input.type: replay");
+    }
+  }
+  if (ex.enabled && config.variants.size() != 1) {
+    sections.fail("experiment.operators", "runs one stealth mode: give scenario.variants one entry or none");
+  }
 }
 
-Vector3 as3(const Vector& v) { return v.head<3>(); }
+ScenarioConfig read_scenario(const ConfigValue& root, const std::string& source, const std::filesystem::path& base_dir) {
+  if (!root.missing_or_null() && !root.is_map()) throw ConfigError(source + ": the top level must be a mapping");
+  const Context context{.base_dir = base_dir, .root = root};
+  Sections sections(root, source);
+  ScenarioConfig config;
+  for (const Key& key : scenario_keys()) {
+    ConfigSection& section = sections.at(key.section);
+    if (key.applies_to(config)) key.read(section, config, context);
+  }
+  check_and_complete(config, sections, context);
+  sections.finish();
+  return config;
+}
+
+// A number as the README shows it: shortest round trip, π/2 by name.
+std::string markdown_number(double value) {
+  if (value == kHalfPi) return "π/2";
+  char text[64];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
+  std::string result(text, end);
+  if (const std::size_t e = result.find('e'); e != std::string::npos) {  // 1e+06 → 1e6
+    std::string exponent = result.substr(e + 1);
+    const bool negative = exponent[0] == '-';
+    exponent.erase(0, exponent.find_first_not_of("+-0"));
+    result = result.substr(0, e + 1) + (negative ? "-" : "") + exponent;
+  }
+  return result;
+}
+
+// A value as written in a file: numbers as markdown_number, strings bare.
+std::string value_text(const nlohmann::json& value) {
+  if (value.is_string()) return value.get<std::string>();
+  if (value.is_number_float()) return markdown_number(value.get<double>());
+  if (value.is_array()) {
+    std::string items;
+    for (const nlohmann::json& item : value) items += (items.empty() ? "" : ", ") + value_text(item);
+    return "[" + items + "]";
+  }
+  return value.dump();
+}
+
+// A default in the README's table: numbers and booleans bare, anything else as code; none is "—".
+std::string markdown_value(const nlohmann::json& value) {
+  if (value.is_null() || (value.is_string() && value.get<std::string>().empty())) return "—";
+  if (value.is_number() || value.is_boolean()) return value_text(value);
+  return "`" + value_text(value) + "`";
+}
 
 void apply_override(YAML::Node& root, const Override& change) {
   YAML::Node value;
@@ -371,14 +621,34 @@ void apply_override(YAML::Node& root, const Override& change) {
   chain.back()[parts.back()] = value;
 }
 
-// The name a value has in one of the tables above ("unknown" for a value no table names).
-template <typename Value>
-const char* name_of(const std::map<std::string, Value>& names, Value value) {
-  for (const auto& [name, entry] : names) if (entry == value) return name.c_str();
-  return "unknown";
-}
 
 }  // namespace
+
+namespace config_table {
+
+bool Context::given(const std::string& dotted_path) const {
+  ConfigValue value = root;
+  std::stringstream parts(dotted_path);
+  for (std::string part; std::getline(parts, part, '.');) value = value.at(part);
+  return !value.missing_or_null();
+}
+
+std::string allowed_text(Range range) {
+  const bool any_lo = range.lo == -kInf, any_hi = range.hi == kInf;
+  if (any_lo && any_hi) return "any number";
+  if (any_hi) return (range.lo_open ? "> " : "≥ ") + markdown_number(range.lo);
+  if (any_lo) return (range.hi_open ? "< " : "≤ ") + markdown_number(range.hi);
+  return (range.lo_open ? "(" : "[") + markdown_number(range.lo) + ", " + markdown_number(range.hi) +
+         (range.hi_open ? ")" : "]");
+}
+
+std::string allowed_integers(int lo, int hi) {
+  return "integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+}
+
+nlohmann::json vector_json(const Vector& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+}  // namespace config_table
 
 const char* to_string(core::StealthMode mode) { return name_of(kModes, mode); }
 const char* to_string(core::ObserverRule rule) { return name_of(kObservers, rule); }
@@ -397,259 +667,45 @@ Override parse_override(const std::string& text) {
 }
 
 ScenarioConfig parse_scenario(const YAML::Node& input_root, const std::string& source,
-                              const std::filesystem::path& base_dir,
-                              const std::vector<Override>& overrides) {
+                              const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
   YAML::Node root = YAML::Clone(input_root);
   if (!root.IsDefined() || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw ConfigError(source + ": the top level must be a mapping");
   for (const Override& change : overrides) apply_override(root, change);
-  const std::string where = overrides.empty() ? source : source + " (with --set overrides)";
-
-  ScenarioConfig config;
-  sim::SimulationConfig& sim = config.simulation;
-  Section top(root, "", where);
-
-  Section scenario = top.section("scenario");
-  config.name = scenario.text("name", "scenario");
-  config.duration = scenario.number("duration", config.duration, kPositive);
-  sim.dt = scenario.number("dt", sim.dt, Range{0.0, 1.0, true, false});
-
-  Section grid = top.section("grid");
-  core::GridSpec& g = sim.grid;
-  g.lo = as3(grid.numbers("lo", g.lo, kAny));
-  g.hi = as3(grid.numbers("hi", g.hi, kAny));
-  g.cell_size = grid.number("cell_size", g.cell_size, kPositive);
-  g.num_yaw_bins = grid.integer("yaw_bins", g.num_yaw_bins, 1, 360);
-  g.num_pitch_bins = grid.integer("pitch_bins", g.num_pitch_bins, 1, 90);
-  const Vector pitch_range = grid.numbers("pitch_range", Vector2(g.pitch_lo, g.pitch_hi),
-                                          Range{0.0, std::numbers::pi / 2.0});
-  g.pitch_lo = pitch_range[0];
-  g.pitch_hi = pitch_range[1];
-  if (!(g.pitch_hi > g.pitch_lo)) grid.fail("pitch_range", "must be increasing");
-  for (int k = 0; k < 3; ++k) {
-    const double cells = (g.hi[k] - g.lo[k]) / g.cell_size;
-    if (!(g.hi[k] > g.lo[k])) grid.fail("hi", "must exceed grid.lo on every axis");
-    if (std::abs(cells - std::round(cells)) > 1e-9 * std::max(1.0, cells)) {
-      grid.fail("cell_size", "must divide every side of [grid.lo, grid.hi] into whole cells");
-    }
-  }
-  const double num_cells = std::round((g.hi - g.lo).prod() / std::pow(g.cell_size, 3)) *
-                           g.num_yaw_bins * g.num_pitch_bins;
-  if (num_cells > 2e9) grid.fail("cell_size", "gives more than 2e9 cells");
-  grid.finish();
-
-  Section sensing = top.section("sensing");
-  core::SensingParams& s = sim.coverage.sensing;
-  s.distance = sensing.number("D", s.distance, kPositive);
-  s.sigma_axis = sensing.number("sigma1", s.sigma_axis, kPositive);
-  s.sigma_direction = sensing.number("sigma2", s.sigma_direction, kPositive);
-  s.sigma_distance = sensing.number("sigma3", s.sigma_distance, kPositive);
-  s.sigma_bar_axis = sensing.number("sigma_bar1", s.sigma_bar_axis, kPositive);
-  s.sigma_bar_direction = sensing.number("sigma_bar2", s.sigma_bar_direction, kPositive);
-  sensing.finish();
-
-  Section importance = top.section("importance");
-  core::ImportanceParams& imp = sim.coverage.importance;
-  imp.delta = importance.number("delta", imp.delta, kPositive);
-  imp.initial = importance.number("initial", imp.initial, Range{0.0, 1.0});
-  imp.observer = importance.choice("observer", imp.observer, kObservers);
-  importance.finish();
-
-  Section evaluation = top.section("evaluation");
-  core::EvaluationParams& eval = sim.coverage.evaluation;
-  eval.threads = evaluation.integer("threads", eval.threads, 0, 1024);
-  eval.culling = evaluation.boolean("culling", eval.culling);
-  eval.cull_epsilon = evaluation.number("cull_epsilon", eval.cull_epsilon, Range{0.0, 1e-3, true, false});
-  evaluation.finish();
-
-  Section performance = top.section("performance");
-  core::PerformanceParams& perf = sim.coverage.performance;
-  perf.gamma = performance.number("gamma", perf.gamma, kNonNegative);
-  perf.alpha_gain = performance.number("a", perf.alpha_gain, kPositive);
-  sim.controller.slack_weight = performance.number("slack_weight", sim.controller.slack_weight, kPositive);
-  performance.finish();
-
-  Section safety = top.section("safety");
-  core::SafetyParams& safe = sim.controller.safety;
-  safe.flight_lo = as3(safety.numbers("flight_lo", safe.flight_lo));
-  safe.flight_hi = as3(safety.numbers("flight_hi", safe.flight_hi));
-  if (!(safe.flight_hi.array() > safe.flight_lo.array()).all()) {
-    safety.fail("flight_hi", "must exceed safety.flight_lo on every axis");
-  }
-  safe.pitch_min = safety.number("pitch_min", safe.pitch_min, Range{0.0, std::numbers::pi / 2.0, true, false});
-  safe.pitch_max = safety.number("pitch_max", safe.pitch_max, Range{0.0, std::numbers::pi / 2.0, true, false});
-  if (!(safe.pitch_max > safe.pitch_min)) safety.fail("pitch_max", "must exceed safety.pitch_min");
-  safe.barrier_gain = safety.number("barrier_gain", safe.barrier_gain, kPositive);
-  if (safe.barrier_gain * sim.dt > 1.0) {
-    safety.fail("barrier_gain", "times scenario.dt must be at most 1 (else a step can leave P)");
-  }
-  safe.input_limit = safety.number("input_limit", safe.input_limit, kPositive);
-  safety.finish();
-
-  Section stealth = top.section("stealth");
-  core::StealthParams& st = sim.controller.stealth;
-  st.mode = stealth.choice("mode", st.mode, kModes);
-  st.basis = stealth.choice("basis", st.basis, kBases);
-  st.deleted_column = stealth.integer("deleted_column", st.deleted_column, 0, 2);
-  st.rank_tolerance = stealth.number("rank_tolerance", st.rank_tolerance, Range{0.0, 1.0, true, true});
-  st.penalty_weight = stealth.number("penalty_weight", st.penalty_weight, kPositive);
-  st.command_weight = stealth.number("command_weight", st.command_weight, kPositive);
-  st.restoration_iterations = stealth.integer("restoration_iterations", st.restoration_iterations, 0, 20);
-  stealth.finish();
-  sim.mode = st.mode;
-
-  config.variants = scenario.choices("variants", kModes);
-  if (config.variants.empty()) config.variants = {st.mode};
-  scenario.finish();
-
-  Section op = top.section("operator");
-  sim::CommandLimits& limits = sim.command_limits;
-  limits.linear = op.number("max_linear", limits.linear, kPositive);
-  limits.angular = op.number("max_angular", limits.angular, kPositive);
-  limits.deadman_timeout = op.number("deadman_timeout", limits.deadman_timeout, kPositive);
-  Section input = op.section("input");
-  OperatorInputSpec& spec = config.input;
-  spec.kind = input.choice("type", spec.kind, kInputs);
-  if (spec.kind == InputKind::Constant) {
-    spec.value = input.numbers("value", Vector5::Zero(), kAny);
-  }
-  if (spec.kind == InputKind::Circle) {
-    spec.angular_frequency = input.number("omega", spec.angular_frequency, kAny);
-    spec.angular_rate = input.numbers("angular_rate", spec.angular_rate, kAny);
-  }
-  if (spec.kind == InputKind::Waypoints) {
-    const std::vector<Vector> rows = input.rows("waypoints", 6, 2);
-    if (rows.empty()) input.fail("waypoints", "is required for type waypoints");
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-      if (k > 0 && !(rows[k][0] > rows[k - 1][0])) {
-        input.fail("waypoints", "times (first column) must increase strictly");
-      }
-      spec.waypoints.push_back({rows[k][0], rows[k].tail<5>()});
-    }
-  }
-  if (spec.kind == InputKind::Replay) {
-    const std::string file = input.text("file", "");
-    if (file.empty()) input.fail("file", "is required for type replay");
-    spec.file = std::filesystem::path(file).is_absolute() ? std::filesystem::path(file) : base_dir / file;
-    spec.commands = read_command_csv(spec.file);  // read now: a bad file fails before any output
-  }
-  input.finish();
-  Section guidance = op.section("guidance");
-  parse_guidance(guidance, sim, spec.guidance);
-  op.finish();
-
-  Section drones = top.section("drones");
-  const std::vector<Vector> poses = drones.rows("initial", 5, 1);
-  if (poses.empty()) {
-    drones.fail("initial", "is required: a list of [x, y, z, yaw, pitch] rows");
-  }
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Vector& pose = poses[i];
-    const std::string row = "initial[" + std::to_string(i) + "]";
-    if (!(pose.head<3>().array() >= safe.flight_lo.array()).all() ||
-        !(pose.head<3>().array() <= safe.flight_hi.array()).all()) {
-      drones.fail("initial", row + " lies outside the flight field [safety.flight_lo, safety.flight_hi]");
-    }
-    if (pose[4] < safe.pitch_min || pose[4] > safe.pitch_max) {
-      drones.fail("initial", row + " has a pitch outside [safety.pitch_min, safety.pitch_max]");
-    }
-    sim.initial_poses.push_back(pose);
-  }
-  drones.finish();
-
-  Section output = top.section("output");
-  config.record_every = output.integer("record_every", config.record_every, 1, 1000000);
-  config.plots = output.boolean("plots", config.plots);
-  output.finish();
-
-  Section recon_section = top.section("reconstruction");
-  recon::ReconstructionConfig& rc = config.reconstruction;
-  rc.enabled = recon_section.boolean("enabled", rc.enabled);
-  const std::string scene = recon_section.text("scene", "");
-  if (!scene.empty()) {
-    rc.scene = std::filesystem::path(scene).is_absolute() ? std::filesystem::path(scene) : base_dir / scene;
-    std::error_code error;  // a name too long for the file system is no file either, not a throw
-    if (!std::filesystem::is_regular_file(rc.scene, error)) recon_section.fail("scene", "names no file");
-  } else if (rc.enabled) {
-    recon_section.fail("scene", "is required when reconstruction.enabled is true");
-  }
-  rc.materials = recon_section.choice("materials", rc.materials, kSceneMaterials);
-  if (rc.materials == recon::SceneMaterials::flat_furniture && rc.scene.extension() != ".yaml" &&
-      rc.scene.extension() != ".yml") {
-    recon_section.fail("materials", "flat_furniture needs a scene YAML of boxes (reconstruction.scene)");
-  }
-  rc.capture_period = recon_section.number("capture_period", rc.capture_period, kPositive);
-  Section camera = recon_section.section("camera");
-  rc.width = camera.integer("width", rc.width, 16, 8192);
-  rc.height = camera.integer("height", rc.height, 16, 8192);
-  rc.hfov_deg = camera.number("hfov_deg", rc.hfov_deg, Range{0.0, 180.0, true, true});
-  camera.finish();
-  Section noise = recon_section.section("noise");
-  rc.noise = noise.choice("model", rc.noise, kNoiseModels);
-  rc.noise_seed = static_cast<std::uint64_t>(
-      noise.integer("seed", static_cast<int>(rc.noise_seed), 0, std::numeric_limits<int>::max()));
-  noise.finish();
-  Section fusion = recon_section.section("fusion");
-  rc.fusion.voxel_length = fusion.number("voxel", rc.fusion.voxel_length, Range{0.0, 1.0, true, false});
-  rc.fusion.sdf_trunc = fusion.number("truncation", rc.fusion.sdf_trunc, kPositive);
-  if (!(rc.fusion.sdf_trunc > rc.fusion.voxel_length)) {
-    fusion.fail("truncation", "must exceed reconstruction.fusion.voxel");
-  }
-  rc.fusion.depth_max = fusion.number("depth_max", rc.fusion.depth_max, kPositive);
-  fusion.finish();
-  rc.mode = recon_section.choice("mode", rc.mode, kReconstructionModes);
-  Section stereo = recon_section.section("stereo");
-  parse_stereo(stereo, rc.stereo, rc.fusion.depth_max);
-  rc.metrics_period = recon_section.number("metrics_period", rc.metrics_period, kPositive);
-  Section observable = recon_section.section("observable");
-  rc.observable_spacing = observable.number("spacing", rc.observable_spacing, Range{0.01, kInf, false, true});
-  rc.observable_max_range = observable.number("max_range", rc.observable_max_range, kPositive);
-  observable.finish();
-  rc.sample_density = recon_section.number("sample_density", rc.sample_density, Range{1.0, 1e6});
-  recon_section.finish();
-  if (looks_at_the_model(spec.kind) && !rc.enabled) {
-    input.fail("type", "looks at the live model, so it needs reconstruction.enabled: true");
-  }
-
-  Section experiment = top.section("experiment");
-  ExperimentConfig& ex = config.experiment;
-  ex.operators = experiment.choices("operators", kExperimentOperators);
-  ex.enabled = !ex.operators.empty();
-  for (double seed : experiment.list("seeds", Range{0.0, double(std::numeric_limits<int>::max())}, true)) {
-    ex.seeds.push_back(static_cast<int>(seed));
-  }
-  if (ex.enabled && ex.seeds.empty()) ex.seeds = {static_cast<int>(rc.noise_seed)};
-  if (!ex.enabled && experiment.has("seeds")) experiment.fail("seeds", "needs experiment.operators");
-  ex.initial_jitter = experiment.number("initial_jitter", ex.initial_jitter, kNonNegative);
-  ex.snapshot_times = experiment.list("snapshots", Range{0.0, config.duration});
-  for (InputKind kind : ex.operators) {
-    if (looks_at_the_model(kind) && !rc.enabled) {
-      experiment.fail("operators", "has an operator that looks at the live model, so it needs reconstruction.enabled: true");
-    }
-    if (kind == InputKind::Replay && spec.kind != InputKind::Replay) {
-      experiment.fail("operators", "has replay, which replays operator.input's file: set operator.input.type: replay");
-    }
-  }
-  if (ex.enabled && config.variants.size() != 1) {
-    experiment.fail("operators", "runs one stealth mode: give scenario.variants one entry or none");
-  }
-  experiment.finish();
-
-  top.finish();
-  return config;
+  return read_scenario(ConfigValue(root), overrides.empty() ? source : source + " (with --set overrides)", base_dir);
 }
 
-ScenarioConfig load_scenario(const std::filesystem::path& path,
-                             const std::vector<Override>& overrides) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path.string() + ": cannot open the file");
-  } catch (const YAML::Exception& error) {
-    throw ConfigError(path.string() + ": not valid YAML: " + error.what());
+ScenarioConfig parse_scenario_json(const nlohmann::json& root, const std::string& source,
+                              const std::filesystem::path& base_dir) {
+  return read_scenario(ConfigValue(root), source, base_dir);
+}
+
+ScenarioConfig load_scenario(const std::filesystem::path& path, const std::vector<Override>& overrides) {
+  return parse_scenario(read_yaml_file(path.string()), path.string(), path.parent_path(), overrides);
+}
+
+nlohmann::json to_json(const ScenarioConfig& config) {
+  nlohmann::json parameters = nlohmann::json::object();
+  for (const Key& key : scenario_keys()) {
+    if (!key.write || !key.applies_to(config)) continue;
+    nlohmann::json value = key.write(config);
+    if (value.is_null()) continue;  // a key without a value, such as no scene
+    std::string pointer = "/" + key.path();
+    for (char& c : pointer) c = c == '.' ? '/' : c;
+    parameters[nlohmann::json::json_pointer(pointer)] = std::move(value);
   }
-  return parse_scenario(root, path.string(), path.parent_path(), overrides);
+  return parameters;
+}
+
+std::string configuration_keys_markdown() {
+  const ScenarioConfig defaults;
+  std::string table = "| key | default | allowed | meaning |\n|---|---|---|---|\n";
+  for (const Key& key : scenario_keys()) {
+    const std::string default_text =
+        !key.default_text.empty() ? key.default_text : markdown_value(key.write(defaults));
+    table += "| `" + key.path() + "` | " + default_text + " | " + key.allowed + " | " + key.doc + " |\n";
+  }
+  return table;
 }
 
 namespace {

@@ -162,9 +162,11 @@ std::optional<bool> ConfigValue::boolean() const { return node_ ? node_->boolean
 std::optional<std::string> ConfigValue::text() const { return node_ ? node_->text() : std::nullopt; }
 std::string ConfigValue::describe() const { return node_ ? node_->describe() : "null"; }
 
-ConfigValue load_yaml_file(const std::string& path) {
+ConfigValue load_yaml_file(const std::string& path) { return ConfigValue(read_yaml_file(path)); }
+
+YAML::Node read_yaml_file(const std::string& path) {
   try {
-    return ConfigValue(YAML::LoadFile(path));
+    return YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     throw ConfigError(path + ": cannot open the file");
   } catch (const YAML::Exception& error) {

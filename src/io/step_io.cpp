@@ -5,32 +5,12 @@
 #include <cstring>
 #include <fstream>
 
-#include <yaml-cpp/yaml.h>
-
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/sim/control_step.hpp"
 
 namespace stealthcov::io {
 namespace {
-
-YAML::Node to_yaml(const nlohmann::json& value) {
-  if (value.is_object()) {
-    YAML::Node node(YAML::NodeType::Map);
-    for (const auto& [key, item] : value.items()) node[key] = to_yaml(item);
-    return node;
-  }
-  if (value.is_array()) {
-    YAML::Node node(YAML::NodeType::Sequence);
-    for (const auto& item : value) node.push_back(to_yaml(item));
-    return node;
-  }
-  if (value.is_null()) return YAML::Node(YAML::NodeType::Null);
-  if (value.is_string()) return YAML::Node(value.get<std::string>());
-  if (value.is_boolean()) return YAML::Node(value.get<bool>());
-  if (value.is_number_integer()) return YAML::Node(value.get<long long>());
-  return YAML::Node(value.get<double>());
-}
 
 [[noreturn]] void fail(const std::string& source, const std::string& key,
                        const std::string& problem, const nlohmann::json& value) {
@@ -104,11 +84,6 @@ nlohmann::json vec_json(const Vector& v) { return std::vector<double>(v.data(), 
 
 }  // namespace
 
-ScenarioConfig scenario_from_json(const nlohmann::json& config, const std::string& source,
-                                  const std::filesystem::path& base_dir) {
-  return parse_scenario(to_yaml(config), source, base_dir);
-}
-
 nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& source,
                              const std::filesystem::path& base_dir, std::span<const double> phi_values) {
   if (!request.is_object()) fail(source, "(top level)", "must be an object", request);
@@ -132,7 +107,7 @@ nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& s
     drones.push_back(vec_json(read_five(request["drones"][i], source, "drones[" + std::to_string(i) + "]")));
   }
   config_json["drones"] = {{"initial", drones}};
-  const ScenarioConfig scenario = scenario_from_json(config_json, source + " (config)", base_dir);
+  const ScenarioConfig scenario = parse_scenario_json(config_json, source + " (config)", base_dir);
   const sim::SimulationConfig& sim = scenario.simulation;
 
   const core::CellGrid grid(sim.grid);

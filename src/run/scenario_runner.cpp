@@ -15,39 +15,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-nlohmann::json guidance_json(const io::GuidanceSpec& g) {
-  const operators::PatchOperatorParams& p = g.patrol;
-  return {{"start", p.start_time}, {"view_distance", p.view_distance}, {"rescore_period", p.rescore_period},
-          {"dwell_timeout", p.dwell_timeout}, {"travel_timeout", p.travel_timeout},
-          {"improvement", p.improvement}, {"min_badness", p.min_badness},
-          {"revisit_cooldown", p.revisit_cooldown}, {"arrive_distance", p.arrive_distance},
-          {"arrive_angle", p.arrive_angle}, {"command_period", p.command_period},
-          {"position_gain", p.pilot.position_gain}, {"angle_gain", p.pilot.angle_gain},
-          {"patch_size", g.oracle.patch_size}, {"threshold", g.oracle.threshold},
-          {"saturation_weight", g.confidence.saturation_weight}};
-}
-
-// The keys of reconstruction.stereo as parse_scenario reads them.
-nlohmann::json stereo_json(const recon::StereoConfig& sc) {
-  constexpr double degree = std::numbers::pi / 180.0;
-  const recon::MatchingParams& m = sc.matching;
-  return {{"noise_sigma", sc.image.noise_sigma}, {"blur_sigma", sc.image.blur_sigma},
-          {"keyframe", {{"translation", sc.keyframes.min_translation},
-                        {"rotation_deg", sc.keyframes.min_rotation / degree},
-                        {"history", sc.keyframes.max_keyframes}}},
-          {"pairs", {{"target_ratio", sc.pairs.target_ratio}, {"min_ratio", sc.pairs.min_ratio},
-                     {"max_ratio", sc.pairs.max_ratio}, {"max_rotation_deg", sc.pairs.max_rotation / degree},
-                     {"min_overlap", sc.pairs.min_overlap}, {"sources", sc.pairs.max_sources}}},
-          {"min_depth", sc.depth_range.min_depth},
-          {"prior", {{"model_coverage", sc.depth_range.min_model_coverage}, {"margin", sc.depth_range.model_margin}}},
-          {"sgbm", {{"block_size", m.block_size}, {"p1", m.p1}, {"p2", m.p2}, {"uniqueness", m.uniqueness},
-                    {"speckle_window", m.speckle_window}, {"speckle_range", m.speckle_range},
-                    {"left_right_tolerance", m.left_right_tolerance}, {"pre_filter_cap", m.pre_filter_cap},
-                    {"max_disparities", m.max_disparities}}},
-          {"texture_threshold", m.texture_threshold},
-          {"consistency", sc.consistency}};
-}
-
 }  // namespace
 
 void write_run_plots(const std::filesystem::path& out_dir, const std::string& title,
@@ -90,85 +57,6 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
   io::write_svg(out_dir / "cost.svg", cost_figure);
 }
 
-
-nlohmann::json to_json(const io::ScenarioConfig& config) {
-  const sim::SimulationConfig& sim = config.simulation;
-  const auto vec = [](const auto& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-  nlohmann::json variants = nlohmann::json::array();
-  for (core::StealthMode mode : config.variants) variants.push_back(io::to_string(mode));
-  nlohmann::json drones = nlohmann::json::array();
-  for (const Vector5& pose : sim.initial_poses) drones.push_back(vec(pose));
-  const core::GridSpec& g = sim.grid;
-  const core::SensingParams& s = sim.coverage.sensing;
-  const core::SafetyParams& safety = sim.controller.safety;
-  const core::StealthParams& stealth = sim.controller.stealth;
-  const recon::ReconstructionConfig& rc = config.reconstruction;
-  nlohmann::json input = {{"type", io::to_string(config.input.kind)}};
-  switch (config.input.kind) {
-    case io::InputKind::Constant: input["value"] = vec(config.input.value); break;
-    case io::InputKind::Circle:
-      input["omega"] = config.input.angular_frequency;
-      input["angular_rate"] = vec(config.input.angular_rate);
-      break;
-    case io::InputKind::Waypoints:
-      input["waypoints"] = nlohmann::json::array();
-      for (const sim::Waypoint& w : config.input.waypoints) {
-        std::vector<double> row{w.time};
-        for (int k = 0; k < 5; ++k) row.push_back(w.pose[k]);
-        input["waypoints"].push_back(row);
-      }
-      break;
-    case io::InputKind::Replay: input["file"] = config.input.file.string(); break;
-    case io::InputKind::Zero: break;
-    case io::InputKind::Oracle:
-    case io::InputKind::Confidence: break;  // operator.guidance below
-  }
-  return {
-      {"scenario", {{"name", config.name}, {"duration", config.duration}, {"dt", sim.dt}, {"variants", variants}}},
-      {"grid", {{"lo", vec(g.lo)}, {"hi", vec(g.hi)}, {"cell_size", g.cell_size},
-                {"yaw_bins", g.num_yaw_bins}, {"pitch_bins", g.num_pitch_bins},
-                {"pitch_range", {g.pitch_lo, g.pitch_hi}}}},
-      {"sensing", {{"D", s.distance}, {"sigma1", s.sigma_axis}, {"sigma2", s.sigma_direction},
-                   {"sigma3", s.sigma_distance}, {"sigma_bar1", s.sigma_bar_axis},
-                   {"sigma_bar2", s.sigma_bar_direction}}},
-      {"importance", {{"delta", sim.coverage.importance.delta},
-                      {"initial", sim.coverage.importance.initial},
-                      {"observer", io::to_string(sim.coverage.importance.observer)}}},
-      {"evaluation", {{"threads", sim.coverage.evaluation.threads},
-                      {"culling", sim.coverage.evaluation.culling},
-                      {"cull_epsilon", sim.coverage.evaluation.cull_epsilon}}},
-      {"performance", {{"gamma", sim.coverage.performance.gamma},
-                       {"a", sim.coverage.performance.alpha_gain},
-                       {"slack_weight", sim.controller.slack_weight}}},
-      {"safety", {{"flight_lo", vec(safety.flight_lo)}, {"flight_hi", vec(safety.flight_hi)},
-                  {"pitch_min", safety.pitch_min}, {"pitch_max", safety.pitch_max},
-                  {"barrier_gain", safety.barrier_gain}, {"input_limit", safety.input_limit}}},
-      {"stealth", {{"mode", io::to_string(stealth.mode)}, {"basis", io::to_string(stealth.basis)},
-                   {"deleted_column", stealth.deleted_column},
-                   {"rank_tolerance", stealth.rank_tolerance},
-                   {"penalty_weight", stealth.penalty_weight},
-                   {"command_weight", stealth.command_weight},
-                   {"restoration_iterations", stealth.restoration_iterations}}},
-      {"operator", {{"max_linear", sim.command_limits.linear},
-                    {"max_angular", sim.command_limits.angular},
-                    {"deadman_timeout", sim.command_limits.deadman_timeout},
-                    {"input", input},
-                    {"guidance", guidance_json(config.input.guidance)}}},
-      {"drones", {{"initial", drones}}},
-      {"output", {{"record_every", config.record_every}, {"plots", config.plots}}},
-      {"reconstruction", {{"enabled", rc.enabled}, {"mode", io::to_string(rc.mode)}, {"scene", rc.scene.string()},
-                          {"materials", io::to_string(rc.materials)},
-                          {"capture_period", rc.capture_period},
-                          {"camera", {{"width", rc.width}, {"height", rc.height}, {"hfov_deg", rc.hfov_deg}}},
-                          {"noise", {{"model", io::to_string(rc.noise)}, {"seed", rc.noise_seed}}},
-                          {"fusion", {{"voxel", rc.fusion.voxel_length}, {"truncation", rc.fusion.sdf_trunc},
-                                      {"depth_max", rc.fusion.depth_max}}},
-                          {"metrics_period", rc.metrics_period},
-                          {"observable", {{"spacing", rc.observable_spacing},
-                                          {"max_range", rc.observable_max_range}}},
-                          {"sample_density", rc.sample_density},
-                          {"stereo", stereo_json(rc.stereo)}}}};
-}
 
 RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
                       const std::filesystem::path& recon_dir, const std::vector<double>& snapshot_times,

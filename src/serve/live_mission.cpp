@@ -34,11 +34,17 @@ WallClock::time_point next_on_grid(WallClock::time_point due, WallClock::time_po
   return due > now ? due : now + period;
 }
 
+// A live mission runs the first of the modes: its parameters name that one.
+io::ScenarioConfig with_first_mode_only(io::ScenarioConfig config) {
+  config.variants.resize(1);
+  return config;
+}
+
 }  // namespace
 
 LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, FramePublisher publish,
                          double speed, const std::filesystem::path& out_dir)
-    : config_(config),
+    : config_(with_first_mode_only(config)),
       mode_(config.variants.front()),
       link_(link),
       publish_(std::move(publish)),

@@ -2,7 +2,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <numbers>
 
+#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "stealthcov/io/config.hpp"
@@ -52,21 +57,18 @@ TEST(Config, DefaultsAreThePapersParameters) {
   EXPECT_DOUBLE_EQ(sim.controller.stealth.command_weight, 1e6);
   EXPECT_DOUBLE_EQ(sim.command_limits.deadman_timeout, 0.3);
   EXPECT_DOUBLE_EQ(sim.dt, 0.05);
-  EXPECT_EQ(sim.mode, core::StealthMode::Exact);
-  ASSERT_EQ(config.variants.size(), 1u);
+  EXPECT_EQ(config.variants, std::vector<core::StealthMode>{core::StealthMode::Exact});
   EXPECT_EQ(sim.initial_poses.size(), 2u);
 }
 
 TEST(Config, OverridesReachEveryKeyWithTheSameValidation) {
   const ScenarioConfig config = parse(kMinimal, {parse_override("grid.cell_size=0.4"),
                                                  parse_override("scenario.variants=[off, exact]"),
-                                                 parse_override("stealth.mode=paper"),
                                                  parse_override("operator.input.type=circle"),
                                                  parse_override("operator.input.omega=0.1")});
   EXPECT_DOUBLE_EQ(config.simulation.grid.cell_size, 0.4);
   ASSERT_EQ(config.variants.size(), 2u);
   EXPECT_EQ(config.variants[1], core::StealthMode::Exact);
-  EXPECT_EQ(config.simulation.mode, core::StealthMode::Paper);
   EXPECT_EQ(config.input.kind, InputKind::Circle);
   EXPECT_DOUBLE_EQ(config.input.angular_frequency, 0.1);
   expect_error(kMinimal, "sensing.sigma1", "-2", {parse_override("sensing.sigma1=-2")});
@@ -140,6 +142,163 @@ TEST(Config, OperatorModelsAndTheExperimentAreValidated) {
   expect_error(base + "reconstruction:\n  scene: " + std::string(300, 'a') + "\n", "reconstruction.scene", "aaaa");
   // Found by fuzz_config: a key that is a list, not a name, was a yaml-cpp exception.
   expect_error(base + "grid: {[1]: 2}\n", "grid.?", "[1]");
+}
+
+// stealth.mode is the one mode of a run, short for scenario.variants: [mode]; a file that gave
+// both would run variants and report a mode that never ran.
+TEST(Config, TheStealthModeIsTheModeThatRuns) {
+  EXPECT_EQ(parse(std::string(kMinimal) + "stealth:\n  mode: paper\n").variants,
+            std::vector<core::StealthMode>{core::StealthMode::Paper});
+  EXPECT_EQ(parse(kMinimal, {parse_override("stealth.mode=off")}).variants,
+            std::vector<core::StealthMode>{core::StealthMode::Off});
+  expect_error(kMinimal, "stealth.mode", "paper",
+               {parse_override("scenario.variants=[off, exact]"), parse_override("stealth.mode=paper")});
+  const nlohmann::json parameters = to_json(parse(std::string(kMinimal) + "stealth:\n  mode: off\n"));
+  EXPECT_EQ(parameters["scenario"]["variants"], nlohmann::json::array({"off"}));
+  EXPECT_FALSE(parameters["stealth"].contains("mode")) << "the modes run are scenario.variants";
+}
+
+// A scenario that sets keys of every section away from their defaults.
+std::string rich_scenario() {
+  return std::string(kMinimal) +
+         "scenario: {name: rich, duration: 120, dt: 0.1, variants: [off, paper]}\n"
+         "grid: {cell_size: 0.4, yaw_bins: 7, pitch_bins: 3, pitch_range: [0.2, 1.5]}\n"
+         "sensing: {D: 1.2, sigma3: 0.25}\n"
+         "importance: {observer: paper_literal, initial: 0.8}\n"
+         "performance: {gamma: 0.001, slack_weight: 100}\n"
+         "safety: {pitch_min: 0.2, barrier_gain: 2}\n"
+         "stealth: {basis: delete_column, deleted_column: 1, restoration_iterations: 5}\n"
+         "operator: {max_linear: 0.3, input: {type: circle, omega: 0.1, angular_rate: [0.01, 0]},"
+         " guidance: {patch_size: 0.5, view_distance: 1.1, position_gain: 0.7}}\n"
+         "evaluation: {threads: 2, culling: false}\n"
+         "output: {record_every: 4, plots: false}\n"
+         "reconstruction: {enabled: true, mode: rgb_stereo, scene: " + std::string(STEALTHCOV_SOURCE_DIR) +
+         "/configs/scenes/paper_room.yaml, camera: {width: 64, height: 48}, noise: {seed: 9},"
+         " fusion: {voxel: 0.03, truncation: 0.09}, stereo: {noise_sigma: 1.5, keyframe: {rotation_deg: 7.5},"
+         " pairs: {max_rotation_deg: 30, sources: 1}, sgbm: {block_size: 7}, consistency: 0.05}}\n";
+}
+
+// Equal but for the rounding of degrees to radians and back.
+void expect_same_parameters(const nlohmann::json& actual, const nlohmann::json& expected, const std::string& path) {
+  if (expected.is_number_float()) {
+    ASSERT_TRUE(actual.is_number()) << path;
+    EXPECT_NEAR(actual.get<double>(), expected.get<double>(), 1e-12 * std::max(1.0, std::abs(expected.get<double>())))
+        << path;
+    return;
+  }
+  if (!expected.is_structured()) {
+    EXPECT_EQ(actual, expected) << path;
+    return;
+  }
+  ASSERT_EQ(actual.type(), expected.type()) << path;
+  ASSERT_EQ(actual.size(), expected.size()) << path << ": " << actual.dump() << " vs " << expected.dump();
+  if (expected.is_array()) {
+    for (std::size_t k = 0; k < expected.size(); ++k) {
+      expect_same_parameters(actual[k], expected[k], path + "[" + std::to_string(k) + "]");
+    }
+    return;
+  }
+  for (const auto& [key, value] : expected.items()) {
+    ASSERT_TRUE(actual.contains(key)) << path << "." << key;
+    expect_same_parameters(actual[key], value, path + "." + key);
+  }
+}
+
+// summary.json's parameters hold every key as the table writes it; read back (as JSON, the
+// `step` request's form) they give the same scenario, so no key is written in another unit or
+// under another name than it is read.
+TEST(Config, ParametersReadBackToTheSameScenario) {
+  const ScenarioConfig config = parse(rich_scenario());
+  EXPECT_NEAR(config.reconstruction.stereo.keyframes.min_rotation, 7.5 * std::numbers::pi / 180.0, 1e-15);
+  EXPECT_EQ(config.input.guidance.confidence.patch_size, 0.5);
+  const nlohmann::json parameters = to_json(config);
+  EXPECT_NEAR(parameters["reconstruction"]["stereo"]["keyframe"]["rotation_deg"].get<double>(), 7.5, 1e-12);
+  EXPECT_EQ(parameters["operator"]["input"]["omega"].get<double>(), 0.1);
+  EXPECT_FALSE(parameters["operator"]["input"].contains("value")) << "a key of another input type";
+  const ScenarioConfig again = parse_scenario_json(parameters, "parameters", ".");
+  expect_same_parameters(to_json(again), parameters, "");
+  EXPECT_EQ(again.variants, config.variants);
+  EXPECT_EQ(again.input.guidance.patrol.view_distance, 1.1);
+
+  // The defaults too, where view_distance comes from sensing.D.
+  const nlohmann::json defaults = to_json(parse(kMinimal));
+  EXPECT_EQ(defaults["operator"]["guidance"]["view_distance"], defaults["sensing"]["D"]);
+  expect_same_parameters(to_json(parse_scenario_json(defaults, "defaults", ".")), defaults, "");
+}
+
+TEST(Config, EveryShippedConfigLoadsAndReadsBack) {
+  int configs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(STEALTHCOV_SOURCE_DIR) + "/configs")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++configs;
+    const ScenarioConfig config = load_scenario(entry.path());
+    const nlohmann::json parameters = to_json(config);
+    expect_same_parameters(to_json(parse_scenario_json(parameters, "parameters", ".")), parameters,
+                           entry.path().filename().string());
+  }
+  EXPECT_GE(configs, 4);
+}
+
+// The step request's config is read as JSON by the same table, with the same messages; JSON's
+// types are kept (a string is no number).
+TEST(Config, JsonIsReadByTheSameKeysAndMessages) {
+  const nlohmann::json drones = {{"initial", {{1.0, 0.0, 2.2, 0.0, 1.2}}}};
+  const auto expect_json_error = [&](nlohmann::json config, const std::string& key, const std::string& value) {
+    config["drones"] = drones;
+    try {
+      parse_scenario_json(config, "state.json", ".");
+      ADD_FAILURE() << "accepted " << config.dump();
+    } catch (const ConfigError& error) {
+      const std::string message = error.what();
+      EXPECT_NE(message.find("state.json: key '" + key + "'"), std::string::npos) << message;
+      EXPECT_NE(message.find("(value: " + value + ")"), std::string::npos) << message;
+    }
+  };
+  expect_json_error({{"grid", {{"cell_size", "0.4"}}}}, "grid.cell_size", "\"0.4\"");
+  expect_json_error({{"grid", {{"cell_size", 0.3}}}}, "grid.cell_size", "0.3");
+  expect_json_error({{"sensing", {{"sigmaa", 1}}}}, "sensing.sigmaa", "1");
+  expect_json_error({{"stealth", {{"basis", "qr"}}}}, "stealth.basis", "\"qr\"");
+  expect_json_error({{"evaluation", {{"culling", 1}}}}, "evaluation.culling", "1");
+  expect_json_error({{"grid", 3}}, "grid", "3");
+  const ScenarioConfig config =
+      parse_scenario_json({{"drones", drones}, {"grid", {{"cell_size", 0.4}}}, {"stealth", {{"mode", "off"}}}},
+                          "state.json", ".");
+  EXPECT_EQ(config.simulation.grid.cell_size, 0.4);
+  EXPECT_EQ(config.variants, std::vector<core::StealthMode>{core::StealthMode::Off});
+}
+
+// The README's "Configuration keys" table is `stealthcov keys`; this fails until it is pasted in
+// after a key changes.
+TEST(Config, ReadmeTableIsTheKeyTable) {
+  std::ifstream in(std::string(STEALTHCOV_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(in) << "README.md not found";
+  std::string readme_table, line;
+  bool in_section = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("## ", 0) == 0) in_section = line == "## Configuration keys";
+    if (in_section && line.rfind("|", 0) == 0) readme_table += line + "\n";
+  }
+  const std::string table = configuration_keys_markdown();
+  EXPECT_TRUE(readme_table == table) << "paste the output of `stealthcov keys` into README.md:\n" << table;
+}
+
+TEST(Config, KeyTableHasOneRowPerKeyWithItsDefault) {
+  const std::string table = configuration_keys_markdown();
+  EXPECT_NE(table.find("| `grid.cell_size` | 0.2 | > 0 | Δq |\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `safety.pitch_max` | π/2 | (0, π/2] |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `stealth.penalty_weight` | 1e6 |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `reconstruction.stereo.keyframe.rotation_deg` | 5 |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| `scenario.variants` | `[exact]` |"), std::string::npos) << table;
+  // Every key the parameters hold has its row.
+  const std::function<void(const nlohmann::json&, const std::string&)> each_key = [&](const nlohmann::json& node,
+                                                                                     const std::string& path) {
+    if (!node.is_object()) {
+      EXPECT_NE(table.find("| `" + path + "` |"), std::string::npos) << path;
+      return;
+    }
+    for (const auto& [key, value] : node.items()) each_key(value, path.empty() ? key : path + "." + key);
+  };
+  each_key(to_json(parse(rich_scenario())), "");
 }
 
 TEST(Config, LoadScenarioNamesTheFile) {

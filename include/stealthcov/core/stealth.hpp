@@ -19,8 +19,8 @@ enum class OrientationBasis {
   DeleteColumn,  // the paper's W = E without one column (errata E2; a demonstration only)
 };
 
+// The mode is no parameter: each run takes it as an argument (SimulationConfig::mode, compute()).
 struct StealthParams {
-  StealthMode mode = StealthMode::Exact;
   OrientationBasis basis = OrientationBasis::Svd;
   int deleted_column = 0;          // for DeleteColumn: 0, 1 or 2 (x, y, z)
   double rank_tolerance = 1e-9;    // singular values below tolerance·σ_max count as zero

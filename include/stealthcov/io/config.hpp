@@ -1,10 +1,15 @@
 #pragma once
-// Scenario configuration: YAML validated once, here at the boundary, into the typed structs the
-// core and the simulator take. Every error names the source, the key and the value.
+// Scenario configuration: YAML (or the `step` request's JSON) validated once, here at the
+// boundary, into the typed structs the core and the simulator take. Every key is one entry of one
+// table (config.cpp) that reads it, writes it into summary.json's `parameters` and documents it in
+// the README. Every error names the source, the key and the value.
 #include <filesystem>
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "stealthcov/io/config_reader.hpp"
 
 #include "stealthcov/operators/patch_scoring.hpp"
 #include "stealthcov/recon/session.hpp"
@@ -16,11 +21,6 @@ class Node;
 }
 
 namespace stealthcov::io {
-
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 // Zero is written `none` (autonomous only); `zero` is accepted as its alias.
 enum class InputKind { Zero, Constant, Circle, Waypoints, Replay, Oracle, Confidence };
@@ -56,10 +56,12 @@ struct ExperimentConfig {
 };
 
 struct ScenarioConfig {
-  std::string name;
+  std::string name = "scenario";
   double duration = 300.0;
-  std::vector<core::StealthMode> variants;  // the stealth modes run, in order
-  sim::SimulationConfig simulation;          // simulation.mode is set per variant
+  // The stealth modes run, in order; each run takes its mode as an argument (Mission), so the
+  // file sets no simulation.mode.
+  std::vector<core::StealthMode> variants{core::StealthMode::Exact};
+  sim::SimulationConfig simulation;
   OperatorInputSpec input;
   int record_every = 1;  // write every k-th step to the time series
   bool plots = true;
@@ -78,11 +80,22 @@ Override parse_override(const std::string& text);  // throws ConfigError on "key
 ScenarioConfig load_scenario(const std::filesystem::path& path,
                              const std::vector<Override>& overrides = {});
 
-// Validates a YAML tree (e.g. converted from JSON) on top of the defaults; `source` names it in
-// errors. Relative files are resolved against base_dir.
+// Validates a YAML tree on top of the defaults; `source` names it in errors. Relative files are
+// resolved against base_dir.
 ScenarioConfig parse_scenario(const YAML::Node& root, const std::string& source,
                               const std::filesystem::path& base_dir,
                               const std::vector<Override>& overrides = {});
+// The same keys as JSON (the `step` request's "config", a Python dict), read as JSON: a number
+// must be a JSON number, a name a JSON string.
+ScenarioConfig parse_scenario_json(const nlohmann::json& root, const std::string& source,
+                              const std::filesystem::path& base_dir);
+
+// Every key with its value, for summary.json's `parameters`; keys that do not apply (another
+// operator.input.type's) are left out. Parsing it again gives the same scenario.
+nlohmann::json to_json(const ScenarioConfig& config);
+
+// The README's "Configuration keys" table: key, default, allowed values, meaning.
+std::string configuration_keys_markdown();
 
 // Replay commands from CSV with the header t,vx,vy,vz,wh,wv. A last line without its '\n' that is
 // not a row (a recording killed mid-write) is ignored with a warning on stderr.

@@ -63,7 +63,8 @@ class ConfigValue {
   std::shared_ptr<const Node> node_;
 };
 
-// Parses text as a YAML document; a syntax error is a ConfigError naming source.
+// Reads a YAML file; a file that cannot be opened or parsed is a ConfigError naming it.
+YAML::Node read_yaml_file(const std::string& path);
 ConfigValue load_yaml_file(const std::string& path);
 
 struct Range {

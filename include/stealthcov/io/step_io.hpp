@@ -21,8 +21,4 @@ namespace stealthcov::io {
 nlohmann::json evaluate_step(const nlohmann::json& request, const std::string& source,
                              const std::filesystem::path& base_dir, std::span<const double> phi_values = {});
 
-// A scenario from the JSON form of its YAML keys (the `step` request's "config", a Python dict).
-ScenarioConfig scenario_from_json(const nlohmann::json& config, const std::string& source,
-                                  const std::filesystem::path& base_dir);
-
 }  // namespace stealthcov::io

@@ -14,7 +14,6 @@
 
 namespace stealthcov::run {
 
-nlohmann::json to_json(const io::ScenarioConfig& config);
 
 // φ on the x–y plane and the drones' average pose at one time of a run.
 struct ImportanceSnapshot {
