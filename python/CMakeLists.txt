@@ -12,7 +12,8 @@ pybind11_add_module(stealthcov_python stealthcov_python.cpp)
 set_target_properties(stealthcov_python PROPERTIES OUTPUT_NAME stealthcov LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
 target_link_libraries(stealthcov_python PRIVATE stealthcov_run)
 # The static libraries go into a shared module.
-set_target_properties(stealthcov_qp stealthcov_core stealthcov_sim stealthcov_recon stealthcov_operators stealthcov_io stealthcov_run
+set_target_properties(stealthcov_qp stealthcov_core stealthcov_sim stealthcov_recon stealthcov_operators stealthcov_io
+                      stealthcov_run stealthcov_config_reader
                       PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Debian's layout: P/lib/python3/dist-packages.

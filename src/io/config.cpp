@@ -94,8 +94,7 @@ std::vector<Key> make_scenario_keys() {
             nlohmann::json rows = nlohmann::json::array();
             for (const Vector5& pose : c.simulation.initial_poses) rows.push_back(vector_json(pose));
             return rows;
-          })
-      .default_is("—");
+          });
 
   SectionKeys grid(keys, "grid", [](auto& c) -> auto& { return c.simulation.grid; });
   using core::GridSpec;
@@ -214,7 +213,6 @@ std::vector<Key> make_scenario_keys() {
             return rows;
           })
       .when(input_is(InputKind::Waypoints))
-      .default_is("—")
       .custom(
           "file", "file name",
           "`replay`: CSV `t,vx,vy,vz,wh,wv` (relative to the config), held until the deadman",
@@ -225,8 +223,7 @@ std::vector<Key> make_scenario_keys() {
             c.input.commands = read_command_csv(c.input.file);  // read now: a bad file fails before any output
           },
           [](const ScenarioConfig& c) { return nlohmann::json(c.input.file.string()); })
-      .when(input_is(InputKind::Replay))
-      .default_is("—");
+      .when(input_is(InputKind::Replay));
 
   using operators::PatchOperatorParams;
   SectionKeys guidance(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.patrol; });
@@ -586,7 +583,8 @@ std::string value_text(const nlohmann::json& value) {
 
 // A default in the README's table: numbers and booleans bare, anything else as code; none is "—".
 std::string markdown_value(const nlohmann::json& value) {
-  if (value.is_null() || (value.is_string() && value.get<std::string>().empty())) return "—";
+  const bool empty = (value.is_string() && value.get<std::string>().empty()) || (value.is_array() && value.empty());
+  if (value.is_null() || empty) return "—";
   if (value.is_number() || value.is_boolean()) return value_text(value);
   return "`" + value_text(value) + "`";
 }
