@@ -109,7 +109,7 @@ TEST(Step, GivesTheDecisionOfTheRunsStepFromItsState) {
   // the QP chooses the applied command on some steps.
   const Vector5 command = (Vector5() << 0.7, -0.2, -0.3, 0.1, -0.2).finished();
   for (core::StealthMode mode : {core::StealthMode::Off, core::StealthMode::Paper, core::StealthMode::Exact}) {
-    ScenarioConfig scenario = scenario_from_json(config, "test", ".");
+    ScenarioConfig scenario = parse_scenario_json(config, "test", ".");
     scenario.simulation.mode = mode;
     sim::Simulation simulation(scenario.simulation, std::make_unique<sim::ConstantInput>(command));
     int clipped = 0;
