@@ -242,7 +242,7 @@ std::vector<Key> make_scenario_keys() {
               "m, `oracle`: local precision and recall at this distance");
   SectionKeys(keys, "operator.guidance", [](auto& c) -> auto& { return c.input.guidance.confidence; })
       .number("saturation_weight", &operators::ConfidenceScoring::saturation_weight, kPositive,
-              "frames, `confidence`: badness = 1 / (1 + w̄ / this)");
+              "frames, `confidence`: its support cue is max(0, 1 − w̄/this)");
   guidance
       .number("view_distance", &PatchOperatorParams::view_distance, kPositive,
               "m from the patch to the viewing pose, along the patch normal")
