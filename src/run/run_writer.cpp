@@ -19,22 +19,7 @@ std::string csv_header(const std::vector<std::string>& columns) {
   return header;
 }
 
-}  // namespace
-
-void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
-  summary["finished"] = finished;
-  io::write_json(out_dir / "summary.json", summary);
-}
-
-nlohmann::json summary_header(const io::ScenarioConfig& config) {
-  return {{"scenario", config.name},
-          {"parameters", to_json(config)},
-          {"duration_s", config.duration},
-          {"dt_s", config.simulation.dt},
-          {"m", core::CellGrid(config.simulation.grid).num_cells()},
-          {"n", config.simulation.initial_poses.size()}};
-}
-
+// The operator's tables as CSV files in dir (numbers as the time series writes them).
 void write_operator_tables(const std::filesystem::path& dir, const sim::OperatorRecords& records) {
   if (!records.tables.empty()) std::filesystem::create_directories(dir);
   for (const auto& [file_name, table] : records.tables) {
@@ -49,6 +34,22 @@ void write_operator_tables(const std::filesystem::path& dir, const sim::Operator
     }
     csv.close();
   }
+}
+
+}  // namespace
+
+void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
+  summary["finished"] = finished;
+  io::write_json(out_dir / "summary.json", summary);
+}
+
+nlohmann::json summary_header(const io::ScenarioConfig& config) {
+  return {{"scenario", config.name},
+          {"parameters", to_json(config)},
+          {"duration_s", config.duration},
+          {"dt_s", config.simulation.dt},
+          {"m", core::CellGrid(config.simulation.grid).num_cells()},
+          {"n", config.simulation.initial_poses.size()}};
 }
 
 RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title)
@@ -75,15 +76,16 @@ io::RecordFile& RunWriter::open_record(const std::string& file_name, std::string
   return records_.emplace_back(dir_ / file_name, header, flush_period);
 }
 
-RunFigures RunWriter::end_run(const sim::Simulation& simulation, double wall_s, const nlohmann::json& reconstruction) {
+const RunWriter::EndedRun& RunWriter::end_run(const sim::Simulation& simulation, double wall_s,
+                                              const nlohmann::json& reconstruction) {
   if (!recorder_) throw std::logic_error("RunWriter::end_run: no run has begun");
   EndedRun run{.figures = recorder_->finish(simulation, wall_s),
+               .trace = recorder_->trace(),
                .reconstruction = reconstruction,
                .operator_records = simulation.input().records()};
-  traces_.push_back(recorder_->trace());
   recorder_.reset();
   ended_.push_back(std::move(run));
-  return ended_.back().figures;
+  return ended_.back();
 }
 
 void RunWriter::finish() {
@@ -93,8 +95,10 @@ void RunWriter::finish() {
   nlohmann::json summary = summary_header(config_);
   const bool one_run = ended_.size() == 1;
   std::vector<std::string> names;
+  std::vector<RunTrace> traces;
   for (const EndedRun& run : ended_) {
     names.push_back(run.figures.name);
+    traces.push_back(run.trace);
     nlohmann::json& entry = summary["runs"][run.figures.name];
     entry = to_json(run.figures);
     nlohmann::json& own = one_run ? summary : entry;
@@ -102,7 +106,7 @@ void RunWriter::finish() {
     for (const auto& [key, count] : run.operator_records.counts) own[key] = count;
     write_operator_tables(one_run ? dir_ : dir_ / run.figures.name, run.operator_records);
   }
-  if (config_.plots) write_run_plots(dir_, title_, names, traces_);
+  if (config_.plots) write_run_plots(dir_, title_, names, traces);
   write_summary(dir_, summary, true);
 }
 

@@ -89,12 +89,13 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& na
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - run_start).count();
   result.reconstruction = mission.finish_reconstruction(recon_dir);
-  result.figures = writer.end_run(simulation, wall_s, result.reconstruction);
-  result.trace = writer.traces().back();
+  const RunWriter::EndedRun& ended = writer.end_run(simulation, wall_s, result.reconstruction);
+  result.figures = ended.figures;
+  result.trace = ended.trace;
+  result.operator_records = ended.operator_records;
   if (const recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
     result.reconstruction_history = reconstruction->history();
   }
-  result.operator_records = simulation.input().records();
   return result;
 }
 

@@ -27,6 +27,14 @@ void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary,
 
 class RunWriter {
  public:
+  // What the writer keeps of an ended run until finish() files it.
+  struct EndedRun {
+    RunFigures figures;
+    RunTrace trace;
+    nlohmann::json reconstruction;
+    sim::OperatorRecords operator_records;
+  };
+
   // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
   // plots.
   RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
@@ -38,13 +46,11 @@ class RunWriter {
   // Ends the current run: its figures (the state after the last step included), its
   // reconstruction's summary (null without one) and its operator's records. In a directory of one
   // run they are summary keys of their own; with several, keys of the run's entry in `runs`.
-  RunFigures end_run(const sim::Simulation& simulation, double wall_s, const nlohmann::json& reconstruction);
+  const EndedRun& end_run(const sim::Simulation& simulation, double wall_s, const nlohmann::json& reconstruction);
   // A further record file of the directory (e.g. the live mission's commands.csv), closed by
   // finish() before the summary.
   io::RecordFile& open_record(const std::string& file_name, std::string_view header,
                               io::RecordFile::Clock::duration flush_period = io::RecordFile::kDefaultFlushPeriod);
-  // The plot traces of the runs ended so far.
-  const std::vector<RunTrace>& traces() const { return traces_; }
 
   // Closes the time series, writes the plots the configuration asks for, then the finished summary.
   void finish();
@@ -52,12 +58,6 @@ class RunWriter {
   const std::filesystem::path& dir() const { return dir_; }
 
  private:
-  struct EndedRun {
-    RunFigures figures;
-    nlohmann::json reconstruction;
-    sim::OperatorRecords operator_records;
-  };
-
   std::filesystem::path dir_;
   io::ScenarioConfig config_;
   std::string title_;
@@ -65,10 +65,6 @@ class RunWriter {
   std::list<io::RecordFile> records_;  // a list: open_record hands out references
   std::optional<RunRecorder> recorder_;
   std::vector<EndedRun> ended_;
-  std::vector<RunTrace> traces_;
 };
-
-// The operator's tables as CSV files in dir (numbers as the time series writes them).
-void write_operator_tables(const std::filesystem::path& dir, const sim::OperatorRecords& records);
 
 }  // namespace stealthcov::run
