@@ -89,7 +89,9 @@ void GoldfarbIdnaniSolver::solve(const QpProblem& problem, const std::vector<Ind
 
 void GoldfarbIdnaniSolver::reserve(Index n, Index p, Index q, Index num_bounds) {
   resize(n, p, q, num_bounds);
-  if (llt_.matrixLLT().rows() != n) llt_ = Eigen::LLT<Matrix>(n);
+  // Factoring the identity sizes the factor's storage here, so that solving allocates nothing;
+  // assigning a fresh LLT(n) instead would copy its never-set ComputationInfo (UBSan rejects it).
+  if (llt_.matrixLLT().rows() != n) llt_.compute(Matrix::Identity(n, n));
 }
 
 void GoldfarbIdnaniSolver::resize(Index n, Index p, Index q, Index num_bounds) {
