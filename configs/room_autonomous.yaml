@@ -38,6 +38,7 @@ reconstruction:
     sgbm: {block_size: 5, uniqueness: 10, speckle_window: 100, speckle_range: 2, max_disparities: 128}
     texture_threshold: 2                # grey levels of noise-free local contrast
     consistency: 0.03                   # relative depth agreement of the two sources
+    max_depth_error: 0.03               # m: drop depths that a quarter pixel of disparity moves more (half the truncation)
   fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0}
   metrics_period: 60   # s
   observable: {spacing: 0.5, max_range: 4.0}

@@ -354,7 +354,9 @@ std::vector<Key> make_scenario_keys() {
   SectionKeys(keys, "reconstruction.fusion", [](auto& c) -> auto& { return c.reconstruction.fusion; })
       .number("voxel", &FusionConfig::voxel_length, Range{0.0, 1.0, true, false}, "m, TSDF voxel edge")
       .number("truncation", &FusionConfig::sdf_trunc, kPositive, "m, TSDF truncation; above `voxel`")
-      .number("depth_max", &FusionConfig::depth_max, kPositive, "m, depth beyond this is ignored");
+      .number("depth_max", &FusionConfig::depth_max, kPositive, "m, depth beyond this is ignored")
+      .flag("carve_free_space", &FusionConfig::carve_free_space,
+            "a frame also updates the fused blocks its rays pass through, so views erase what they see through");
   reconstruction
       .number("metrics_period", &ReconstructionConfig::metrics_period, kPositive,
               "s between scorings of the live model (and once at the end)")
@@ -414,7 +416,9 @@ std::vector<Key> make_scenario_keys() {
       .integer("max_disparities", &MatchingParams::max_disparities, 16, 512, "a multiple of 16, cap on the searched range");
   SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo.matching; })
       .number("texture_threshold", &MatchingParams::texture_threshold, Range{0.0, 255.0},
-              "grey levels of noise-free local contrast a pixel needs to be matched");
+              "grey levels of noise-free local contrast a pixel needs to be matched")
+      .number("max_depth_error", &MatchingParams::max_depth_error, kNonNegative,
+              "m: depths whose error for a quarter pixel of disparity exceeds this are dropped (0: none)");
   SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo; })
       .number("consistency", &recon::StereoConfig::consistency, Range{0.0, 1.0, true, false},
               "two sources' depths must agree within this fraction, else a hole");

@@ -273,6 +273,9 @@ class MarchingCubes {
 
 // Depth pixels between the samples that choose the blocks a frame updates (Open3D's default).
 constexpr int kAllocationStride = 4;
+// Depth pixels between the rays that find the blocks a frame carves: at 4 m and a 90° field of
+// view over 320 pixels, 8 pixels are 10 cm, under a block's 16 cm.
+constexpr int kCarvingStride = 8;
 
 o3i::UniformTSDFVolume& open_block(o3i::ScalableTSDFVolume& volume, const Eigen::Vector3i& index) {
   o3i::ScalableTSDFVolume::VolumeUnit& unit = volume.volume_units_[index];
@@ -391,6 +394,48 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
             const Eigen::Vector3i index(x, y, z);
             if (seen.insert(index).second) blocks.push_back(&open_block(*volume_, index));
           }
+        }
+      }
+    }
+  }
+
+  if (config_.carve_free_space) {
+    // The allocated blocks each carving ray crosses from the camera to sdf_trunc before its depth,
+    // by a 3D DDA over the block lattice (Amanatides and Woo).
+    const Eigen::Vector3d origin = frame.pose.world_from_camera.translation() / unit_length;
+    for (int v = kCarvingStride / 2; v < k.height; v += kCarvingStride) {
+      for (int u = kCarvingStride / 2; u < k.width; u += kCarvingStride) {
+        const std::size_t i = std::size_t(v) * k.width + u;
+        const float d = depth[i];
+        if (d <= 0) continue;
+        const Eigen::Vector3d direction =
+            frame.pose.world_from_camera.linear() *
+            Eigen::Vector3d((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1).normalized();
+        const double length = (double(d) * ray_scale_[i] - trunc) / unit_length;
+        if (length <= 0) continue;
+        Eigen::Vector3i block = origin.array().floor().cast<int>();
+        Eigen::Vector3i step;
+        Eigen::Vector3d next_crossing, crossing_spacing;
+        for (int a = 0; a < 3; ++a) {
+          step[a] = direction[a] >= 0 ? 1 : -1;
+          const double boundary = direction[a] >= 0 ? block[a] + 1.0 : double(block[a]);
+          const double speed = std::abs(direction[a]);
+          next_crossing[a] = speed > 0 ? (boundary - origin[a]) / direction[a]
+                                       : std::numeric_limits<double>::infinity();
+          crossing_spacing[a] = speed > 0 ? 1.0 / speed : std::numeric_limits<double>::infinity();
+        }
+        for (double travelled = 0; travelled < length;) {
+          if (!seen.count(block)) {
+            const auto it = volume_->volume_units_.find(block);
+            if (it != volume_->volume_units_.end()) {
+              seen.insert(block);
+              blocks.push_back(it->second.volume_.get());
+            }
+          }
+          Eigen::Index axis;
+          travelled = next_crossing.minCoeff(&axis);
+          block[axis] += step[axis];
+          next_crossing[axis] += crossing_spacing[axis];
         }
       }
     }

@@ -188,6 +188,8 @@ MatchStatistics StereoMatcher::match(const CameraImage& reference, const CameraI
       if (!inside(rect.original_from_canonical(true, {c.x() - d, c.y()}, k), k.width, k.height)) continue;
       const double z = rect.reference_depth(c, d);
       if (z < depth_range_.min_depth || z > depth_range_.max_depth) continue;
+      // Along the rectified axis depth is focal·baseline/d, so δz = z·δd/d (near enough off it).
+      if (params_.max_depth_error > 0 && z * MatchingParams::kDisparityUncertainty > params_.max_depth_error * d) continue;
       depth[std::size_t(v) * std::size_t(k.width) + std::size_t(u)] = float(z);
       ++stats.pixels_with_depth;
     }

@@ -840,6 +840,52 @@ TEST(Fusion, AFrameOfOtherIntrinsicsDoesNotChangeHowTheNextIsFused) {
   EXPECT_GT(both.voxel_at(Vector3d(40, 0, 1.5)).weight, 0.0f);  // the first frame was fused too
 }
 
+// A camera at (x, y, 0) looking along +z at a wall z = 3; with `floater`, a wrong 40 cm square of
+// depth 1 m in the middle of the image, as a stereo mismatch makes.
+RgbdFrame wall_frame(double x, double y, bool floater) {
+  RgbdFrame frame;
+  frame.intrinsics = {.width = 320, .height = 240, .fx = 230, .fy = 230, .cx = 160, .cy = 120};
+  frame.pose.world_from_camera.translation() = Vector3d(x, y, 0);
+  frame.depth.assign(320 * 240, 3.0f);
+  frame.rgb.assign(3 * 320 * 240, 120);
+  if (floater) {
+    for (int v = 120 - 46; v < 120 + 46; ++v)
+      for (int u = 160 - 46; u < 160 + 46; ++u) frame.depth[std::size_t(v) * 320 + u] = 1.0f;
+  }
+  return frame;
+}
+
+std::size_t triangles_between(const LabelledMesh& mesh, double z_lo, double z_hi) {
+  return std::size_t(std::count_if(mesh.triangles.begin(), mesh.triangles.end(), [&](const Vector3i& t) {
+    const double z = (mesh.vertices[t[0]].z() + mesh.vertices[t[1]].z() + mesh.vertices[t[2]].z()) / 3;
+    return z > z_lo && z < z_hi;
+  }));
+}
+
+TEST(Fusion, ViewsThatSeeThroughAFloaterCarveItAway) {
+  TsdfFusion carving, open3d_rule({.carve_free_space = false});
+  for (TsdfFusion* fusion : {&carving, &open3d_rule}) {
+    fusion->integrate(wall_frame(0, 0, true));
+    for (int i = 0; i < 6; ++i) fusion->integrate(wall_frame(0.05 * (i % 3), 0.05 * (i / 3), false));
+  }
+  const LabelledMesh carved = carving.extract_mesh(), kept = open3d_rule.extract_mesh();
+  // Without carving the square stays (0.16 m² at 2 cm voxels: hundreds of triangles).
+  EXPECT_GT(triangles_between(kept, 0.9, 1.1), 500u);
+  EXPECT_EQ(triangles_between(carved, 0.9, 1.1), 0u);
+  // The wall is the same surface either way, and carving allocated nothing.
+  EXPECT_EQ(carving.allocated_blocks(), open3d_rule.allocated_blocks());
+  const std::size_t wall = triangles_between(kept, 2.9, 3.1);
+  EXPECT_GT(wall, 1000u);
+  EXPECT_EQ(triangles_between(carved, 2.9, 3.1), wall);
+  for (double z = 2.95; z < 3.07; z += 0.02) {
+    EXPECT_EQ(carving.voxel_at(Vector3d(0.3, 0.2, z)).tsdf, open3d_rule.voxel_at(Vector3d(0.3, 0.2, z)).tsdf);
+  }
+  // In front of the floater's place, where a frame's rays cross allocated blocks, the carved voxels
+  // were updated by every frame; the Open3D rule updated them by the first only.
+  EXPECT_EQ(carving.voxel_at(Vector3d(0, 0, 0.97)).weight, 7.0f);
+  EXPECT_EQ(open3d_rule.voxel_at(Vector3d(0, 0, 0.97)).weight, 1.0f);
+}
+
 TEST(Fusion, RejectsMismatchedFrames) {
   TsdfFusion fusion;
   RgbdFrame frame;

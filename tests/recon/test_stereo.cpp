@@ -206,6 +206,33 @@ INSTANTIATE_TEST_SUITE_P(
         RectificationCase{"flipped", {-0.24, 0, 0}, Eigen::AngleAxisd(0, Eigen::Vector3d::UnitY()), false, true}),
     [](const auto& info) { return info.param.name; });
 
+// The same plane 2 m below, a source 0.24 m aside: every depth's error for a quarter pixel of
+// disparity is about z²·0.25/(focal·baseline). A bound a fifth above it keeps what matching found;
+// one a fifth below it drops it all.
+TEST(StereoMatcher, DropsTheDepthsWhoseErrorForAQuarterPixelExceedsTheBound) {
+  const sr::Scene scene = textured_plane();
+  const sr::RayTracer tracer(scene);
+  sr::Renderer renderer(tracer);
+  const sr::CameraIntrinsics k = renderer.intrinsics();
+  const sr::CameraPose reference = look({0, 0, 2.0}, {0, 0, -1}, {1, 0, 0});
+  const sr::CameraPose source = moved(reference, {0.24, 0, 0}, Eigen::AngleAxisd(0, Eigen::Vector3d::UnitY()));
+  sr::ImageFormation formation(sr::ImageFormationParams{.noise_sigma = 3, .seed = 1});
+  const sr::CameraImage ref_image = formation.form(k, reference, renderer.render(reference).frame.rgb);
+  const sr::CameraImage src_image = formation.form(k, source, renderer.render(source).frame.rgb);
+  const sr::Rectification rect = sr::rectify(k, reference, source);
+  const double quarter_pixel_error = 2.0 * 2.0 / (rect.focal * rect.baseline) * 0.25;
+
+  auto pixels_with_depth = [&](double max_depth_error) {
+    sr::StereoMatcher matcher(sr::MatchingParams{.max_depth_error = max_depth_error}, sr::DepthRangeParams{});
+    std::vector<float> depth;
+    return matcher.match(ref_image, src_image, flight_geometry_prior(k, reference), depth).pixels_with_depth;
+  };
+  const long unbounded = pixels_with_depth(0.0);
+  ASSERT_GT(unbounded, k.width * k.height / 2);
+  EXPECT_GE(pixels_with_depth(1.2 * quarter_pixel_error), unbounded * 99 / 100);
+  EXPECT_LE(pixels_with_depth(0.8 * quarter_pixel_error), unbounded / 100);
+}
+
 // --- the expected depth -----------------------------------------------------------------------
 
 // Rays marched through a volume that holds the plane z = 0 find it at the camera's height; where

@@ -6,7 +6,15 @@
 // sdf_trunc of the depth samples). Integration and extraction follow its Integrate and
 // ExtractTriangleMesh rule for rule, but run as TBB tasks over the blocks: Open3D forks an OpenMP
 // team per block, which costs several times the work when the cores are busy (e.g. with the
-// renderer), and its extraction is single-threaded. Results equal Open3D's up to float rounding.
+// renderer), and its extraction is single-threaded. Without carve_free_space results equal
+// Open3D's up to float rounding.
+//
+// carve_free_space departs from Open3D on purpose. Open3D updates only the blocks near the frame's
+// own depth, so a surface that a later view looks straight through (a wrong stereo match floating
+// in the air) is never updated again and stays in the model however many views see past it. With
+// carving, a frame also updates the allocated blocks its rays cross in front of their depth, by
+// the same projective rule (free space there takes tsdf +1), as a full-frustum TSDF does
+// (KinectFusion); nothing is allocated for it, since carving empty space changes no surface.
 #include <cstddef>
 #include <deque>
 #include <memory>
@@ -28,11 +36,13 @@ struct FusionConfig {
   double voxel_length = 0.02;  // metres
   double sdf_trunc = 0.06;     // truncation distance of the signed distance, metres
   double depth_max = 4.0;      // depth beyond this (metres) is ignored
+  bool carve_free_space = true;  // also update the allocated blocks in front of the depth (above)
 };
 
 // One voxel as the volume holds it. weight is the number of frames that updated the voxel (a frame
-// updates the voxels of the blocks near its depth samples that project onto a valid depth and lie
-// in front of it or less than sdf_trunc behind it), so 0 means never observed. tsdf is the fused signed distance in units of sdf_trunc,
+// updates the voxels of the blocks near its depth samples, and with carving those of the allocated
+// blocks its rays cross, that project onto a valid depth and lie in front of it or less than
+// sdf_trunc behind it), so 0 means never observed. tsdf is the fused signed distance in units of sdf_trunc,
 // in [-1, 1], positive in front of the surface; meaningless where weight is 0.
 struct VoxelObservation {
   float weight = 0;

@@ -54,6 +54,12 @@ struct MatchingParams {
   // (estimated as sqrt(variance − noise_sigma²)) for a reference pixel to be matched.
   double texture_threshold = 2.0;
   double noise_sigma = 3.0;   // grey levels, the sensor noise of the images
+  // Metres: a depth whose error for kDisparityUncertainty of disparity would exceed this is
+  // dropped (0: none is). The fusion's truncation bounds it from above: a sample farther than the
+  // truncation behind the true surface marks that surface free, and one behind a surface no view
+  // sees through (below the floor) stays in the model for good.
+  double max_depth_error = 0.0;
+  static constexpr double kDisparityUncertainty = 0.25;  // pixels, SGBM's sub-pixel error on texture
 };
 
 struct MatchStatistics {
