@@ -73,8 +73,9 @@ std::vector<recon::CameraPose> around(int count, bool spread) {
   return poses;
 }
 
-recon::TsdfFusion fused(const std::vector<recon::RgbdFrame>& frames) {
-  recon::TsdfFusion fusion({.voxel_length = 0.02, .sdf_trunc = 0.06, .depth_max = 4.0});
+recon::TsdfFusion fused(const std::vector<recon::RgbdFrame>& frames, bool carve_free_space = true) {
+  recon::TsdfFusion fusion(
+      {.voxel_length = 0.02, .sdf_trunc = 0.06, .depth_max = 4.0, .carve_free_space = carve_free_space});
   for (const recon::RgbdFrame& frame : frames) fusion.integrate(frame);
   return fusion;
 }
@@ -194,12 +195,14 @@ double floating_mean(const std::vector<PatchConfidence>& judged, double (*cue)(c
 }
 
 // One frame with a wrong match 0.5 m above the floor, then eight views from around that see the
-// floor through it. The TSDF keeps it (no later depth lands near it), the confidence model flags it.
+// floor through it. A TSDF without carving keeps it (no later depth lands near it; with carving
+// these views erase it, test Fusion.ViewsThatSeeThroughAFloaterCarveItAway), the confidence model
+// flags it.
 TEST(Confidence, AFloaterThatLaterViewsSeeThroughScoresWorseThanTheFloorBelowIt) {
   const std::vector<recon::CameraPose> poses = around(8, true);
   std::vector<recon::RgbdFrame> frames{floor_view(poses[0], Square{.centre = Vector3(0, 0, 0.5), .size = 0.16})};
   for (const recon::CameraPose& pose : poses) frames.push_back(floor_view(pose));
-  const recon::TsdfFusion fusion = fused(frames);
+  const recon::TsdfFusion fusion = fused(frames, /*carve_free_space=*/false);
   const std::vector<PatchConfidence> judged = judge_model(fusion);
   expect_cues_in_range(judged);
   EXPECT_GT(floating_mean(judged, free_space), 0.8) << "eight of its nine views saw through it";
