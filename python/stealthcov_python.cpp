@@ -155,6 +155,7 @@ class PySimulation {
     d["command_saturated"] = r.command_saturated;
     d["human_clipped"] = r.decision.human_clipped;
     d["degenerate_axis"] = r.decision.degenerate_axis;
+    d["axis_reseat"] = r.axis_reseat;
     d["orientation_rank"] = r.decision.orientation_rank;
     return d;
   }

@@ -104,7 +104,8 @@ RestorationWorkspace::RestorationWorkspace(Index num_drones)
     : jacobian(3, 2 * num_drones),
       svd(3, 2 * num_drones),
       pseudo_inverse(2 * num_drones, 3),
-      correction(2 * num_drones) {}
+      correction(2 * num_drones),
+      accepted_state(kDroneDofs * num_drones) {}
 
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance) {
@@ -116,13 +117,20 @@ double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pit
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance,
                             RestorationWorkspace& workspace) {
+  // A Gauss–Newton step is a linearisation: far from the target (large dt), or where a pitch left
+  // out makes the Jacobian nearly singular, the full step can overshoot by radians. Each step is
+  // therefore halved until it brings ō closer to the target, and none is taken that does not:
+  // the restoration never leaves a larger gap than it found.
+  constexpr int kMaxHalvings = 10;
   const Index n = swarm.size();
   Matrix& jacobian = workspace.jacobian;
   Vector& correction = workspace.correction;
+  Vector& g = swarm.state();
   AveragePose average = average_pose(swarm);
-  for (int iteration = 0; iteration < iterations && !average.degenerate; ++iteration) {
+  if (average.degenerate) return std::numeric_limits<double>::infinity();
+  double gap = angle_between(average.axis, target_axis);
+  for (int iteration = 0; iteration < iterations && gap > 0.0; ++iteration) {
     const Vector3 error = target_axis - average.axis;
-    if (angle_between(average.axis, target_axis) == 0.0) break;
     average_axis_jacobian(swarm, average, jacobian);
     // Leave out the pitch of any drone the correction would push past a limit, and solve again.
     for (Index attempt = 0; attempt <= n; ++attempt) {
@@ -140,14 +148,31 @@ double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pit
       if (!clipped) break;
     }
     for (Index i = 0; i < n; ++i) {
-      Vector& g = swarm.state();
-      g[kDroneDofs * i + 3] = wrap_angle(g[kDroneDofs * i + 3] + correction[2 * i]);
-      if (!jacobian.col(2 * i + 1).isZero()) g[kDroneDofs * i + 4] += correction[2 * i + 1];
+      if (jacobian.col(2 * i + 1).isZero()) correction[2 * i + 1] = 0.0;
     }
-    average = average_pose(swarm);
+    workspace.accepted_state = g;
+    bool improved = false;
+    double fraction = 1.0;
+    for (int halving = 0; halving <= kMaxHalvings && !improved; ++halving, fraction *= 0.5) {
+      for (Index i = 0; i < n; ++i) {
+        g[kDroneDofs * i + 3] = wrap_angle(workspace.accepted_state[kDroneDofs * i + 3] + fraction * correction[2 * i]);
+        g[kDroneDofs * i + 4] = workspace.accepted_state[kDroneDofs * i + 4] + fraction * correction[2 * i + 1];
+      }
+      const AveragePose trial = average_pose(swarm);
+      const double trial_gap = trial.degenerate ? std::numeric_limits<double>::infinity()
+                                                : angle_between(trial.axis, target_axis);
+      if (trial_gap < gap) {
+        improved = true;
+        average = trial;
+        gap = trial_gap;
+      }
+    }
+    if (!improved) {
+      g = workspace.accepted_state;
+      break;
+    }
   }
-  return average.degenerate ? std::numeric_limits<double>::infinity()
-                            : angle_between(average.axis, target_axis);
+  return gap;
 }
 
 }  // namespace stealthcov::core

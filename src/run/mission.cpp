@@ -54,7 +54,7 @@ void write_row(std::ostream& out, const std::string& run_name, const sim::StepRe
   out << ',' << core::to_string(r.decision.outcome) << ',' << qp::to_string(r.decision.qp_status)
       << ',' << r.decision.qp_iterations << ',' << r.decision.kkt_residual << ','
       << r.decision.orientation_rank << ',' << r.deadman << ',' << r.command_saturated << ','
-      << r.decision.human_clipped << ',' << r.decision.degenerate_axis;
+      << r.decision.human_clipped << ',' << r.decision.degenerate_axis << ',' << r.axis_reseat;
 }
 
 }  // namespace
@@ -214,6 +214,8 @@ nlohmann::json to_json(const RunFigures& f) {
           {"fallback_steps", f.fallback_steps},
           {"slack_active_steps", f.slack_active_steps},
           {"human_clipped_steps", f.human_clipped_steps},
+          {"axis_reseated_steps", f.axis_reseated_steps},
+          {"max_axis_reseat_rad", f.max_axis_reseat_rad},
           {"deadman_steps", f.deadman_steps},
           {"degenerate_axis_steps", f.degenerate_axis_steps},
           {"max_kkt_residual", f.max_kkt_residual},
@@ -254,6 +256,8 @@ void RunFigureCounter::add(const sim::StepRecord& r, double step_ms) {
   figures.slack_active_steps += r.decision.slacks.maxCoeff() > 1e-9;
   figures.max_slack = std::max(figures.max_slack, r.decision.slacks.maxCoeff());
   figures.human_clipped_steps += r.decision.human_clipped;
+  figures.axis_reseated_steps += r.axis_reseat > 0.0;
+  figures.max_axis_reseat_rad = std::max(figures.max_axis_reseat_rad, r.axis_reseat);
   figures.deadman_steps += r.deadman;
   figures.degenerate_axis_steps += r.decision.degenerate_axis;
   figures.max_kkt_residual = std::max(figures.max_kkt_residual, r.decision.kkt_residual);
@@ -291,7 +295,7 @@ std::string RunRecorder::header(Index num_drones) {
     }
   }
   return out + ",outcome,qp_status,qp_iterations,kkt_residual,orientation_rank,deadman,"
-               "command_saturated,human_clipped,degenerate_axis";
+               "command_saturated,human_clipped,degenerate_axis,axis_reseat";
 }
 
 void RunRecorder::record(const sim::StepRecord& r, double step_ms) {

@@ -64,7 +64,7 @@ class RowReader {
     num_columns_ = names.size();
     while (column_.contains(drone_column(num_drones_, "x"))) ++num_drones_;
     for (const char* name : {"variant", "t", "J", "pos_dev", "axis_dev", "axis_drift", "outcome", "qp_iterations",
-                             "kkt_residual", "deadman", "human_clipped", "degenerate_axis"}) {
+                             "kkt_residual", "deadman", "human_clipped", "degenerate_axis", "axis_reseat"}) {
       if (!column_.contains(name)) throw io::ConfigError(source_ + ": the header has no column " + name);
     }
   }
@@ -105,6 +105,7 @@ class RowReader {
     r.decision.kkt_residual = number("kkt_residual");
     r.decision.human_clipped = number("human_clipped") != 0.0;
     r.decision.degenerate_axis = number("degenerate_axis") != 0.0;
+    r.axis_reseat = number("axis_reseat");
     return r;
   }
 

@@ -92,22 +92,26 @@ const StepRecord& Simulation::step() {
     virtual_drone_ = core::VirtualDrone::from_average(achieved);
   }
   record.restoration_residual = 0.0;
+  record.axis_reseat = 0.0;
   if (config_.mode == core::StealthMode::Exact && stealth_held) {
     const core::StealthParams& stealth = config_.controller.stealth;
     record.restoration_residual =
         core::restore_average_axis(swarm_, virtual_drone_.axis(), safety.pitch_min,
                                    safety.pitch_max, stealth.restoration_iterations,
                                    stealth.rank_tolerance, restoration_);
-    // With every camera at a gimbal limit the swarm's axis is at the edge of what it can reach,
-    // where the first-order QP and the restoration leave an O(dt²) gap; the virtual drone then
-    // takes the swarm's axis, as it is kept inside P: the operator is never shown an axis the
-    // drones cannot have, and the gap never accumulates.
+    // Where the swarm cannot reach the virtual axis (cameras at a gimbal limit) or the Euler step
+    // left more than the restoration's iterations remove (large dt), the first-order QP leaves an
+    // O(dt²) gap; the virtual drone then takes the swarm's axis, as it is kept inside P: the
+    // operator is never shown an axis the drones cannot have, and the gap never accumulates. The
+    // restoration never widens the gap, so the jump is at most what the Euler step left.
     const core::AveragePose restored = core::average_pose(swarm_);
     if (record.restoration_residual > kRestorationTolerance && !restored.degenerate) {
+      const Vector3 integrated_axis = virtual_drone_.axis();
       const Vector2 angles = core::axis_angles(restored.axis);
       // Near the nadir the yaw is the operator's heading, not the axis': keep it.
       if (restored.axis.head<2>().norm() > kNadirHorizontal) virtual_drone_.yaw = angles[0];
       virtual_drone_.pitch = angles[1];
+      record.axis_reseat = core::angle_between(integrated_axis, virtual_drone_.axis());
     }
   }
   record.integrate_ms = elapsed_ms(phase_start);

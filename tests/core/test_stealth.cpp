@@ -143,5 +143,41 @@ TEST(Stealth, RestorationKeepsPitchInsideItsLimits) {
   }
 }
 
+// Far from the target (a large dt) or where a pitch at its limit is left out and the Jacobian is
+// nearly singular, a full Gauss–Newton step can overshoot by radians; the restoration takes only
+// steps that bring ō closer, so it never leaves a larger gap than it found.
+TEST(Stealth, RestorationNeverWidensTheGap) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int n = 2 + trial % 7;
+    const double pitch_min = unit(rng) < 0.5 ? 0.1 : 0.1 + 0.6 * unit(rng);
+    const double pitch_max = unit(rng) < 0.5 ? kHalfPi : pitch_min + 0.05 + (kHalfPi - pitch_min - 0.05) * unit(rng);
+    std::vector<Vector5> poses;
+    for (int i = 0; i < n; ++i) {
+      const double at = unit(rng);
+      const double pitch = at < 0.3 ? pitch_min : at < 0.6 ? pitch_max : pitch_min + (pitch_max - pitch_min) * unit(rng);
+      poses.push_back((Vector5() << 0, 0, 2.2, wrap_angle(6.3 * unit(rng)), pitch).finished());
+    }
+    Swarm swarm = Swarm::from_poses(poses);
+    const AveragePose average = average_pose(swarm);
+    if (average.degenerate) continue;
+    // A target up to 0.2 rad away: what an Euler step of dt = 1 at 0.15 rad/s and more leaves.
+    const Vector3 tilt = Vector3(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5).normalized();
+    const Vector3 target = (average.axis + 0.2 * unit(rng) * tilt).normalized();
+    const double gap = angle_between(average.axis, target);
+
+    Swarm full_step = swarm;
+    const double after_one_full_step = restore_average_axis(full_step, target, pitch_min, pitch_max, 1, 1e-9);
+    const double residual = restore_average_axis(swarm, target, pitch_min, pitch_max, 3, 1e-9);
+    ASSERT_LE(residual, gap) << "trial " << trial;
+    ASSERT_LE(after_one_full_step, gap) << "trial " << trial;
+    for (Index i = 0; i < n; ++i) {
+      ASSERT_GE(swarm.pitch(i), pitch_min) << "trial " << trial;
+      ASSERT_LE(swarm.pitch(i), pitch_max) << "trial " << trial;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stealthcov::core

@@ -133,7 +133,7 @@ TEST(Cli, SummarizeRebuildsTheFiguresFromTheTimeSeries) {
     const nlohmann::json& a = original["runs"][variant];
     const nlohmann::json& b = rebuilt["runs"][variant];
     for (const char* key : {"steps", "relaxed_steps", "fallback_steps", "slack_active_steps", "human_clipped_steps",
-                            "deadman_steps", "degenerate_axis_steps", "initial_J", "max_kkt_residual",
+                            "axis_reseated_steps", "max_axis_reseat_rad", "deadman_steps", "degenerate_axis_steps", "initial_J", "max_kkt_residual",
                             "mean_qp_iterations", "max_slack", "inside_flight_field",
                             "wall_s", "final_J"}) {  // the last two kept from the finished summary
       EXPECT_EQ(b[key], a[key]) << variant << " " << key;

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "stealthcov/core/geometry.hpp"
+#include "stealthcov/core/safety.hpp"
 #include "stealthcov/sim/simulation.hpp"
 
 namespace stealthcov::sim {
@@ -184,6 +185,7 @@ struct Figures {
   std::string first_position_miss;
   double max_axis_error = 0.0;  // where the record's restoration residual is ≤ 1e−9
   long axis_reseated = 0;       // the virtual drone took the swarm's axis after the restoration
+  double max_axis_reseat = 0.0;  // the largest such jump
   long restoration_misses = 0;  // ∠(ō, ō_v) > 1e−9, shown by the record's restoration residual
   double max_restoration_miss = 0.0;
   std::string first_restoration_miss;
@@ -264,13 +266,25 @@ void run_mission(std::uint64_t seed, int num_drones, int num_steps, Figures& fig
     if (config.mode != core::StealthMode::Exact) continue;
     const double axis_error = angle(average.axis, virtual_drone.axis());
     // Whatever the restoration left is in the record. Beyond rounding (1e-12 rad) the virtual drone
-    // takes the swarm's axis (sim::Simulation::step), so ō_v then equals ō and the record keeps the
-    // jump that was absorbed.
+    // takes the swarm's axis (sim::Simulation::step), so ō_v then equals ō, and the record flags
+    // the jump. The restoration never widens the gap the Euler step left, so neither the residual
+    // nor the jump exceeds that gap, recomputed here from the step's inputs.
+    Vector euler_state = r.state + config.dt * r.decision.total_input();
+    Vector3 euler_axis_sum = Vector3::Zero();
+    for (Index i = 0; i < swarm.size(); ++i) {
+      euler_axis_sum += core::optical_axis(euler_state[core::kDroneDofs * i + 3], euler_state[core::kDroneDofs * i + 4]);
+    }
+    const double euler_gap =
+        angle(euler_axis_sum, core::advance_virtual_drone(r.virtual_drone, r.u_h_applied, config.dt).axis());
+    ASSERT_LE(r.restoration_residual, euler_gap + 1e-12) << at << ": the restoration widened the gap";
     if (r.restoration_residual <= 1e-12) {
       ASSERT_NEAR(r.restoration_residual, axis_error, 1e-12) << at;
+      ASSERT_EQ(r.axis_reseat, 0.0) << at << ": a re-seat flagged without one";
     } else {
       ASSERT_LE(axis_error, kStealthTolerance) << at << ": the virtual drone did not take the swarm's axis";
-      ++figures.axis_reseated;
+      ASSERT_LE(r.axis_reseat, euler_gap + kStealthTolerance) << at << ": the virtual drone jumped further than the gap";
+      figures.axis_reseated += r.axis_reseat > 0.0;
+      figures.max_axis_reseat = std::max(figures.max_axis_reseat, r.axis_reseat);
     }
     if (r.restoration_residual > kStealthTolerance) {
       if (figures.restoration_misses++ == 0) figures.first_restoration_miss = at;
@@ -308,7 +322,7 @@ TEST(RandomMissions, SafetyFinitenessAndStealthHoldAtEveryStep) {
             << " rad where the restoration residual is ≤ 1e-9; " << figures.restoration_misses
             << " steps with a residual above 1e-9 (max " << figures.max_restoration_miss << " rad, first: "
             << (figures.restoration_misses ? figures.first_restoration_miss : "none") << "); the virtual drone took"
-            << " the swarm's axis at " << figures.axis_reseated << " steps"
+            << " the swarm's axis at " << figures.axis_reseated << " steps (largest jump " << figures.max_axis_reseat << " rad)"
             << "\n  virtual pitch above pitch_max at " << figures.virtual_pitch_above_max
             << " steps (pitch rate after the virtual clip up to " << figures.max_virtual_pitch_rate << " rad/s)\n";
 }

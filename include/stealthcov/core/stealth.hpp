@@ -81,8 +81,9 @@ void exact_angular_human_input(const Matrix& axis_jacobian, const Matrix& jacobi
                                RefVector out);
 
 // Gauss–Newton θ += pinv(∂ō/∂θ)(target − ō), at most `iterations` times; drones whose pitch the
-// correction would push outside [pitch_min, pitch_max] are left out of the step. Returns the
-// remaining angle between ō and target.
+// correction would push outside [pitch_min, pitch_max] are left out of the step, and a step is
+// halved until it brings ō closer to the target (none is taken that does not), so the remaining
+// angle between ō and target, which it returns, is never larger than the one it started from.
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance);
 
@@ -93,6 +94,7 @@ struct RestorationWorkspace {
   TruncatedSvd svd;       // of the jacobian
   Matrix pseudo_inverse;  // 2n×3
   Vector correction;      // 2n
+  Vector accepted_state;  // 5n: the swarm before a trial step
 };
 double restore_average_axis(Swarm& swarm, const Vector3& target_axis, double pitch_min,
                             double pitch_max, int iterations, double rank_tolerance,

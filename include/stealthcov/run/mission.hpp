@@ -86,6 +86,8 @@ struct RunFigures {
   long fallback_steps = 0;
   long slack_active_steps = 0;
   long human_clipped_steps = 0;
+  long axis_reseated_steps = 0;      // the virtual drone took the swarm's axis (StepRecord::axis_reseat)
+  double max_axis_reseat_rad = 0.0;
   long deadman_steps = 0;
   long degenerate_axis_steps = 0;
   double max_kkt_residual = 0.0;

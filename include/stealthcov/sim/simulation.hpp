@@ -39,6 +39,9 @@ struct StepRecord {
   double axis_deviation = 0.0;      // ∠(ō, ō_v)
   double axis_drift = 0.0;          // ∠(ō, ō(0))
   double restoration_residual = 0.0;  // ∠(ō, ō_v) after the restoration (exact mode), else 0
+  // ∠ by which the virtual drone's axis was moved onto the swarm's where the restoration left more
+  // than rounding (exact mode; at most what the Euler step left), else 0: a flagged step.
+  double axis_reseat = 0.0;
   // Wall time of the step's parts: the coverage pass (f2, f1, partition, rows and the fused φ
   // update), the QP with its fallbacks, and the integration with restoration.
   double coverage_ms = 0.0, control_ms = 0.0, integrate_ms = 0.0;
