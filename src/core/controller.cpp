@@ -34,8 +34,12 @@ Barrier drone_barrier(const SafetyParams& safety, const Swarm& swarm, Index i, I
   if (dof == kPitchDof) return barrier(safety, swarm.pitch(i), safety.pitch_min, safety.pitch_max);
   return barrier(safety, swarm.position(i)[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
 }
-Barrier virtual_barrier(const SafetyParams& safety, const VirtualDrone& virtual_drone, Index dof) {
-  if (dof == kPitchDof) return barrier(safety, virtual_drone.pitch, safety.pitch_min, safety.pitch_max);
+Barrier virtual_barrier(const SafetyParams& safety, const VirtualDrone& virtual_drone, Index num_drones,
+                        Index dof) {
+  if (dof == kPitchDof) {
+    const PitchRange pitch = average_pitch_range(safety, num_drones);
+    return barrier(safety, virtual_drone.pitch, pitch.min, pitch.max);
+  }
   return barrier(safety, virtual_drone.position[dof], safety.flight_lo[dof], safety.flight_hi[dof]);
 }
 
@@ -266,7 +270,7 @@ bool solve_joint(const ControllerParams& params, const StepView& step, CommandSt
   // drones cannot have (u_h satisfies them already: the simulator clips it).
   if (step.virtual_drone != nullptr) {
     for (Index dof : kBarrierDofs) {
-      const Barrier b = virtual_barrier(safety, *step.virtual_drone, dof);
+      const Barrier b = virtual_barrier(safety, *step.virtual_drone, n, dof);
       add_interval(-1, Eigen::Matrix<double, 1, kDroneDofs>::Unit(dof), b.lower - step.command[dof],
                    b.upper - step.command[dof]);
     }
@@ -316,7 +320,7 @@ bool solve_joint(const ControllerParams& params, const StepView& step, CommandSt
   }
   if (step.virtual_drone != nullptr) {
     for (Index dof : kBarrierDofs) {
-      const Barrier b = virtual_barrier(safety, *step.virtual_drone, dof);
+      const Barrier b = virtual_barrier(safety, *step.virtual_drone, n, dof);
       miss = std::max({miss, b.lower - out.applied[dof], out.applied[dof] - b.upper});
     }
   }

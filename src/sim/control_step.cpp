@@ -30,7 +30,8 @@ void ControlStep::compute(ControlStepData& data, double t, const core::Swarm& sw
                           const std::optional<HumanCommand>& latest, core::ImportanceField& phi,
                           double advance_dt, core::StealthMode mode) {
   data.gated = gate_command(latest, t, limits_);
-  data.human_command = core::safe_virtual_command(virtual_drone, data.gated.value, controller_.params().safety);
+  data.human_command = core::safe_virtual_command(virtual_drone, data.gated.value, controller_.params().safety,
+                                                 swarm.size());
   data.average = core::average_pose(swarm);
   auto phase_start = Clock::now();
   evaluator_.evaluate(swarm, data.average, phi, advance_dt, data.coverage);

@@ -176,8 +176,7 @@ struct Figures {
   long missions = 0, steps = 0;
   long deadman = 0, saturated = 0, human_clipped = 0;
   std::map<std::string, long> flagged;  // "outcome / qp status of the hard solve" → steps
-  long virtual_pitch_above_max = 0;     // steps that began with θ̄v > pitch_max
-  double max_virtual_pitch_rate = 0.0;  // |u_h,θv| after the virtual clip on those steps
+  long virtual_pitch_above_max = 0;     // steps that began with θ̄v > pitch_max (the average's range is wider)
   // Over the steps flagged optimal: paper and exact (position), exact (axis).
   long stealth_steps = 0;
   double max_position_error = 0.0;
@@ -219,15 +218,13 @@ void run_mission(std::uint64_t seed, int num_drones, int num_steps, Figures& fig
     ASSERT_LE(r.human_command.head<3>().cwiseAbs().maxCoeff(), config.command_limits.linear + kSafetyTolerance) << at;
     ASSERT_LE(std::abs(r.human_command[3]), config.command_limits.angular + kSafetyTolerance) << at;
     // The average of cameras inside the gimbal limits can look down more steeply than pitch_max
-    // (two cameras at pitch_max facing each other average to straight down); the virtual drone
-    // then starts above pitch_max, and its clip turns it back faster than the operator may.
-    // Counted, not asserted: reported with issue 10.
-    if (r.virtual_drone.pitch > safety.pitch_max) {
-      ++figures.virtual_pitch_above_max;
-      figures.max_virtual_pitch_rate = std::max(figures.max_virtual_pitch_rate, std::abs(r.human_command[4]));
-    } else {
-      ASSERT_LE(std::abs(r.human_command[4]), config.command_limits.angular + kSafetyTolerance) << at;
-    }
+    // (two cameras at pitch_max facing each other average to straight down): the virtual drone's
+    // range is the average's, and nothing turns it faster than the operator may.
+    ASSERT_LE(std::abs(r.human_command[4]), config.command_limits.angular + kSafetyTolerance) << at;
+    const core::PitchRange virtual_pitch = core::average_pitch_range(safety, num_drones);
+    ASSERT_GE(r.virtual_drone.pitch, virtual_pitch.min - kSafetyTolerance) << at;
+    ASSERT_LE(r.virtual_drone.pitch, virtual_pitch.max + kSafetyTolerance) << at;
+    figures.virtual_pitch_above_max += r.virtual_drone.pitch > safety.pitch_max;
 
     const core::Swarm& swarm = simulation.swarm();
     ASSERT_TRUE(swarm.state().allFinite()) << at;
@@ -308,7 +305,10 @@ TEST(RandomMissions, SafetyFinitenessAndStealthHoldAtEveryStep) {
   EXPECT_GT(figures.stealth_steps, figures.steps / 4) << "the stealth properties were exercised";
   EXPECT_GT(figures.deadman, 0);
   EXPECT_GT(figures.human_clipped, 0);
-  EXPECT_GT(figures.flagged.size(), 0u) << "steps fell back";
+  // u_h' = 0, U_a = 0 is safe and stealthy wherever every drone and the virtual drone are inside
+  // their ranges, as they are here at every step: the hard problem is never infeasible, so a
+  // flagged step would be a failure of the solver or of the answer check.
+  EXPECT_TRUE(figures.flagged.empty()) << "steps were relaxed or fell back";
 
   std::cout << "random missions: " << figures.missions << " missions, " << figures.steps << " steps ("
             << figures.stealth_steps << " optimal under paper/exact); deadman " << figures.deadman
@@ -323,8 +323,8 @@ TEST(RandomMissions, SafetyFinitenessAndStealthHoldAtEveryStep) {
             << " steps with a residual above 1e-9 (max " << figures.max_restoration_miss << " rad, first: "
             << (figures.restoration_misses ? figures.first_restoration_miss : "none") << "); the virtual drone took"
             << " the swarm's axis at " << figures.axis_reseated << " steps (largest jump " << figures.max_axis_reseat << " rad)"
-            << "\n  virtual pitch above pitch_max at " << figures.virtual_pitch_above_max
-            << " steps (pitch rate after the virtual clip up to " << figures.max_virtual_pitch_rate << " rad/s)\n";
+            << "\n  virtual pitch above pitch_max (inside the average's range) at " << figures.virtual_pitch_above_max
+            << " steps\n";
 }
 
 }  // namespace

@@ -330,5 +330,37 @@ TEST(VirtualDrone, StaysInsideTheFlightFieldUnderAnyCommand) {
   EXPECT_GE(v.pitch, safety.pitch_min);
 }
 
+// Cameras each inside a gimbal range that ends at pitch_max = 1 can average to straight down
+// (four at pitch_max, yawed a quarter turn apart): the virtual drone starts there, inside the
+// average's range [pitch_min, π/2], and with no command nothing moves it and nothing falls back.
+// With the range [pitch_min, pitch_max] its barrier drove it back at 0.57 rad/s with no command,
+// which the swarm could not follow: every step fell back.
+TEST(VirtualDrone, AnAverageSteeperThanTheGimbalCeilingIsNotDrivenBack) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  config.controller.safety.pitch_max = 1.0;
+  config.initial_poses.clear();
+  for (int i = 0; i < 4; ++i) {
+    config.initial_poses.push_back((Vector5() << (i % 2 ? 1.0 : -1.0), (i / 2 ? 1.0 : -1.0), 2.2,
+                                    core::wrap_angle(kHalfPi * i), 1.0).finished());
+  }
+  Simulation simulation(config, std::make_unique<ConstantInput>(Vector5::Zero()));
+  ASSERT_NEAR(simulation.virtual_drone().pitch, kHalfPi, 1e-12);
+  const RunStats stats = run(simulation, 5.0);
+  EXPECT_EQ(stats.relaxed, 0);
+  EXPECT_EQ(stats.fallback, 0);
+  EXPECT_EQ(stats.clipped, 0) << "no command, nothing to hold back";
+  EXPECT_LT(stats.max_position_deviation, 1e-9);
+  EXPECT_LT(stats.max_axis_deviation, 1e-9);
+  EXPECT_NEAR(simulation.virtual_drone().pitch, kHalfPi, 1e-9);
+
+  // Pitching up, the operator turns the average as the swarm can follow; it stays stealthy.
+  Simulation pitching_up(config, std::make_unique<ConstantInput>((Vector5() << 0, 0, 0, 0, -0.15).finished()));
+  const RunStats up = run(pitching_up, 5.0);
+  EXPECT_EQ(up.relaxed + up.fallback, 0);
+  EXPECT_LT(up.max_position_deviation, 1e-9);
+  EXPECT_LT(up.max_axis_deviation, 1e-9);
+  EXPECT_LT(pitching_up.virtual_drone().pitch, kHalfPi - 0.1) << "the average turned up";
+}
+
 }  // namespace
 }  // namespace stealthcov::sim
