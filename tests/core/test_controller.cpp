@@ -346,5 +346,46 @@ TEST(Controller, UnsolvableProblemFallsBackSafely) {
   }
 }
 
+// The last resort (SPEC 7): a drone pushed e = 0.08 m above P (a gust, a flight field narrowed in
+// flight) must come back at a_f·e = 0.08 m/s while three drones sit on the floor and may not sink.
+// Each drone's share of any common command plus its own |u_a| ≤ 0.05 can do that, but not with
+// Σ u_a = 0 (that needs e ≤ 4/3·u_max): the hard problem is infeasible and stealth is relaxed. The
+// step is flagged, safe, and gives up as little stealth as the barriers allow: u_h',z = −0.03,
+// u_a,z = (0.03, 0.03, 0.03, −0.05), so the average leaves the virtual drone at the least possible
+// |Σ u_a,z|/n = (3·0.03 − 0.05)/4 = 0.01 m/s.
+TEST(Controller, StealthIsRelaxedWhereNoStealthyInputIsSafeAndGivesUpTheLeast) {
+  ControllerParams params;
+  const SafetyParams& safety = params.safety;
+  const double excess = 0.08;
+  std::vector<Vector5> poses;
+  for (int i = 0; i < 3; ++i) poses.push_back((Vector5() << i - 1.0, 0.5, safety.flight_lo.z(), 0.3, 1.0).finished());
+  poses.push_back((Vector5() << 0.0, -0.5, safety.flight_hi.z() + excess, 0.3, 1.0).finished());
+  const Swarm swarm = Swarm::from_poses(poses);
+  const AveragePose average = average_pose(swarm);
+  CoverageEvaluation coverage;
+  coverage.drones.resize(4);  // β = 0: no performance rows, only safety against stealth
+  for (StealthMode mode : {StealthMode::Paper, StealthMode::Exact}) {
+    SCOPED_TRACE(mode == StealthMode::Paper ? "paper" : "exact");
+    StealthController controller(params);
+    const ControlDecision d =
+        decide(controller, swarm, average, VirtualDrone::from_average(average), Vector5::Zero(), coverage, mode);
+    EXPECT_EQ(d.outcome, ControlOutcome::StealthRelaxed);
+    EXPECT_TRUE(d.human_clipped);
+    expect_decision_valid(d, swarm, average, params, mode);  // safety of the total input
+    const Vector total = d.total_input();
+    EXPECT_LE(total[5 * 3 + 2], -safety.barrier_gain * excess + 1e-15) << "the drone above P comes back";
+    EXPECT_NEAR(d.applied_command[2], -0.03, 1e-9);
+    EXPECT_LT((d.applied_command - Vector5(0, 0, d.applied_command[2], 0, 0)).norm(), 1e-9);
+    for (Index i = 0; i < 3; ++i) EXPECT_NEAR(d.autonomous_input[5 * i + 2], 0.03, 1e-9) << "drone " << i;
+    EXPECT_NEAR(d.autonomous_input[5 * 3 + 2], -safety.input_limit, 1e-9);
+    double mean_autonomous_z = 0.0;
+    for (Index i = 0; i < 4; ++i) mean_autonomous_z += d.autonomous_input[5 * i + 2] / 4.0;
+    EXPECT_NEAR(mean_autonomous_z, 0.01, 1e-9) << "the least stealth given up";
+    for (Index i = 0; i < 4; ++i) {
+      EXPECT_LT(d.autonomous_input.segment<2>(5 * i).norm(), 1e-9) << "nothing given up along x, y";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stealthcov::core

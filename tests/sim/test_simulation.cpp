@@ -362,5 +362,46 @@ TEST(VirtualDrone, AnAverageSteeperThanTheGimbalCeilingIsNotDrivenBack) {
   EXPECT_LT(pitching_up.virtual_drone().pitch, kHalfPi - 0.1) << "the average turned up";
 }
 
+// The last resort through the simulator: a drone started e = 0.08 m above P while three sit on
+// its floor (Controller.StealthIsRelaxedWhereNoStealthyInputIsSafeAndGivesUpTheLeast). Stealth is
+// relaxed only while no stealthy input is safe (with the three on the floor: e > 4/3·u_max/a_f),
+// each such step is flagged and shows the operator where the drones are (the virtual drone takes
+// their average), the drones stay safe and the one above P comes back, and after that every step
+// is optimal and stealthy again.
+TEST(LastResort, ADroneAboveTheFlightFieldRelaxesStealthUntilItCanComeBackStealthily) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  const core::SafetyParams& safety = config.controller.safety;
+  config.initial_poses.clear();
+  for (int i = 0; i < 3; ++i) config.initial_poses.push_back((Vector5() << i - 1.0, 0.5, safety.flight_lo.z(), 0.3, 1.0).finished());
+  config.initial_poses.push_back((Vector5() << 0.0, -0.5, safety.flight_hi.z() + 0.08, 0.3, 1.0).finished());
+  Simulation simulation(config, std::make_unique<ConstantInput>(Vector5::Zero()));
+  long relaxed = 0;
+  double height = config.initial_poses[3][2];
+  for (int k = 0; k < 60; ++k) {
+    const StepRecord& r = simulation.step();
+    SCOPED_TRACE("step " + std::to_string(k));
+    EXPECT_NE(r.decision.outcome, core::ControlOutcome::Fallback);
+    const double excess = r.state[5 * 3 + 2] - safety.flight_hi.z();
+    const core::Swarm& swarm = simulation.swarm();
+    for (Index i = 0; i < 3; ++i) EXPECT_GE(swarm.position(i).z(), safety.flight_lo.z() - 1e-15) << "drone " << i;
+    EXPECT_LE(swarm.position(3).z(), height - config.dt * safety.barrier_gain * excess + 1e-15) << "it comes back";
+    height = swarm.position(3).z();
+    const Deviations after = simulation.current_deviations();
+    if (r.decision.outcome == core::ControlOutcome::StealthRelaxed) {
+      ++relaxed;
+      EXPECT_GT(safety.barrier_gain * excess, 4.0 / 3.0 * safety.input_limit - 1e-12) << "relaxed while a stealthy input was safe";
+      EXPECT_LE(after.position, 1e-12) << "the virtual drone shows the drones' average";
+      EXPECT_LE(after.axis, 1e-12);
+    } else {
+      EXPECT_EQ(r.decision.outcome, core::ControlOutcome::Optimal);
+      EXPECT_LT(r.position_deviation, 1e-9);
+      EXPECT_LT(r.axis_deviation, 1e-9);
+    }
+  }
+  // e_k = 0.08·(1 − a_f·dt)^k, above 4/3·u_max/a_f = 0.0667 for k = 0..3 with the three on the floor.
+  EXPECT_EQ(relaxed, 4);
+  EXPECT_EQ(simulation.steps(), 60);
+}
+
 }  // namespace
 }  // namespace stealthcov::sim
