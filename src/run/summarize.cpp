@@ -64,12 +64,14 @@ class RowReader {
     num_columns_ = names.size();
     while (column_.contains(drone_column(num_drones_, "x"))) ++num_drones_;
     for (const char* name : {"variant", "t", "J", "pos_dev", "axis_dev", "axis_drift", "outcome", "qp_iterations",
-                             "kkt_residual", "deadman", "human_clipped", "degenerate_axis", "axis_reseat"}) {
+                             "kkt_residual", "deadman", "human_clipped", "degenerate_axis"}) {
       if (!column_.contains(name)) throw io::ConfigError(source_ + ": the header has no column " + name);
     }
   }
 
   Index num_drones() const { return num_drones_; }
+  // Time series recorded before the re-seat was flagged have no axis_reseat column.
+  bool has_axis_reseat() const { return column_.contains("axis_reseat"); }
   std::size_t num_columns() const { return num_columns_; }
 
   std::string variant(const std::vector<std::string_view>& fields) const {
@@ -105,7 +107,7 @@ class RowReader {
     r.decision.kkt_residual = number("kkt_residual");
     r.decision.human_clipped = number("human_clipped") != 0.0;
     r.decision.degenerate_axis = number("degenerate_axis") != 0.0;
-    r.axis_reseat = number("axis_reseat");
+    if (has_axis_reseat()) r.axis_reseat = number("axis_reseat");
     return r;
   }
 
@@ -229,6 +231,9 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
     const nlohmann::json* kept = previous.contains("runs") && previous["runs"].contains(name) ? &previous["runs"][name] : nullptr;
     if (!safety) figures["inside_flight_field"] = nullptr;
     for (const char* key : unrecorded) figures[key] = nullptr;
+    if (!reader.has_axis_reseat()) {
+      for (const char* key : {"axis_reseated_steps", "max_axis_reseat_rad"}) figures[key] = nullptr;
+    }
     if (kept) {
       for (const auto& [key, value] : kept->items()) {
         if (!figures.contains(key) || figures[key].is_null()) figures[key] = value;

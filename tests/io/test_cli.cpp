@@ -164,6 +164,21 @@ TEST(Cli, SummarizeRebuildsTheFiguresFromTheTimeSeries) {
   EXPECT_FALSE(partial["runs"].contains("exact"));
   EXPECT_TRUE(partial["runs"]["paper"]["wall_s"].is_null());
   EXPECT_EQ(partial["runs"]["off"]["initial_J"], original["runs"]["off"]["initial_J"]);
+
+  // A time series recorded before the axis_reseat column: the rest is rebuilt, those two are missing.
+  std::string without_reseat;
+  for (std::size_t start = 0, end; (end = csv.find('\n', start)) != std::string::npos; start = end + 1) {
+    without_reseat += csv.substr(start, csv.rfind(',', end) - start) + "\n";
+  }
+  ASSERT_EQ(without_reseat.find("axis_reseat"), std::string::npos);
+  std::ofstream(out / "timeseries.csv", std::ios::trunc) << without_reseat;
+  std::ofstream(out / "summary.json", std::ios::trunc) << started.dump();
+  const Result older = run("summarize " + out.string());
+  ASSERT_EQ(older.status, 0) << older.output;
+  EXPECT_NE(older.output.find("runs.exact.axis_reseated_steps"), std::string::npos) << older.output;
+  const nlohmann::json older_summary = nlohmann::json::parse(read(out / "summary.json"));
+  EXPECT_EQ(older_summary["runs"]["exact"]["steps"], original["runs"]["exact"]["steps"]);
+  EXPECT_TRUE(older_summary["runs"]["exact"]["max_axis_reseat_rad"].is_null());
 }
 
 TEST(Cli, SummarizeRefusesADirectoryThatIsNotARun) {
