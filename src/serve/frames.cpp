@@ -108,6 +108,7 @@ json state_json(const StateFrame& f) {
           {"command", numbers(f.command)},
           {"applied_command", numbers(f.applied_command)},
           {"human_clipped", f.human_clipped},
+          {"axis_reseat", f.axis_reseat},
           {"virtual", {{"position", {p.x(), p.y(), p.z()}}, {"yaw", f.virtual_drone.yaw}, {"pitch", f.virtual_drone.pitch}}},
           {"holder", f.lease.holder ? json(*f.lease.holder) : json(nullptr)},
           {"last_seq", f.lease.last_seq},

@@ -151,6 +151,7 @@ void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
                    .command = record.human_command,
                    .applied_command = record.u_h_applied,
                    .human_clipped = record.decision.human_clipped,
+                   .axis_reseat = record.axis_reseat,
                    .virtual_drone = mission_->simulation().virtual_drone(),
                    .lease = link_.lease(),
                    .speed = achieved_speed_,

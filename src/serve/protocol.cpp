@@ -134,6 +134,7 @@ json state_schema() {
        {"command", described(fixed_numbers(5), "u_h, the operator's command after deadman, saturation and the virtual drone's safety clip: vx, vy, vz (m/s), wh, wv (rad/s)")},
        {"applied_command", described(fixed_numbers(5), "u_h', the command the drones' average followed (the QP's choice, SPEC 7): vx, vy, vz (m/s), wh, wv (rad/s)")},
        {"human_clipped", {{"type", "boolean"}, {"description", "u_h' differs from u_h: the swarm could not follow the command in full (mode off: a drone's share was clipped at its barrier)"}}},
+       {"axis_reseat", {{"type", "number"}, {"description", "rad by which the virtual drone's axis was moved onto the drones' average axis after the restoration (mode exact, where it left more than 1e-12 rad: every camera at a gimbal limit, a large dt); 0 on other steps"}}},
        {"virtual", object("stealthcov.VirtualDrone", {{"position", fixed_numbers(3)}, {"yaw", number()}, {"pitch", number()}})},
        {"holder", {{"type", {"string", "null"}}, {"description", "client id of the control holder"}}},
        {"last_seq", {{"type", "integer"}, {"description", "last accepted command seq of the current lease"}}},

@@ -341,11 +341,13 @@ TEST(Frames, ModelIsWhatItsSchemaSays) {
 
 TEST(Frames, StateCarriesTheCommandBesideTheAppliedCommand) {
   StateFrame frame{.time = 12.5, .command = (Vector5() << 0.5, 0, 0, 0.15, 0).finished(),
-                   .applied_command = (Vector5() << 0.21, 0, 0, 0.15, 0).finished(), .human_clipped = true};
+                   .applied_command = (Vector5() << 0.21, 0, 0, 0.15, 0).finished(), .human_clipped = true,
+                   .axis_reseat = 2e-9};
   const nlohmann::json state = state_json(frame);
   EXPECT_EQ(state["command"], nlohmann::json({0.5, 0.0, 0.0, 0.15, 0.0}));
   EXPECT_EQ(state["applied_command"], nlohmann::json({0.21, 0.0, 0.0, 0.15, 0.0}));
   EXPECT_EQ(state["human_clipped"], true);
+  EXPECT_EQ(state["axis_reseat"], 2e-9);
 
   // The frame is what the advertised schema says: the same keys, each of its type.
   const nlohmann::json schema = advertised_schema("/state");

@@ -22,6 +22,7 @@ struct StateFrame {
   Vector5 command = Vector5::Zero();          // u_h: after deadman, saturation and the virtual drone's clip
   Vector5 applied_command = Vector5::Zero();  // u_h': what the average followed (SPEC 7)
   bool human_clipped = false;                 // u_h' ≠ u_h (`off`: a drone's share of u_h was clipped)
+  double axis_reseat = 0.0;                   // rad: the virtual axis was moved onto the swarm's (sim::StepRecord)
   core::VirtualDrone virtual_drone;
   LeaseState lease;
   double speed = 0.0;
