@@ -330,5 +330,78 @@ TEST(VirtualDrone, StaysInsideTheFlightFieldUnderAnyCommand) {
   EXPECT_GE(v.pitch, safety.pitch_min);
 }
 
+// Cameras each inside a gimbal range that ends at pitch_max = 1 can average to straight down
+// (four at pitch_max, yawed a quarter turn apart): the virtual drone starts there, inside the
+// average's range [pitch_min, π/2], and with no command nothing moves it and nothing falls back.
+// With the range [pitch_min, pitch_max] its barrier drove it back at 0.57 rad/s with no command,
+// which the swarm could not follow: every step fell back.
+TEST(VirtualDrone, AnAverageSteeperThanTheGimbalCeilingIsNotDrivenBack) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  config.controller.safety.pitch_max = 1.0;
+  config.initial_poses.clear();
+  for (int i = 0; i < 4; ++i) {
+    config.initial_poses.push_back((Vector5() << (i % 2 ? 1.0 : -1.0), (i / 2 ? 1.0 : -1.0), 2.2,
+                                    core::wrap_angle(kHalfPi * i), 1.0).finished());
+  }
+  Simulation simulation(config, std::make_unique<ConstantInput>(Vector5::Zero()));
+  ASSERT_NEAR(simulation.virtual_drone().pitch, kHalfPi, 1e-12);
+  const RunStats stats = run(simulation, 5.0);
+  EXPECT_EQ(stats.relaxed, 0);
+  EXPECT_EQ(stats.fallback, 0);
+  EXPECT_EQ(stats.clipped, 0) << "no command, nothing to hold back";
+  EXPECT_LT(stats.max_position_deviation, 1e-9);
+  EXPECT_LT(stats.max_axis_deviation, 1e-9);
+  EXPECT_NEAR(simulation.virtual_drone().pitch, kHalfPi, 1e-9);
+
+  // Pitching up, the operator turns the average as the swarm can follow; it stays stealthy.
+  Simulation pitching_up(config, std::make_unique<ConstantInput>((Vector5() << 0, 0, 0, 0, -0.15).finished()));
+  const RunStats up = run(pitching_up, 5.0);
+  EXPECT_EQ(up.relaxed + up.fallback, 0);
+  EXPECT_LT(up.max_position_deviation, 1e-9);
+  EXPECT_LT(up.max_axis_deviation, 1e-9);
+  EXPECT_LT(pitching_up.virtual_drone().pitch, kHalfPi - 0.1) << "the average turned up";
+}
+
+// The last resort through the simulator: a drone started e = 0.08 m above P while three sit on
+// its floor (Controller.StealthIsRelaxedWhereNoStealthyInputIsSafeAndGivesUpTheLeast). Stealth is
+// relaxed only while no stealthy input is safe (with the three on the floor: e > 4/3·u_max/a_f),
+// each such step is flagged and shows the operator where the drones are (the virtual drone takes
+// their average), the drones stay safe and the one above P comes back, and after that every step
+// is optimal and stealthy again.
+TEST(LastResort, ADroneAboveTheFlightFieldRelaxesStealthUntilItCanComeBackStealthily) {
+  SimulationConfig config = circle_config(core::StealthMode::Exact);
+  const core::SafetyParams& safety = config.controller.safety;
+  config.initial_poses.clear();
+  for (int i = 0; i < 3; ++i) config.initial_poses.push_back((Vector5() << i - 1.0, 0.5, safety.flight_lo.z(), 0.3, 1.0).finished());
+  config.initial_poses.push_back((Vector5() << 0.0, -0.5, safety.flight_hi.z() + 0.08, 0.3, 1.0).finished());
+  Simulation simulation(config, std::make_unique<ConstantInput>(Vector5::Zero()));
+  long relaxed = 0;
+  double height = config.initial_poses[3][2];
+  for (int k = 0; k < 60; ++k) {
+    const StepRecord& r = simulation.step();
+    SCOPED_TRACE("step " + std::to_string(k));
+    EXPECT_NE(r.decision.outcome, core::ControlOutcome::Fallback);
+    const double excess = r.state[5 * 3 + 2] - safety.flight_hi.z();
+    const core::Swarm& swarm = simulation.swarm();
+    for (Index i = 0; i < 3; ++i) EXPECT_GE(swarm.position(i).z(), safety.flight_lo.z() - 1e-15) << "drone " << i;
+    EXPECT_LE(swarm.position(3).z(), height - config.dt * safety.barrier_gain * excess + 1e-15) << "it comes back";
+    height = swarm.position(3).z();
+    const Deviations after = simulation.current_deviations();
+    if (r.decision.outcome == core::ControlOutcome::StealthRelaxed) {
+      ++relaxed;
+      EXPECT_GT(safety.barrier_gain * excess, 4.0 / 3.0 * safety.input_limit - 1e-12) << "relaxed while a stealthy input was safe";
+      EXPECT_LE(after.position, 1e-12) << "the virtual drone shows the drones' average";
+      EXPECT_LE(after.axis, 1e-12);
+    } else {
+      EXPECT_EQ(r.decision.outcome, core::ControlOutcome::Optimal);
+      EXPECT_LT(r.position_deviation, 1e-9);
+      EXPECT_LT(r.axis_deviation, 1e-9);
+    }
+  }
+  // e_k = 0.08·(1 − a_f·dt)^k, above 4/3·u_max/a_f = 0.0667 for k = 0..3 with the three on the floor.
+  EXPECT_EQ(relaxed, 4);
+  EXPECT_EQ(simulation.steps(), 60);
+}
+
 }  // namespace
 }  // namespace stealthcov::sim
