@@ -171,6 +171,7 @@ int summarize_command(const std::filesystem::path& run_dir) {
   io::write_json(run_dir / "summary.json", rebuilt.summary);
   std::printf("%s: summary.json rebuilt from %s\n", run_dir.c_str(), rebuilt.summary["rebuilt"]["from"].dump().c_str());
   for (const std::string& note : rebuilt.notes) std::printf("note: %s\n", note.c_str());
+  for (const std::string& line : run::repair_recordings(run_dir)) std::printf("recording: %s\n", line.c_str());
   if (!rebuilt.missing.empty()) {
     std::printf("missing (null in summary.json):");
     for (const std::string& key : rebuilt.missing) std::printf(" %s", key.c_str());

@@ -314,6 +314,17 @@ std::vector<Key> make_scenario_keys() {
       .integer("record_every", &ScenarioConfig::record_every, 1, 1000000, "write every k-th step to the time series")
       .flag("plots", &ScenarioConfig::plots, "write the SVG plots");
 
+  // A recording changes no figure: the key enters `parameters` only when it turns the recording
+  // off, so that a finished experiment cell from before the key still has the parameters of a
+  // run with it.
+  SectionKeys(keys, "recording", [](auto& c) -> auto& { return c; })
+      .custom(
+          "mcap", "`true`, `false`",
+          "write each run's `recording.mcap` (the live channels, for Foxglove and Lichtblick; docs/live_protocol.md)",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) { c.mcap_recording = s.boolean("mcap", c.mcap_recording); },
+          [](const ScenarioConfig& c) { return c.mcap_recording ? nlohmann::json() : nlohmann::json(false); })
+      .default_is("true");
+
   using recon::ReconstructionConfig;
   SectionKeys reconstruction(keys, "reconstruction", [](auto& c) -> auto& { return c.reconstruction; });
   reconstruction.flag("enabled", &ReconstructionConfig::enabled, "render, fuse and score the drones' images during the run")

@@ -3,6 +3,7 @@
 add_library(stealthcov_run STATIC
   experiment.cpp
   experiment_cells.cpp
+  mcap_recording.cpp
   mission.cpp
   report.cpp
   run_writer.cpp

@@ -61,14 +61,36 @@ RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config
   write_summary(dir_, summary_header(config_), false);
 }
 
+std::filesystem::path RunWriter::run_dir(const std::string& name) const {
+  return config_.variants.size() == 1 ? dir_ : dir_ / name;
+}
+
 void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
   if (recorder_) throw std::logic_error("RunWriter::begin_run: the run before has not ended");
+  if (config_.mcap_recording) {
+    const std::filesystem::path own_dir = created(run_dir(name));
+    recording_.emplace(own_dir / "recording.mcap", config_, simulation);
+  }
+  simulation_ = &simulation;
   recorder_.emplace(timeseries_, std::move(name), simulation, config_.record_every);
 }
 
-void RunWriter::record(const sim::StepRecord& record, double step_ms) {
+void RunWriter::record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live) {
   if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
   recorder_->record(record, step_ms);
+  if (recording_) {
+    const double step_s = 1e-3 * step_ms;
+    recording_->record_step(record, live.value_or(io::LiveStatus{
+                                        .speed = step_s > 0.0 ? simulation_->config().dt / step_s : 0.0}));
+  }
+}
+
+void RunWriter::record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm) {
+  if (recording_) recording_->record_model(time, display_mesh, f_score_5cm);
+}
+
+void RunWriter::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {
+  if (recording_) recording_->record_command(time, client, seq, applied);
 }
 
 io::RecordFile& RunWriter::open_record(const std::string& file_name, std::string_view header,
@@ -84,6 +106,11 @@ const RunWriter::EndedRun& RunWriter::end_run(const sim::Simulation& simulation,
                .reconstruction = reconstruction,
                .operator_records = simulation.input().records()};
   recorder_.reset();
+  if (recording_) {
+    recording_->close();
+    recording_.reset();
+  }
+  simulation_ = nullptr;
   ended_.push_back(std::move(run));
   return ended_.back();
 }
@@ -104,7 +131,7 @@ void RunWriter::finish() {
     nlohmann::json& own = one_run ? summary : entry;
     if (!run.reconstruction.is_null()) own["reconstruction"] = run.reconstruction;
     for (const auto& [key, count] : run.operator_records.counts) own[key] = count;
-    write_operator_tables(one_run ? dir_ : dir_ / run.figures.name, run.operator_records);
+    write_operator_tables(run_dir(run.figures.name), run.operator_records);
   }
   if (config_.plots) write_run_plots(dir_, title_, names, traces);
   write_summary(dir_, summary, true);

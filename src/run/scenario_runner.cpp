@@ -8,6 +8,7 @@
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/io/svg_plot.hpp"
+#include "stealthcov/recon/display_mesh.hpp"
 #include "stealthcov/statistics.hpp"
 
 namespace stealthcov::run {
@@ -74,6 +75,15 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& na
                                   .average_axis = average.axis});
     }
   };
+  // The model after each evaluation (the final one included) goes to the recording.
+  std::size_t evaluations_recorded = 0;
+  const auto record_new_model = [&] {
+    const recon::ReconstructionSession* reconstruction = mission.reconstruction();
+    if (!reconstruction || reconstruction->history().size() == evaluations_recorded) return;
+    evaluations_recorded = reconstruction->history().size();
+    writer.record_model(simulation.time(), recon::simplify_for_display(reconstruction->model()),
+                        reconstruction->history().back().metrics.at_5cm.fscore);
+  };
   const long num_steps = mission.total_steps();
   writer.begin_run(name, simulation);
   const auto run_start = Clock::now();
@@ -82,6 +92,7 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& na
     const auto step_start = Clock::now();
     const sim::StepRecord& record = mission.step();
     writer.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
+    record_new_model();
     take_due_snapshots();
     if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
       progress(static_cast<double>(k + 1) / static_cast<double>(num_steps));
@@ -89,6 +100,7 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& na
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - run_start).count();
   result.reconstruction = mission.finish_reconstruction(recon_dir);
+  record_new_model();
   const RunWriter::EndedRun& ended = writer.end_run(simulation, wall_s, result.reconstruction);
   result.figures = ended.figures;
   result.trace = ended.trace;

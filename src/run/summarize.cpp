@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 
+#include "stealthcov/io/mcap.hpp"
 #include "stealthcov/run/mission.hpp"
 
 namespace stealthcov::run {
@@ -256,6 +257,37 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   summary["rebuilt"] = {{"from", from}, {"missing", rebuilt.missing}, {"notes", rebuilt.notes}};
   rebuilt.summary = std::move(summary);
   return rebuilt;
+}
+
+std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir) {
+  std::vector<std::filesystem::path> recordings;
+  if (std::filesystem::exists(run_dir / "recording.mcap")) recordings.push_back(run_dir / "recording.mcap");
+  for (const std::filesystem::directory_entry& entry : std::filesystem::directory_iterator(run_dir)) {
+    if (entry.is_directory() && std::filesystem::exists(entry.path() / "recording.mcap")) {
+      recordings.push_back(entry.path() / "recording.mcap");
+    }
+  }
+  std::sort(recordings.begin(), recordings.end());
+  std::vector<std::string> lines;
+  for (const std::filesystem::path& recording : recordings) {
+    const std::string name = std::filesystem::relative(recording, run_dir).string();
+    try {
+      if (io::read_mcap(recording).finished) continue;
+      // Recovered beside it first, so that a crash here leaves the cut file as it was.
+      std::filesystem::path recovered = recording, cut = recording;
+      recovered += ".recovered";
+      cut += ".cut";
+      const io::McapContents kept = io::recover_mcap(recording, recovered);
+      std::filesystem::rename(recording, cut);
+      std::filesystem::rename(recovered, recording);
+      lines.push_back(name + ": cut (" + kept.damage + "); its " + std::to_string(kept.chunks) + " complete chunks (" +
+                      std::to_string(kept.messages.size()) + " messages) rewritten as a finished file, the cut file kept as " +
+                      name + ".cut");
+    } catch (const std::runtime_error& error) {
+      lines.push_back(name + ": not readable, left as it is (" + error.what() + ")");
+    }
+  }
+  return lines;
 }
 
 }  // namespace stealthcov::run

@@ -3,7 +3,6 @@ find_package(Threads REQUIRED GLOBAL)
 
 add_library(stealthcov_serve STATIC
   client_messages.cpp
-  frames.cpp
   http_access.cpp
   http_path.cpp
   live_mission.cpp

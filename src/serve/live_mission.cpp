@@ -4,13 +4,11 @@
 #include <cmath>
 #include <deque>
 #include <limits>
-#include <numbers>
 #include <thread>
 
-#include "stealthcov/core/importance_map.hpp"
-#include "stealthcov/run/scenario_runner.hpp"
+#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/recon/display_mesh.hpp"
-#include "stealthcov/serve/frames.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 
 namespace stealthcov::serve {
 namespace {
@@ -90,14 +88,14 @@ void LiveMission::run(const std::atomic<bool>& stop) {
     const auto step_start = WallClock::now();
     const sim::StepRecord& record = mission_->step();
     const auto now = WallClock::now();
-    writer_.record(record, std::chrono::duration<double, std::milli>(now - step_start).count());
-    log_command(record.time);
-    last = &record;
-
     speed_samples.emplace_back(now, mission_->time());
     while (speed_samples.size() > 2 && now - speed_samples.front().first > kSpeedWindow) speed_samples.pop_front();
     const Seconds span = speed_samples.back().first - speed_samples.front().first;
     if (span.count() > 0) achieved_speed_ = (speed_samples.back().second - speed_samples.front().second) / span.count();
+
+    writer_.record(record, std::chrono::duration<double, std::milli>(now - step_start).count(), live_status());
+    log_command(record.time);
+    last = &record;
 
     // A new command is shown at once, so the operator sees the drones answer without waiting for
     // the next period.
@@ -129,6 +127,10 @@ void LiveMission::log_command(double t) {
       return;
     }
     value = applied->saturated;
+    if (applied->generation != logged_generation_) {
+      const LeaseState lease = link_.lease();
+      writer_.record_command(t, lease.holder.value_or(""), lease.last_seq, value);
+    }
     logged_generation_ = applied->generation;
   } else if (!live_row_) {
     return;
@@ -141,46 +143,36 @@ void LiveMission::log_command(double t) {
   commands_.append(row.view());
 }
 
+io::LiveStatus LiveMission::live_status() const {
+  const LeaseState lease = link_.lease();
+  return {.holder = lease.holder, .last_seq = lease.last_seq, .speed = achieved_speed_};
+}
+
 // The pose after the last step (the newest there is), with that step's command and outcome.
 void LiveMission::publish_state(const sim::StepRecord& record, bool finished) {
-  StateFrame frame{.time = mission_->time(),
-                   .cost = record.cost,
-                   .mode = mode_,
-                   .outcome = record.decision.outcome,
-                   .deadman = record.deadman,
-                   .command = record.human_command,
-                   .applied_command = record.u_h_applied,
-                   .human_clipped = record.decision.human_clipped,
-                   .virtual_drone = mission_->simulation().virtual_drone(),
-                   .lease = link_.lease(),
-                   .speed = achieved_speed_,
-                   .finished = finished};
+  io::StateFrame frame = io::state_frame(record, mission_->simulation());
+  frame.live = live_status();
+  frame.finished = finished;
   if (const double f_score = f_score_5cm_; !std::isnan(f_score)) frame.f_score_5cm = f_score;
-  std::string payload = state_json(frame).dump();
+  std::string payload = io::state_json(frame).dump();
   states_.append(payload);
   publish_(Channel::State, frame.time, std::move(payload));
 }
 
 void LiveMission::publish_scene() {
-  FrustumShape frustum{.depth = config_.simulation.coverage.sensing.distance};
-  if (config_.reconstruction.enabled) {
-    frustum.hfov_rad = config_.reconstruction.hfov_deg * std::numbers::pi / 180.0;
-    frustum.aspect = static_cast<double>(config_.reconstruction.height) / config_.reconstruction.width;
-  }
   const sim::Simulation& simulation = mission_->simulation();
-  publish_(Channel::Scene, simulation.time(),
-           scene_json(simulation.time(), simulation.swarm(), simulation.virtual_drone(), frustum).dump());
+  publish_(Channel::Scene, simulation.time(), io::scene_json(simulation, io::frustum_shape(config_)).dump());
 }
 
 void LiveMission::publish_importance() {
   const sim::Simulation& simulation = mission_->simulation();
-  const core::PlanarImportance planar = core::project_importance_xy(simulation.grid(), simulation.importance());
-  publish_(Channel::Importance, simulation.time(),
-           importance_json(simulation.time(), planar, config_.simulation.grid.lo.z()).dump());
+  publish_(Channel::Importance, simulation.time(), io::importance_json(simulation).dump());
 }
 
-void LiveMission::publish_model(double time, const recon::LabelledMesh& model) {
-  publish_(Channel::Model, time, model_json(time, recon::simplify_for_display(model)).dump());
+void LiveMission::publish_model(double time, const recon::LabelledMesh& model, std::optional<double> f_score_5cm) {
+  const recon::LabelledMesh display_mesh = recon::simplify_for_display(model);
+  writer_.record_model(time, display_mesh, f_score_5cm);
+  publish_(Channel::Model, time, io::model_json(time, display_mesh).dump());
 }
 
 // On the reconstruction's thread: the model after each evaluation, and re-extracted between
@@ -190,9 +182,9 @@ void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, 
   if (session.history().size() != evaluations_seen_) {
     evaluations_seen_ = session.history().size();
     f_score_5cm_ = session.history().back().metrics.at_5cm.fscore;
-    publish_model(time, session.model());
+    publish_model(time, session.model(), f_score_5cm_.load());
   } else if (WallClock::now() >= next_model_ && frames != frames_at_extract_) {
-    publish_model(time, session.refresh_model());
+    publish_model(time, session.refresh_model(), std::nullopt);
   } else {
     return;
   }
@@ -203,11 +195,11 @@ void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, 
 void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
   link_.close();
   const nlohmann::json reconstruction = mission_->finish_reconstruction(out_dir_);
-  writer_.end_run(mission_->simulation(), wall_s, reconstruction);
   if (!reconstruction.is_null()) {
     f_score_5cm_ = mission_->reconstruction()->history().back().metrics.at_5cm.fscore;
-    publish_model(mission_->time(), mission_->reconstruction()->model());
+    publish_model(mission_->time(), mission_->reconstruction()->model(), f_score_5cm_.load());
   }
+  writer_.end_run(mission_->simulation(), wall_s, reconstruction);
   writer_.finish();
   // The final state is the last line of state.jsonl, so it is written after the summary.
   if (last) publish_state(*last, true);

@@ -20,8 +20,8 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/serve/client_messages.hpp"
-#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/http_access.hpp"
 #include "stealthcov/serve/http_path.hpp"
 #include "stealthcov/serve/live_mission.hpp"
@@ -536,7 +536,7 @@ json server_info(const io::ScenarioConfig& config, double speed) {
                         {"max_linear", std::to_string(limits.linear)},
                         {"max_angular", std::to_string(limits.angular)},
                         {"deadman_timeout", std::to_string(limits.deadman_timeout)},
-                        {"colormap", heat_colormap_stops().dump()}}},
+                        {"colormap", io::heat_colormap_stops().dump()}}},
           {"sessionId", random_hex(8)}};
 }
 

@@ -1,6 +1,8 @@
-// Reads the files of mcap_write_sample with Foxglove's own MCAP library (@mcap/core): the indexed
-// reader (footer, summary, chunk and message indexes) and the stream reader (every record, CRCs).
-// Usage: node --test independent_reader.mjs, with MCAP_WRITE_SAMPLE=path/to/mcap_write_sample.
+// Reads the files of mcap_write_sample, and the recording.mcap of a real `stealthcov run`, with
+// Foxglove's own MCAP library (@mcap/core): the indexed reader (footer, summary, chunk and message
+// indexes) and the stream reader (every record, CRCs).
+// Usage: node --test independent_reader.mjs, with MCAP_WRITE_SAMPLE=path/to/mcap_write_sample,
+// STEALTHCOV_BINARY=path/to/stealthcov and STEALTHCOV_SOURCE_DIR=the source tree.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -25,6 +27,10 @@ function readable(bytes) {
 
 async function readIndexed(name) {
   const bytes = new Uint8Array(readFileSync(join(dir, name)));
+  return readIndexedBytes(bytes);
+}
+
+async function readIndexedBytes(bytes) {
   const reader = await McapIndexedReader.Initialize({ readable: readable(bytes), decompressHandlers });
   const messages = [];
   for await (const message of reader.readMessages({ validateCrcs: true })) messages.push(message);
@@ -77,5 +83,52 @@ test('a cut file, recovered, is a finished file with the messages of its complet
   assert.equal(messages.length, written.recovered_messages);
   const topicOf = (id) => reader.channelsById.get(id).topic;
   messages.forEach((message, i) => assert.equal(expectSampleMessage(message, topicOf), i));
+});
+
+test('the recording of a real run holds a /state per step of timeseries.csv, in time order', async () => {
+  const binary = process.env.STEALTHCOV_BINARY;
+  const source = process.env.STEALTHCOV_SOURCE_DIR;
+  assert.ok(binary && source, 'set STEALTHCOV_BINARY and STEALTHCOV_SOURCE_DIR');
+  const out = join(dir, 'run');
+  // 4 s of E-circle at dt 0.05, one variant: 80 steps, every second one in the time series.
+  execFileSync(binary, ['run', join(source, 'configs/paper_circle.yaml'), '--out', out,
+    '--set', 'scenario.duration=4', '--set', 'scenario.variants=[paper]', '--set', 'output.record_every=2']);
+  const rows = readFileSync(join(out, 'timeseries.csv'), 'utf8').trim().split('\n').slice(1);
+  assert.equal(rows.length, 40);
+  const { reader, messages } = await readIndexedBytes(new Uint8Array(readFileSync(join(out, 'recording.mcap'))));
+  const topics = [...reader.channelsById.values()].map((c) => c.topic).sort();
+  assert.deepEqual(topics, ['/importance', '/model', '/scene', '/state']);
+  for (const channel of reader.channelsById.values()) {
+    assert.equal(channel.messageEncoding, 'json');
+    const schema = reader.schemasById.get(channel.schemaId);
+    assert.equal(schema.encoding, 'jsonschema');
+    JSON.parse(new TextDecoder().decode(schema.data));
+  }
+  assert.equal(reader.schemasById.get(1).name, 'stealthcov.State');
+  const byTopic = {};
+  for (const message of messages) {
+    const topic = reader.channelsById.get(message.channelId).topic;
+    (byTopic[topic] ??= []).push({ logTime: message.logTime, body: JSON.parse(new TextDecoder().decode(message.data)) });
+    assert.equal(message.publishTime, message.logTime);
+  }
+  for (const [topic, list] of Object.entries(byTopic)) {
+    for (let k = 1; k < list.length; ++k) assert.ok(list[k].logTime >= list[k - 1].logTime, `${topic} goes back in time`);
+  }
+  assert.equal(byTopic['/state'].length, rows.length * 2);
+  assert.equal(reader.statistics.channelMessageCounts.get(1), BigInt(rows.length * 2));
+  byTopic['/state'].forEach(({ logTime, body }, k) => {
+    assert.equal(logTime, BigInt(Math.round((k + 1) * 0.05 * 1e9)));
+    assert.equal(body.stealth_mode, 'paper');
+  });
+  // The recording's state after step 2k is the time series' row 2k's J.
+  const header = readFileSync(join(out, 'timeseries.csv'), 'utf8').split('\n')[0].split(',');
+  const J = header.indexOf('J');
+  rows.forEach((row, k) => {
+    const expected = Number(row.split(',')[J]);
+    assert.ok(Math.abs(byTopic['/state'][2 * k].body.J - expected) <= 1e-6 * Math.abs(expected), `row ${k}`);
+  });
+  assert.equal(byTopic['/scene'].length, 1 + 80 / 2);
+  assert.equal(byTopic['/importance'].length, 1 + 4);
+  assert.equal(byTopic['/model'], undefined);
   rmSync(dir, { recursive: true, force: true });
 });

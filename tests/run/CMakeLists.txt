@@ -7,3 +7,8 @@ set_tests_properties(ReducedPaperRoom PROPERTIES TIMEOUT 900)
 target_compile_definitions(test_experiment PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                    STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_experiment stealthcov)
+# recording.mcap of real runs, read with io's reader.
+stealthcov_add_test(test_recording SOURCES test_recording.cpp LIBS stealthcov_io)
+target_compile_definitions(test_recording PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
+                                                  STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_recording stealthcov)

@@ -26,8 +26,8 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/run/mission.hpp"
-#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -266,7 +266,7 @@ TEST_F(LiveServerTest, AnswersTheSubprotocolOffered) {
     for (const char* key : {"max_linear", "max_angular", "deadman_timeout"}) {
       EXPECT_GT(std::stod(metadata[key].get<std::string>()), 0.0) << key;
     }
-    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), heat_colormap_stops());
+    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), io::heat_colormap_stops());
     const std::optional<json> advertise = client.wait_op("advertise");
     ASSERT_TRUE(advertise);
     std::vector<std::string> topics;

@@ -5,9 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/recon/metrics.hpp"
 #include "stealthcov/serve/client_messages.hpp"
-#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
 #include "stealthcov/serve/send_queue.hpp"
@@ -16,6 +16,14 @@ namespace stealthcov::serve {
 namespace {
 
 using namespace std::chrono_literals;
+// The frames the server sends are the live channels' payloads of io.
+using io::base64_encode;
+using io::heat_colormap_stops;
+using io::importance_json;
+using io::model_json;
+using io::scene_json;
+using io::state_json;
+using io::StateFrame;
 
 TEST(Protocol, AnswersTheFirstSubprotocolItSpeaks) {
   EXPECT_EQ(choose_subprotocol("foxglove.sdk.v1"), "foxglove.sdk.v1");

@@ -65,6 +65,7 @@ struct ScenarioConfig {
   OperatorInputSpec input;
   int record_every = 1;  // write every k-th step to the time series
   bool plots = true;
+  bool mcap_recording = true;  // recording.mcap: write each run's recording.mcap
   recon::ReconstructionConfig reconstruction;
   ExperimentConfig experiment;
 };

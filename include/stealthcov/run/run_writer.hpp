@@ -2,8 +2,10 @@
 // The one writer of a run directory, used by `run` (each stealth-mode variant), every experiment
 // cell and the live mission: summary.json, written unfinished when the directory opens and
 // finished last (so `finished: true` means every file is there); timeseries.csv, a row every
-// record_every steps of each run the directory holds; the figures of each run; and the records
-// its operator keeps.
+// record_every steps of each run the directory holds; the figures of each run; the records its
+// operator keeps; and each run's recording.mcap (run/mcap_recording.hpp; `recording.mcap: false`
+// turns it off), in the directory when it holds one run, else in the run's own subdirectory, as
+// its operator's tables and its reconstruction are.
 #include <filesystem>
 #include <list>
 #include <optional>
@@ -13,7 +15,9 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/io/record_file.hpp"
+#include "stealthcov/run/mcap_recording.hpp"
 #include "stealthcov/run/mission.hpp"
 
 namespace stealthcov::run {
@@ -39,10 +43,17 @@ class RunWriter {
   // plots.
   RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
 
-  // Starts recording the run `name` (the time series' `variant` column) of `simulation`.
+  // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
+  // must outlive the run.
   void begin_run(std::string name, const sim::Simulation& simulation);
-  // The current run's next step, which took step_ms.
-  void record(const sim::StepRecord& record, double step_ms);
+  // The current run's next step, which took step_ms; `live`: what a live mission knows of it
+  // (without, the recording's speed is that of the step).
+  void record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live = std::nullopt);
+  // The current run's reconstruction handed over a model at mission time `time` (see
+  // McapRecording::record_model; safe from the reconstruction's thread).
+  void record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm);
+  // A live operator's command, applied from mission time `time`.
+  void record_command(double time, const std::string& client, long long seq, const Vector5& applied);
   // Ends the current run: its figures (the state after the last step included), its
   // reconstruction's summary (null without one) and its operator's records. In a directory of one
   // run they are summary keys of their own; with several, keys of the run's entry in `runs`.
@@ -56,6 +67,9 @@ class RunWriter {
   void finish();
 
   const std::filesystem::path& dir() const { return dir_; }
+  // Where the run `name` keeps its own files: dir() when the scenario runs one variant, else
+  // dir()/name.
+  std::filesystem::path run_dir(const std::string& name) const;
 
  private:
   std::filesystem::path dir_;
@@ -64,6 +78,8 @@ class RunWriter {
   io::RecordFile timeseries_;
   std::list<io::RecordFile> records_;  // a list: open_record hands out references
   std::optional<RunRecorder> recorder_;
+  const sim::Simulation* simulation_ = nullptr;  // of the current run
+  std::optional<McapRecording> recording_;       // of the current run, unless turned off
   std::vector<EndedRun> ended_;
 };
 

@@ -11,9 +11,10 @@
 #include <string>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/live_frames.hpp"
+#include "stealthcov/io/record_file.hpp"
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/run/run_writer.hpp"
-#include "stealthcov/io/record_file.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
 
@@ -41,7 +42,9 @@ class LiveMission {
   void publish_state(const sim::StepRecord& record, bool finished);
   void publish_scene();
   void publish_importance();
-  void publish_model(double time, const recon::LabelledMesh& model);
+  io::LiveStatus live_status() const;
+  // f_score_5cm: of the evaluation that made the model; none for a re-extraction.
+  void publish_model(double time, const recon::LabelledMesh& model, std::optional<double> f_score_5cm);
   void observe_reconstruction(recon::ReconstructionSession& session, double time);
   void finish(double wall_s, const sim::StepRecord* last);
 

@@ -1,7 +1,7 @@
 #pragma once
-// The Foxglove WebSocket protocol (v1) as docs/live_protocol.md narrows it: the server's channels
-// and their schemas, the framing of binary messages, the choice of subprotocol and the token check.
-// No sockets here.
+// The Foxglove WebSocket protocol (v1) as docs/live_protocol.md narrows it: the advertisement of
+// the server's channels (io/live_channels.hpp), the framing of binary messages, the choice of
+// subprotocol and the token check. No sockets here.
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -11,13 +11,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "stealthcov/io/live_channels.hpp"
+
 namespace stealthcov::serve {
 
-// The server's channels; the value is the advertised channel id.
-enum class Channel : std::uint32_t { State = 1, Scene = 2, Model = 3, Importance = 4 };
-inline constexpr std::array<Channel, 4> kChannels{Channel::State, Channel::Scene, Channel::Model, Channel::Importance};
+// The server's channels are the live channels; the value is the advertised channel id.
+using Channel = io::LiveChannel;
+inline constexpr auto kChannels = io::kLiveChannels;
+using io::topic;
 
-const char* topic(Channel channel);
 std::optional<Channel> channel_from_id(std::uint32_t id);
 
 // {"op":"advertise","channels":[…]} with every channel and its JSON schema.
@@ -50,7 +52,5 @@ bool constant_time_equal(std::string_view a, std::string_view b);
 
 // The value of `key` in the query of an HTTP target ("/ws?token=abc"), percent-decoded.
 std::optional<std::string> query_parameter(std::string_view target, std::string_view key);
-
-std::string base64_encode(std::span<const std::uint8_t> bytes);
 
 }  // namespace stealthcov::serve

@@ -1,20 +1,19 @@
-#include "stealthcov/serve/frames.hpp"
+#include "stealthcov/io/live_frames.hpp"
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <span>
+#include <numbers>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
 
-#include "stealthcov/io/config.hpp"
+#include "stealthcov/core/importance_map.hpp"
 #include "stealthcov/recon/metrics.hpp"
-#include "stealthcov/serve/protocol.hpp"
 
-namespace stealthcov::serve {
+namespace stealthcov::io {
 namespace {
 
 using nlohmann::json;
@@ -97,21 +96,33 @@ json drone_entity(double time, Index i, const core::Swarm& swarm, const FrustumS
 
 }  // namespace
 
+StateFrame state_frame(const sim::StepRecord& record, const sim::Simulation& simulation) {
+  return {.time = simulation.time(),
+          .cost = record.cost,
+          .mode = simulation.config().mode,
+          .outcome = record.decision.outcome,
+          .deadman = record.deadman,
+          .command = record.human_command,
+          .applied_command = record.u_h_applied,
+          .human_clipped = record.decision.human_clipped,
+          .virtual_drone = simulation.virtual_drone()};
+}
+
 json state_json(const StateFrame& f) {
   const Vector3& p = f.virtual_drone.position;
   return {{"t", f.time},
           {"J", f.cost},
           {"f_score_5cm", f.f_score_5cm ? json(*f.f_score_5cm) : json(nullptr)},
-          {"stealth_mode", io::to_string(f.mode)},
+          {"stealth_mode", to_string(f.mode)},
           {"outcome", core::to_string(f.outcome)},
           {"deadman", f.deadman},
           {"command", numbers(f.command)},
           {"applied_command", numbers(f.applied_command)},
           {"human_clipped", f.human_clipped},
           {"virtual", {{"position", {p.x(), p.y(), p.z()}}, {"yaw", f.virtual_drone.yaw}, {"pitch", f.virtual_drone.pitch}}},
-          {"holder", f.lease.holder ? json(*f.lease.holder) : json(nullptr)},
-          {"last_seq", f.lease.last_seq},
-          {"speed", f.speed},
+          {"holder", f.live.holder ? json(*f.live.holder) : json(nullptr)},
+          {"last_seq", f.live.last_seq},
+          {"speed", f.live.speed},
           {"finished", f.finished}};
 }
 
@@ -126,6 +137,19 @@ json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone&
                          {"color", color(1.0, 0.5, 0.0)}});
   entities.push_back(std::move(v));
   return {{"deletions", json::array()}, {"entities", std::move(entities)}};
+}
+
+FrustumShape frustum_shape(const ScenarioConfig& config) {
+  FrustumShape frustum{.depth = config.simulation.coverage.sensing.distance};
+  if (config.reconstruction.enabled) {
+    frustum.hfov_rad = config.reconstruction.hfov_deg * std::numbers::pi / 180.0;
+    frustum.aspect = static_cast<double>(config.reconstruction.height) / config.reconstruction.width;
+  }
+  return frustum;
+}
+
+json scene_json(const sim::Simulation& simulation, const FrustumShape& frustum) {
+  return scene_json(simulation.time(), simulation.swarm(), simulation.virtual_drone(), frustum);
 }
 
 json model_json(double time, const recon::LabelledMesh& mesh) {
@@ -190,4 +214,36 @@ json importance_json(double time, const core::PlanarImportance& importance, doub
           {"data", base64_encode(little_endian_bytes(importance.values))}};
 }
 
-}  // namespace stealthcov::serve
+json operator_command_json(const std::string& client, long long seq, const Vector5& applied) {
+  return {{"seq", seq},
+          {"client", client},
+          {"v", {applied[0], applied[1], applied[2]}},
+          {"w", {applied[3], applied[4]}}};
+}
+
+json importance_json(const sim::Simulation& simulation) {
+  return importance_json(simulation.time(), core::project_importance_xy(simulation.grid(), simulation.importance()),
+                         simulation.config().grid.lo.z());
+}
+
+std::string base64_encode(std::span<const std::uint8_t> bytes) {
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  std::size_t k = 0;
+  for (; k + 3 <= bytes.size(); k += 3) {
+    const std::uint32_t triple = (bytes[k] << 16) | (bytes[k + 1] << 8) | bytes[k + 2];
+    for (int shift : {18, 12, 6, 0}) out.push_back(kAlphabet[(triple >> shift) & 0x3F]);
+  }
+  const std::size_t rest = bytes.size() - k;
+  if (rest > 0) {
+    const std::uint32_t triple = (bytes[k] << 16) | (rest == 2 ? bytes[k + 1] << 8 : 0);
+    out.push_back(kAlphabet[(triple >> 18) & 0x3F]);
+    out.push_back(kAlphabet[(triple >> 12) & 0x3F]);
+    out.push_back(rest == 2 ? kAlphabet[(triple >> 6) & 0x3F] : '=');
+    out.push_back('=');
+  }
+  return out;
+}
+
+}  // namespace stealthcov::io

@@ -1,16 +1,28 @@
 #pragma once
-// The payloads of the server's channels, built from the mission's state (docs/live_protocol.md).
+// The payloads of the live channels (io/live_channels.hpp, docs/live_protocol.md), built from a
+// mission's state: what the live server sends and what every run's recording.mcap holds.
+#include <cstdint>
 #include <optional>
+#include <span>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/importance_map.hpp"
 #include "stealthcov/core/swarm.hpp"
+#include "stealthcov/io/config.hpp"
 #include "stealthcov/recon/types.hpp"
-#include "stealthcov/serve/operator_link.hpp"
+#include "stealthcov/sim/simulation.hpp"
 
-namespace stealthcov::serve {
+namespace stealthcov::io {
+
+// What only a live mission knows of a step: who holds control, and the pace it achieved.
+struct LiveStatus {
+  std::optional<std::string> holder;  // the client id the control holder chose
+  long long last_seq = 0;             // of the current lease; 0 before its first command
+  double speed = 0.0;                 // mission seconds per wall second
+};
 
 struct StateFrame {
   double time = 0.0;
@@ -23,10 +35,13 @@ struct StateFrame {
   Vector5 applied_command = Vector5::Zero();  // u_h': what the average followed (SPEC 7)
   bool human_clipped = false;                 // u_h' ≠ u_h (`off`: a drone's share of u_h was clipped)
   core::VirtualDrone virtual_drone;
-  LeaseState lease;
-  double speed = 0.0;
+  LiveStatus live;
   bool finished = false;
 };
+
+// The frame of the step `record` that `simulation` has just made: the time and the virtual drone
+// after it, its command, outcome and J (at its start); the F-score and the live status left empty.
+StateFrame state_frame(const sim::StepRecord& record, const sim::Simulation& simulation);
 
 nlohmann::json state_json(const StateFrame& frame);
 
@@ -37,9 +52,15 @@ struct FrustumShape {
   double depth = 1.4;
 };
 
+// The frustum a scenario's drones are drawn with: the reconstruction camera's angles when it has
+// one, at the ideal viewing distance.
+FrustumShape frustum_shape(const ScenarioConfig& config);
+
 // /scene: entities drone/<i> (frustum lines and a body cube) and `virtual` (arrow along ō_v).
 nlohmann::json scene_json(double time, const core::Swarm& swarm, const core::VirtualDrone& virtual_drone,
                           const FrustumShape& frustum);
+// The same of the simulation's swarm and virtual drone at its time.
+nlohmann::json scene_json(const sim::Simulation& simulation, const FrustumShape& frustum);
 
 // /model: the mesh as stealthcov.Mesh, typed arrays in base64: `positions` float32 x y z per vertex,
 // `colors` uint8 r g b per vertex (sRGB, empty when the mesh has none), `indices` uint32 three per
@@ -53,5 +74,12 @@ nlohmann::json heat_colormap_stops();
 
 // /importance: φ on x–y as a foxglove.Grid with the float32 field `phi`, at height z.
 nlohmann::json importance_json(double time, const core::PlanarImportance& importance, double z);
+// The simulation's φ at its time, projected, at the height of the grid's floor.
+nlohmann::json importance_json(const sim::Simulation& simulation);
 
-}  // namespace stealthcov::serve
+// /operator/command as the page sends it ({"seq", "client", "v", "w"}), with the applied values.
+nlohmann::json operator_command_json(const std::string& client, long long seq, const Vector5& applied);
+
+std::string base64_encode(std::span<const std::uint8_t> bytes);
+
+}  // namespace stealthcov::io

@@ -1,0 +1,81 @@
+#include "stealthcov/run/mcap_recording.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "stealthcov/io/live_channels.hpp"
+
+namespace stealthcov::run {
+namespace {
+
+constexpr double kScenePeriod = 0.1;       // s of mission time: the live stream's 10 Hz
+constexpr double kImportancePeriod = 1.0;  // s of mission time: the live stream's 1 Hz
+
+// A period as the nearest whole number of steps, at least one.
+long steps_per(double period, double dt) { return std::max(1L, std::lround(period / dt)); }
+
+std::uint64_t nanoseconds(double time) { return static_cast<std::uint64_t>(std::llround(std::max(time, 0.0) * 1e9)); }
+
+}  // namespace
+
+McapRecording::McapRecording(const std::filesystem::path& path, const io::ScenarioConfig& config,
+                             const sim::Simulation& simulation)
+    : simulation_(simulation),
+      frustum_(io::frustum_shape(config)),
+      scene_every_(steps_per(kScenePeriod, config.simulation.dt)),
+      importance_every_(steps_per(kImportancePeriod, config.simulation.dt)),
+      writer_(path) {
+  // In the order of the live channels, so that the MCAP channel ids are the advertised ones.
+  for (io::LiveChannel channel : io::kLiveChannels) {
+    const std::uint16_t id = add_channel(io::topic(channel), io::schema_name(channel), io::schema(channel));
+    switch (channel) {
+      case io::LiveChannel::State: state_ = id; break;
+      case io::LiveChannel::Scene: scene_ = id; break;
+      case io::LiveChannel::Model: model_ = id; break;
+      case io::LiveChannel::Importance: importance_ = id; break;
+    }
+  }
+  write(scene_, simulation_.time(), io::scene_json(simulation_, frustum_));
+  write(importance_, simulation_.time(), io::importance_json(simulation_));
+}
+
+std::uint16_t McapRecording::add_channel(const char* topic, const char* schema_name, const nlohmann::json& schema) {
+  return writer_.add_channel(writer_.add_schema(schema_name, "jsonschema", schema.dump()), topic, "json");
+}
+
+void McapRecording::write(std::uint16_t channel, double time, const nlohmann::json& payload) {
+  writer_.write(channel, nanoseconds(time), payload.dump());
+}
+
+void McapRecording::record_step(const sim::StepRecord& record, const io::LiveStatus& live) {
+  io::StateFrame frame = io::state_frame(record, simulation_);
+  frame.live = live;
+  const std::lock_guard lock(mutex_);
+  frame.f_score_5cm = f_score_5cm_;
+  write(state_, frame.time, io::state_json(frame));
+  if (simulation_.steps() % scene_every_ == 0) write(scene_, frame.time, io::scene_json(simulation_, frustum_));
+  if (simulation_.steps() % importance_every_ == 0) write(importance_, frame.time, io::importance_json(simulation_));
+}
+
+void McapRecording::record_model(double time, const recon::LabelledMesh& display_mesh,
+                                 std::optional<double> f_score_5cm) {
+  const nlohmann::json payload = io::model_json(time, display_mesh);
+  const std::lock_guard lock(mutex_);
+  if (f_score_5cm && std::isfinite(*f_score_5cm)) f_score_5cm_ = f_score_5cm;
+  write(model_, time, payload);
+}
+
+void McapRecording::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {
+  const std::lock_guard lock(mutex_);
+  if (command_ == 0) {
+    command_ = add_channel(io::kOperatorCommandTopic, io::kOperatorCommandSchemaName, io::operator_command_schema());
+  }
+  write(command_, time, io::operator_command_json(client, seq, applied));
+}
+
+void McapRecording::close() {
+  const std::lock_guard lock(mutex_);
+  writer_.close();
+}
+
+}  // namespace stealthcov::run
