@@ -9,6 +9,7 @@ target_link_libraries(stealthcov_config_reader PUBLIC Eigen3::Eigen nlohmann_jso
 # File formats: the scenario configuration, the step JSON, CSV/JSON records, MCAP, SVG figures.
 add_library(stealthcov_io STATIC
   config.cpp
+  glb.cpp
   live_channels.cpp
   live_frames.cpp
   mcap_reader.cpp

@@ -63,6 +63,13 @@ json scene_update_schema() {
                                                   {"head_diameter", number()},
                                                   {"color", color()}});
   json cube = object("foxglove.CubePrimitive", {{"pose", pose()}, {"size", vector3()}, {"color", color()}});
+  json model = object("foxglove.ModelPrimitive", {{"pose", pose()},
+                                                  {"scale", vector3()},
+                                                  {"color", color()},
+                                                  {"override_color", {{"type", "boolean"}}},
+                                                  {"url", {{"type", "string"}}},
+                                                  {"media_type", {{"type", "string"}}},
+                                                  {"data", {{"type", "string"}, {"contentEncoding", "base64"}}}});
   const json unused = array_of({{"type", "object"}});
   json entity = object("foxglove.SceneEntity",
                        {{"timestamp", time_schema("time")},
@@ -79,7 +86,7 @@ json scene_update_schema() {
                         {"lines", array_of(line)},
                         {"triangles", unused},
                         {"texts", unused},
-                        {"models", unused}});
+                        {"models", array_of(model)}});
   json deletion = object("foxglove.SceneEntityDeletion",
                          {{"timestamp", time_schema("time")},
                           {"type", {{"type", "integer"}, {"enum", {0, 1}}, {"description", "0 MATCHING_ID, 1 ALL"}}},

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "stealthcov/core/importance_map.hpp"
+#include "stealthcov/io/glb.hpp"
 #include "stealthcov/recon/metrics.hpp"
 
 namespace stealthcov::io {
@@ -186,6 +187,18 @@ json model_json(double time, const recon::LabelledMesh& mesh) {
           {"positions", base64_encode(little_endian_bytes(positions))},
           {"colors", base64_encode(colors)},
           {"indices", base64_encode(little_endian_bytes(indices))}};
+}
+
+json model_scene_json(double time, const recon::LabelledMesh& mesh) {
+  json e = entity(time, "model");
+  e["models"].push_back({{"pose", identity_pose()},
+                         {"scale", {{"x", 1.0}, {"y", 1.0}, {"z", 1.0}}},
+                         {"color", color(1.0, 1.0, 1.0)},
+                         {"override_color", false},
+                         {"url", ""},
+                         {"media_type", "model/gltf-binary"},
+                         {"data", base64_encode(glb_from_mesh(mesh))}});
+  return {{"deletions", json::array()}, {"entities", json::array({std::move(e)})}};
 }
 
 json heat_colormap_stops() {

@@ -26,21 +26,20 @@ McapRecording::McapRecording(const std::filesystem::path& path, const io::Scenar
       importance_every_(steps_per(kImportancePeriod, config.simulation.dt)),
       writer_(path) {
   // In the order of the live channels, so that the MCAP channel ids are the advertised ones.
+  std::uint16_t scene_schema = 0;
   for (io::LiveChannel channel : io::kLiveChannels) {
-    const std::uint16_t id = add_channel(io::topic(channel), io::schema_name(channel), io::schema(channel));
+    const std::uint16_t schema = writer_.add_schema(io::schema_name(channel), "jsonschema", io::schema(channel).dump());
+    const std::uint16_t id = writer_.add_channel(schema, io::topic(channel), "json");
     switch (channel) {
       case io::LiveChannel::State: state_ = id; break;
-      case io::LiveChannel::Scene: scene_ = id; break;
+      case io::LiveChannel::Scene: scene_ = id, scene_schema = schema; break;
       case io::LiveChannel::Model: model_ = id; break;
       case io::LiveChannel::Importance: importance_ = id; break;
     }
   }
+  model_scene_ = writer_.add_channel(scene_schema, io::kModelSceneTopic, "json");
   write(scene_, simulation_.time(), io::scene_json(simulation_, frustum_));
   write(importance_, simulation_.time(), io::importance_json(simulation_));
-}
-
-std::uint16_t McapRecording::add_channel(const char* topic, const char* schema_name, const nlohmann::json& schema) {
-  return writer_.add_channel(writer_.add_schema(schema_name, "jsonschema", schema.dump()), topic, "json");
 }
 
 void McapRecording::write(std::uint16_t channel, double time, const nlohmann::json& payload) {
@@ -59,16 +58,20 @@ void McapRecording::record_step(const sim::StepRecord& record, const io::LiveSta
 
 void McapRecording::record_model(double time, const recon::LabelledMesh& display_mesh,
                                  std::optional<double> f_score_5cm) {
-  const nlohmann::json payload = io::model_json(time, display_mesh);
+  const nlohmann::json model = io::model_json(time, display_mesh);
+  const nlohmann::json model_scene = io::model_scene_json(time, display_mesh);
   const std::lock_guard lock(mutex_);
   if (f_score_5cm && std::isfinite(*f_score_5cm)) f_score_5cm_ = f_score_5cm;
-  write(model_, time, payload);
+  write(model_, time, model);
+  write(model_scene_, time, model_scene);
 }
 
 void McapRecording::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {
   const std::lock_guard lock(mutex_);
   if (command_ == 0) {
-    command_ = add_channel(io::kOperatorCommandTopic, io::kOperatorCommandSchemaName, io::operator_command_schema());
+    const std::uint16_t schema =
+        writer_.add_schema(io::kOperatorCommandSchemaName, "jsonschema", io::operator_command_schema().dump());
+    command_ = writer_.add_channel(schema, io::kOperatorCommandTopic, "json");
   }
   write(command_, time, io::operator_command_json(client, seq, applied));
 }

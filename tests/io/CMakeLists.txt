@@ -8,3 +8,4 @@ target_compile_definitions(test_cli PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:ste
                                             STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_cli stealthcov)
 stealthcov_add_test(test_mcap SOURCES test_mcap.cpp LIBS stealthcov_io)
+stealthcov_add_test(test_glb SOURCES test_glb.cpp LIBS stealthcov_io)

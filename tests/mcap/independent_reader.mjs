@@ -11,6 +11,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { McapIndexedReader, McapStreamReader } from '@mcap/core';
 import { loadDecompressHandlers } from '@mcap/support';
+import validator from 'gltf-validator';
 
 const writer = process.env.MCAP_WRITE_SAMPLE;
 assert.ok(writer, 'set MCAP_WRITE_SAMPLE to the mcap_write_sample program');
@@ -97,7 +98,7 @@ test('the recording of a real run holds a /state per step of timeseries.csv, in 
   assert.equal(rows.length, 40);
   const { reader, messages } = await readIndexedBytes(new Uint8Array(readFileSync(join(out, 'recording.mcap'))));
   const topics = [...reader.channelsById.values()].map((c) => c.topic).sort();
-  assert.deepEqual(topics, ['/importance', '/model', '/scene', '/state']);
+  assert.deepEqual(topics, ['/importance', '/model', '/model/scene', '/scene', '/state']);
   for (const channel of reader.channelsById.values()) {
     assert.equal(channel.messageEncoding, 'json');
     const schema = reader.schemasById.get(channel.schemaId);
@@ -130,5 +131,31 @@ test('the recording of a real run holds a /state per step of timeseries.csv, in 
   assert.equal(byTopic['/scene'].length, 1 + 80 / 2);
   assert.equal(byTopic['/importance'].length, 1 + 4);
   assert.equal(byTopic['/model'], undefined);
+});
+
+test('the recording of a room run holds its models, each /model/scene a valid glTF binary', async () => {
+  const out = join(dir, 'room');
+  // live_small evaluates its reconstruction every 10 s.
+  execFileSync(process.env.STEALTHCOV_BINARY, ['run', join(process.env.STEALTHCOV_SOURCE_DIR, 'configs/live_small.yaml'),
+    '--out', out, '--set', 'scenario.duration=10']);
+  const { reader, messages } = await readIndexedBytes(new Uint8Array(readFileSync(join(out, 'recording.mcap'))));
+  const decoded = (topic) => messages
+    .filter((m) => reader.channelsById.get(m.channelId).topic === topic)
+    .map((m) => ({ logTime: m.logTime, body: JSON.parse(new TextDecoder().decode(m.data)) }));
+  const models = decoded('/model');
+  const scenes = decoded('/model/scene');
+  assert.ok(models.length >= 1);
+  assert.equal(scenes.length, models.length);
+  for (let k = 0; k < models.length; ++k) {
+    assert.equal(scenes[k].logTime, models[k].logTime);
+    const primitive = scenes[k].body.entities[0].models[0];
+    assert.equal(primitive.media_type, 'model/gltf-binary');
+    const glb = new Uint8Array(Buffer.from(primitive.data, 'base64'));
+    // Khronos' own glTF validator: no errors, and the counts of the mesh it carries.
+    const report = await validator.validateBytes(glb);
+    assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages.slice(0, 5)));
+    assert.equal(report.info.totalVertexCount, models[k].body.vertex_count);
+    assert.equal(report.info.totalTriangleCount, models[k].body.triangle_count);
+  }
   rmSync(dir, { recursive: true, force: true });
 });

@@ -117,7 +117,8 @@ TEST_F(Recording, ARunRecordsTheLiveChannelsWithOneStatePerControlStep) {
   EXPECT_EQ(topics.schema_names, (std::map<std::string, std::string>{{"/state", "stealthcov.State"},
                                                                       {"/scene", "foxglove.SceneUpdate"},
                                                                       {"/model", "stealthcov.Mesh"},
-                                                                      {"/importance", "foxglove.Grid"}}));
+                                                                      {"/importance", "foxglove.Grid"},
+                                                                      {"/model/scene", "foxglove.SceneUpdate"}}));
   const auto rows = csv_rows(dir_ / "timeseries.csv");
   const long steps = read_json(dir_ / "summary.json")["runs"]["exact"]["steps"];
   ASSERT_EQ(steps, 60);
@@ -126,6 +127,7 @@ TEST_F(Recording, ARunRecordsTheLiveChannelsWithOneStatePerControlStep) {
   EXPECT_EQ(topics.count("/scene"), 1u + 60 / 2);       // the start, then every 0.1 s
   EXPECT_EQ(topics.count("/importance"), 1u + 60 / 20);  // the start, then every 1 s
   EXPECT_EQ(topics.count("/model"), 0u);                 // no reconstruction
+  EXPECT_EQ(topics.count("/model/scene"), 0u);
 
   // /state k is the state after step k (time (k + 1) dt), with that step's J (at its start), as the
   // time series' row of step k holds it.
@@ -196,9 +198,16 @@ TEST_F(Recording, TheRoomRecordsEachModelItsReconstructionMakesAndItsFScore) {
   const auto& models = topics.messages.at("/model");
   ASSERT_EQ(models.size(), evaluations.size());
   ASSERT_GE(models.size(), 1u);
-  for (const auto& [log_time, model] : models) {
+  const auto& model_scenes = topics.messages.at("/model/scene");
+  ASSERT_EQ(model_scenes.size(), models.size());
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    const auto& [log_time, model] = models[k];
     EXPECT_GT(model["vertex_count"].get<long>(), 0);
     EXPECT_EQ(model["id"], "model");
+    EXPECT_EQ(model_scenes[k].first, log_time);
+    const json& primitive = model_scenes[k].second["entities"][0]["models"][0];
+    EXPECT_EQ(primitive["media_type"], "model/gltf-binary");
+    EXPECT_EQ(primitive["data"].get<std::string>().substr(0, 4), "Z2xU");  // base64 of "glTF"
   }
   // /state shows the F-score after the first evaluation, null before: the evaluation at time t
   // comes after the step that ends at t, so that step's state has none yet.

@@ -18,6 +18,10 @@ const char* topic(LiveChannel channel);        // "/state", …
 const char* schema_name(LiveChannel channel);  // "stealthcov.State", …
 nlohmann::json schema(LiveChannel channel);    // its JSON Schema (encoding "jsonschema")
 
+// The recording's own channel (not advertised live): the model as a foxglove.SceneUpdate
+// (schema that of LiveChannel::Scene) that the 3D panels draw.
+inline constexpr const char* kModelSceneTopic = "/model/scene";
+
 // The operator's commands as the page publishes them (topic /operator/command): the recording
 // keeps the ones the mission applied.
 inline constexpr const char* kOperatorCommandTopic = "/operator/command";

@@ -67,6 +67,11 @@ nlohmann::json scene_json(const sim::Simulation& simulation, const FrustumShape&
 // triangle, all little-endian. Throws std::invalid_argument when a triangle names a missing vertex.
 nlohmann::json model_json(double time, const recon::LabelledMesh& mesh);
 
+// /model/scene: the same mesh as a foxglove.SceneUpdate whose entity `model` holds it as a
+// ModelPrimitive of media type model/gltf-binary (io/glb.hpp), which the 3D panels of Foxglove and
+// Lichtblick draw (they show stealthcov.Mesh only as a raw message). Throws as model_json.
+nlohmann::json model_scene_json(double time, const recon::LabelledMesh& mesh);
+
 // recon::heat_color as its control points [[fraction, r, g, b], …] (sRGB in [0, 1], fractions from 0
 // to 1 increasing), between which it is linear: serverInfo's `colormap`, so that the page colours φ
 // with the figures' map.

@@ -2,9 +2,10 @@
 // A run's recording.mcap: the live channels (io/live_channels.hpp) with the live stream's topics,
 // schemas and payloads, so that Foxglove and Lichtblick show a recorded run as the live page
 // shows a live one. /state once per control step, /scene every 0.1 s and /importance every 1 s
-// of mission time (from the start), /model at each model the reconstruction hands over, and
-// /operator/command at each command a live operator had applied (the channel only where there is one).
-// Log and publish times are mission time in ns.
+// of mission time (from the start), /model at each model the reconstruction hands over (and the
+// same as /model/scene, a foxglove.SceneUpdate with the mesh as glTF, which the 3D panels draw),
+// and /operator/command at each command a live operator had applied (the channel only where there
+// is one). Log and publish times are mission time in ns.
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
@@ -39,7 +40,6 @@ class McapRecording {
   void close();
 
  private:
-  std::uint16_t add_channel(const char* topic, const char* schema_name, const nlohmann::json& schema);
   void write(std::uint16_t channel, double time, const nlohmann::json& payload);
 
   const sim::Simulation& simulation_;
@@ -47,7 +47,8 @@ class McapRecording {
   long scene_every_, importance_every_;  // steps
   std::mutex mutex_;                     // record_model may come from the reconstruction's thread
   io::McapWriter writer_;
-  std::uint16_t state_ = 0, scene_ = 0, model_ = 0, importance_ = 0, command_ = 0;  // channel ids; 0: none yet
+  // Channel ids; 0: none yet.
+  std::uint16_t state_ = 0, scene_ = 0, model_ = 0, importance_ = 0, model_scene_ = 0, command_ = 0;
   std::optional<double> f_score_5cm_;
 };
 
