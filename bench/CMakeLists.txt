@@ -1,3 +1,7 @@
 add_executable(bench_step bench_step.cpp)
 target_link_libraries(bench_step PRIVATE stealthcov_run benchmark::benchmark)
 set_target_properties(bench_step PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_executable(bench_recording bench_recording.cpp)
+target_link_libraries(bench_recording PRIVATE stealthcov_run benchmark::benchmark)
+target_compile_definitions(bench_recording PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(bench_recording PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -27,6 +27,7 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/live_frames.hpp"
+#include "stealthcov/io/mcap.hpp"
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
@@ -634,6 +635,44 @@ TEST_F(LiveServerTest, RecordingReplaysTheLiveRun) {
   EXPECT_GT(column("pv_x"), 0.05);  // the commands moved it
   EXPECT_NEAR(record->virtual_drone.position.x(), column("pv_x"), 1e-9);
   EXPECT_NEAR(record->virtual_drone.position.y(), column("pv_y"), 1e-9);
+
+  // recording.mcap: a /state per step, and each command the mission applied, at the time of the
+  // row commands.csv logged for it when it was first applied.
+  const io::McapContents recording = io::read_mcap(out_dir_ / "recording.mcap");
+  EXPECT_TRUE(recording.finished) << recording.damage;
+  std::map<std::uint16_t, std::string> topic_of;
+  for (const io::McapChannel& channel : recording.channels) topic_of[channel.id] = channel.topic;
+  std::map<double, std::vector<double>> command_rows;  // t → vx, vy, vz, wh, wv
+  {
+    std::ifstream commands(out_dir_ / "commands.csv");
+    std::string row_text, field;
+    std::getline(commands, row_text);
+    while (std::getline(commands, row_text)) {
+      std::vector<double> row;
+      for (std::stringstream in(row_text); std::getline(in, field, ',');) row.push_back(std::stod(field));
+      command_rows[row[0]] = {row.begin() + 1, row.end()};
+    }
+  }
+  long states = 0, commands = 0;
+  long long last_seq = 0;
+  for (const io::McapMessage& message : recording.messages) {
+    const std::string& topic = topic_of.at(message.channel_id);
+    if (topic == "/state") ++states;
+    if (topic != "/operator/command") continue;
+    ++commands;
+    const json command = json::parse(message.data);
+    EXPECT_EQ(command["client"], "alice");
+    EXPECT_GT(command["seq"].get<long long>(), last_seq);
+    last_seq = command["seq"];
+    const double t = 1e-9 * static_cast<double>(message.log_time);
+    const auto row = command_rows.lower_bound(t - 1e-6);
+    ASSERT_NE(row, command_rows.end()) << t;
+    EXPECT_NEAR(row->first, t, 1e-6);
+    EXPECT_EQ(row->second[0], command["v"][0].get<double>());
+    EXPECT_EQ(row->second[1], command["v"][1].get<double>());
+  }
+  EXPECT_EQ(states, steps);
+  EXPECT_GT(commands, 5);
 }
 
 // `stealthcov serve` as its own process, killed (SIGKILL) at seeded random moments while an
