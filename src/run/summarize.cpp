@@ -259,17 +259,13 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   return rebuilt;
 }
 
-std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir) {
-  std::vector<std::filesystem::path> recordings;
-  if (std::filesystem::exists(run_dir / "recording.mcap")) recordings.push_back(run_dir / "recording.mcap");
-  for (const std::filesystem::directory_entry& entry : std::filesystem::directory_iterator(run_dir)) {
-    if (entry.is_directory() && std::filesystem::exists(entry.path() / "recording.mcap")) {
-      recordings.push_back(entry.path() / "recording.mcap");
-    }
-  }
-  std::sort(recordings.begin(), recordings.end());
+std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir,
+                                           const std::vector<std::string>& run_names) {
+  std::vector<std::filesystem::path> recordings{run_dir / "recording.mcap"};
+  for (const std::string& name : run_names) recordings.push_back(run_dir / name / "recording.mcap");
   std::vector<std::string> lines;
   for (const std::filesystem::path& recording : recordings) {
+    if (!std::filesystem::exists(recording)) continue;
     const std::string name = std::filesystem::relative(recording, run_dir).string();
     try {
       if (io::read_mcap(recording).finished) continue;

@@ -797,9 +797,13 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     // Only the recording's own files, each whole: no half-written summary or staging directory.
     for (const auto& entry : std::filesystem::directory_iterator(out_dir_)) {
       const std::string name = entry.path().filename().string();
-      EXPECT_TRUE(name == "summary.json" || name == "timeseries.csv" || name == "commands.csv" || name == "state.jsonl")
+      EXPECT_TRUE(name == "summary.json" || name == "timeseries.csv" || name == "commands.csv" ||
+                  name == "state.jsonl" || name == "recording.mcap")
           << "unexpected " << name;
     }
+    // The recording reads up to its last complete chunk (closed at least every second).
+    const io::McapContents cut = io::read_mcap(out_dir_ / "recording.mcap");
+    EXPECT_FALSE(cut.finished);
     const json started = json::parse(std::ifstream(out_dir_ / "summary.json"));
     EXPECT_FALSE(started["finished"].get<bool>());
     EXPECT_EQ(started["parameters"]["scenario"]["name"], "live_small");
@@ -824,6 +828,11 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     EXPECT_EQ(rebuilt["runs"]["exact"]["steps"], rows.size() - 1);
     EXPECT_FALSE(rebuilt["finished"].get<bool>());
     EXPECT_TRUE(rebuilt["runs"]["exact"]["inside_flight_field"].get<bool>());
+    // summarize made it a finished file of the same messages, and kept the cut one.
+    const io::McapContents repaired = io::read_mcap(out_dir_ / "recording.mcap");
+    EXPECT_TRUE(repaired.finished) << repaired.damage;
+    EXPECT_EQ(repaired.messages.size(), cut.messages.size());
+    EXPECT_TRUE(std::filesystem::exists(out_dir_ / "recording.mcap.cut"));
 
     // The replay of the commands up to the last recorded row's time gives its virtual drone.
     const std::vector<std::string> last = fields_of(rows.back());
