@@ -171,9 +171,9 @@ int summarize_command(const std::filesystem::path& run_dir) {
   io::write_json(run_dir / "summary.json", rebuilt.summary);
   std::printf("%s: summary.json rebuilt from %s\n", run_dir.c_str(), rebuilt.summary["rebuilt"]["from"].dump().c_str());
   for (const std::string& note : rebuilt.notes) std::printf("note: %s\n", note.c_str());
-  std::vector<std::string> run_names;
-  for (const auto& [name, figures] : rebuilt.summary["runs"].items()) run_names.push_back(name);
-  for (const std::string& line : run::repair_recordings(run_dir, run_names)) std::printf("recording: %s\n", line.c_str());
+  for (const std::string& line : run::repair_recordings(run_dir, rebuilt.summary)) {
+    std::printf("recording: %s\n", line.c_str());
+  }
   if (!rebuilt.missing.empty()) {
     std::printf("missing (null in summary.json):");
     for (const std::string& key : rebuilt.missing) std::printf(" %s", key.c_str());
@@ -256,7 +256,7 @@ int main(int argc, char** argv) {
   serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
 
   std::string summarize_dir;
-  CLI::App* summarize = app.add_subcommand("summarize", "rebuild a run directory's summary.json from its files (a killed run's too)");
+  CLI::App* summarize = app.add_subcommand("summarize", "rebuild a run directory's summary.json from its files (a killed run's too) and repair a cut recording.mcap");
   summarize->add_option("dir", summarize_dir, "run directory (holds timeseries.csv)")->required();
 
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");

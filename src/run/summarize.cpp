@@ -5,6 +5,7 @@
 #include <iterator>
 #include <map>
 #include <optional>
+#include <set>
 
 #include "stealthcov/io/mcap.hpp"
 #include "stealthcov/run/mission.hpp"
@@ -259,8 +260,18 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   return rebuilt;
 }
 
-std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir,
-                                           const std::vector<std::string>& run_names) {
+std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir, const nlohmann::json& summary) {
+  // A variant killed before its first row reached the time series has a recording all the same.
+  std::set<std::string> run_names;
+  if (summary.contains("runs")) {
+    for (const auto& [name, figures] : summary["runs"].items()) run_names.insert(name);
+  }
+  const nlohmann::json::json_pointer variants("/parameters/scenario/variants");
+  if (summary.contains(variants) && summary[variants].is_array()) {
+    for (const nlohmann::json& name : summary[variants]) {
+      if (name.is_string()) run_names.insert(name.get<std::string>());
+    }
+  }
   std::vector<std::filesystem::path> recordings{run_dir / "recording.mcap"};
   for (const std::string& name : run_names) recordings.push_back(run_dir / name / "recording.mcap");
   std::vector<std::string> lines;

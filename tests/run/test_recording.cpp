@@ -220,15 +220,16 @@ TEST_F(Recording, TheRoomRecordsEachModelItsReconstructionMakesAndItsFScore) {
 }
 
 // A run killed mid-way leaves the complete chunks (closed at least every second of wall time);
-// `summarize` rewrites them as a finished file and keeps the cut one.
+// `summarize` rewrites them as a finished file and keeps the cut one. Killed in the first of two
+// variants, whose recording is in its own subdirectory.
 TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
   fs::create_directories(dir_);
   const std::string command = "exec " + std::string(STEALTHCOV_BINARY) + " run " + config("paper_circle.yaml") +
-                              " --out " + dir_.string() + " --set scenario.variants=[exact] > /dev/null 2>&1";
+                              " --out " + dir_.string() + " --set scenario.variants=[off,exact] > /dev/null 2>&1";
   const char* argv[] = {"sh", "-c", command.c_str(), nullptr};
   pid_t pid = 0;
   ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char**>(argv), environ), 0);
-  const fs::path recording = dir_ / "recording.mcap";
+  const fs::path recording = dir_ / "off" / "recording.mcap";
   // Killed once the file holds a few complete chunks (or after a minute, whatever it holds).
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(1);
   int status = 0;
@@ -247,6 +248,7 @@ TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
     waitpid(pid, &status, 0);
   }
   ASSERT_FALSE(exited) << "the 300 s run ended before the kill";
+  EXPECT_FALSE(fs::exists(dir_ / "exact")) << "the kill came after the first variant";
 
   const io::McapContents cut = io::read_mcap(recording);
   EXPECT_FALSE(cut.finished);
@@ -258,7 +260,7 @@ TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
 
   std::string output;
   ASSERT_EQ(run("summarize " + dir_.string(), output), 0) << output;
-  EXPECT_NE(output.find("recording: recording.mcap: cut"), std::string::npos) << output;
+  EXPECT_NE(output.find("recording: off/recording.mcap: cut"), std::string::npos) << output;
   const io::McapContents repaired = io::read_mcap(recording);
   EXPECT_TRUE(repaired.finished) << repaired.damage;
   const Topics topics = by_topic(repaired);
@@ -267,7 +269,7 @@ TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
   // The states are the first steps, none missing.
   const auto& states = topics.messages.at("/state");
   for (std::size_t k = 0; k < states.size(); ++k) EXPECT_EQ(states[k].first, ns(0.05 * static_cast<double>(k + 1)));
-  std::ifstream kept(dir_ / "recording.mcap.cut", std::ios::binary);
+  std::ifstream kept(dir_ / "off" / "recording.mcap.cut", std::ios::binary);
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(kept), std::istreambuf_iterator<char>()), cut_bytes);
 
   // Once repaired, it is left alone.

@@ -21,13 +21,12 @@ struct RebuiltSummary {
 // the time series' header), or naming file and line when a file is not what the run writes.
 RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir);
 
-// Repairs each cut recording.mcap of run_dir (its own, and those of the runs named run_names in
-// their subdirectories, where a directory of several runs keeps them): the
-// readable part (every complete chunk) is rewritten as a finished recording.mcap, and the cut
-// file is kept beside it as recording.mcap.cut (nothing the run wrote is lost; the part of a chunk
-// cut off is still in it). Finished recordings are left alone. Returns a line per recording it
-// looked at and did not find finished.
-std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir,
-                                           const std::vector<std::string>& run_names);
+// Repairs each cut recording.mcap of run_dir: its own, and those of the runs `summary` names (in
+// its `runs` or its parameters' variants) in their subdirectories, where a directory of several
+// runs keeps them. The readable part (every complete chunk) is rewritten as a finished
+// recording.mcap, and the cut file is kept beside it as recording.mcap.cut (nothing the run wrote
+// is lost: the part of a chunk cut off is still in it). Finished recordings are left alone.
+// Returns a line per recording it looked at and did not find finished.
+std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir, const nlohmann::json& summary);
 
 }  // namespace stealthcov::run
