@@ -43,27 +43,35 @@ McapRecording::McapRecording(const std::filesystem::path& path, const io::Scenar
 }
 
 void McapRecording::write(std::uint16_t channel, double time, const nlohmann::json& payload) {
-  writer_.write(channel, nanoseconds(time), payload.dump());
+  write_text(channel, time, payload.dump());
+}
+
+void McapRecording::write_text(std::uint16_t channel, double time, std::string_view payload) {
+  writer_.write(channel, nanoseconds(time), payload);
 }
 
 void McapRecording::record_step(const sim::StepRecord& record, const io::LiveStatus& live) {
   io::StateFrame frame = io::state_frame(record, simulation_);
   frame.live = live;
+  const long step = simulation_.steps();
+  const std::string scene = step % scene_every_ == 0 ? io::scene_json(simulation_, frustum_).dump() : "";
+  const std::string importance = step % importance_every_ == 0 ? io::importance_json(simulation_).dump() : "";
   const std::lock_guard lock(mutex_);
   frame.f_score_5cm = f_score_5cm_;
   write(state_, frame.time, io::state_json(frame));
-  if (simulation_.steps() % scene_every_ == 0) write(scene_, frame.time, io::scene_json(simulation_, frustum_));
-  if (simulation_.steps() % importance_every_ == 0) write(importance_, frame.time, io::importance_json(simulation_));
+  if (!scene.empty()) write_text(scene_, frame.time, scene);
+  if (!importance.empty()) write_text(importance_, frame.time, importance);
 }
 
 void McapRecording::record_model(double time, const recon::LabelledMesh& display_mesh,
                                  std::optional<double> f_score_5cm) {
-  const nlohmann::json model = io::model_json(time, display_mesh);
-  const nlohmann::json model_scene = io::model_scene_json(time, display_mesh);
+  // Built before the lock: the mission's steps wait only for the writing.
+  const std::string model = io::model_json(time, display_mesh).dump();
+  const std::string model_scene = io::model_scene_json(time, display_mesh).dump();
   const std::lock_guard lock(mutex_);
   if (f_score_5cm && std::isfinite(*f_score_5cm)) f_score_5cm_ = f_score_5cm;
-  write(model_, time, model);
-  write(model_scene_, time, model_scene);
+  write_text(model_, time, model);
+  write_text(model_scene_, time, model_scene);
 }
 
 void McapRecording::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {

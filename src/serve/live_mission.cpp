@@ -128,8 +128,7 @@ void LiveMission::log_command(double t) {
     }
     value = applied->saturated;
     if (applied->generation != logged_generation_) {
-      const LeaseState lease = link_.lease();
-      writer_.record_command(t, lease.holder.value_or(""), lease.last_seq, value);
+      writer_.record_command(t, link_.lease().holder.value_or(""), applied->seq, value);
     }
     logged_generation_ = applied->generation;
   } else if (!live_row_) {

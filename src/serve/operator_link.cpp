@@ -80,7 +80,7 @@ std::optional<OperatorLink::FreshCommand> OperatorLink::fresh_command(WallClock:
   std::lock_guard lock(mutex_);
   if (!holder_connection_ || !has_command_) return std::nullopt;
   if (std::chrono::duration<double>(now - received_).count() > limits_.deadman_timeout) return std::nullopt;
-  return FreshCommand{raw_, saturated_, generation_};
+  return FreshCommand{raw_, saturated_, generation_, last_seq_};
 }
 
 LiveInput::LiveInput(const OperatorLink& link, double speed)

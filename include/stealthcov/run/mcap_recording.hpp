@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/io/live_frames.hpp"
@@ -41,6 +42,7 @@ class McapRecording {
 
  private:
   void write(std::uint16_t channel, double time, const nlohmann::json& payload);
+  void write_text(std::uint16_t channel, double time, std::string_view payload);
 
   const sim::Simulation& simulation_;
   io::FrustumShape frustum_;

@@ -49,6 +49,7 @@ class OperatorLink {
     Vector5 raw;        // as received: the simulation's gate saturates and flags it
     Vector5 saturated;  // as applied
     long generation;    // counts accepted commands
+    long long seq;      // as sent
   };
   std::optional<FreshCommand> fresh_command(WallClock::time_point now) const;
 
