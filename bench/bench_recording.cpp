@@ -1,6 +1,7 @@
 // The run writer's cost per step (RunWriter::record: the time series row and, when on,
 // recording.mcap's /state, /scene and /importance), E-circle with one stealth mode; the step itself
-// is not timed. Arguments: 1 records the MCAP file, 0 does not. Writes into a temporary directory.
+// is not timed there. Arguments: 1 records the MCAP file, 0 does not. Writes into a temporary
+// directory. BM_CircleStep times the step alone, for the ratio.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -15,10 +16,21 @@ namespace {
 
 using namespace stealthcov;
 
-void BM_RecordCircleStep(benchmark::State& state) {
+io::ScenarioConfig circle_config() {
   io::ScenarioConfig config = io::load_scenario(STEALTHCOV_SOURCE_DIR "/configs/paper_circle.yaml", {});
   config.variants = {core::StealthMode::Exact};
   config.plots = false;
+  return config;
+}
+
+void BM_CircleStep(benchmark::State& state) {
+  const io::ScenarioConfig config = circle_config();
+  run::Mission mission(config, config.variants.front());
+  for (auto _ : state) benchmark::DoNotOptimize(mission.step().cost);
+}
+
+void BM_RecordCircleStep(benchmark::State& state) {
+  io::ScenarioConfig config = circle_config();
   config.mcap_recording = state.range(0) != 0;
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("stealthcov_bench_recording_" + std::to_string(getpid()));
@@ -40,6 +52,7 @@ void BM_RecordCircleStep(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK(BM_CircleStep)->Iterations(1200)->Repetitions(3)->ReportAggregatesOnly(true)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RecordCircleStep)->Arg(0)->Arg(1)->Iterations(1200)->Repetitions(3)->ReportAggregatesOnly(true)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_MAIN();
