@@ -5,7 +5,9 @@
 #include <iterator>
 #include <map>
 #include <optional>
+#include <set>
 
+#include "stealthcov/io/mcap.hpp"
 #include "stealthcov/run/mission.hpp"
 
 namespace stealthcov::run {
@@ -262,6 +264,43 @@ RebuiltSummary rebuild_summary(const std::filesystem::path& run_dir) {
   summary["rebuilt"] = {{"from", from}, {"missing", rebuilt.missing}, {"notes", rebuilt.notes}};
   rebuilt.summary = std::move(summary);
   return rebuilt;
+}
+
+std::vector<std::string> repair_recordings(const std::filesystem::path& run_dir, const nlohmann::json& summary) {
+  // A variant killed before its first row reached the time series has a recording all the same.
+  std::set<std::string> run_names;
+  if (summary.contains("runs")) {
+    for (const auto& [name, figures] : summary["runs"].items()) run_names.insert(name);
+  }
+  const nlohmann::json::json_pointer variants("/parameters/scenario/variants");
+  if (summary.contains(variants) && summary[variants].is_array()) {
+    for (const nlohmann::json& name : summary[variants]) {
+      if (name.is_string()) run_names.insert(name.get<std::string>());
+    }
+  }
+  std::vector<std::filesystem::path> recordings{run_dir / "recording.mcap"};
+  for (const std::string& name : run_names) recordings.push_back(run_dir / name / "recording.mcap");
+  std::vector<std::string> lines;
+  for (const std::filesystem::path& recording : recordings) {
+    if (!std::filesystem::exists(recording)) continue;
+    const std::string name = std::filesystem::relative(recording, run_dir).string();
+    try {
+      if (io::read_mcap(recording).finished) continue;
+      // Recovered beside it first, so that a crash here leaves the cut file as it was.
+      std::filesystem::path recovered = recording, cut = recording;
+      recovered += ".recovered";
+      cut += ".cut";
+      const io::McapContents kept = io::recover_mcap(recording, recovered);
+      std::filesystem::rename(recording, cut);
+      std::filesystem::rename(recovered, recording);
+      lines.push_back(name + ": cut (" + kept.damage + "); its " + std::to_string(kept.chunks) + " complete chunks (" +
+                      std::to_string(kept.messages.size()) + " messages) rewritten as a finished file, the cut file kept as " +
+                      name + ".cut");
+    } catch (const std::runtime_error& error) {
+      lines.push_back(name + ": not readable, left as it is (" + error.what() + ")");
+    }
+  }
+  return lines;
 }
 
 }  // namespace stealthcov::run

@@ -26,8 +26,9 @@
 #include <nlohmann/json.hpp>
 
 #include "stealthcov/io/config.hpp"
+#include "stealthcov/io/live_frames.hpp"
+#include "stealthcov/io/mcap.hpp"
 #include "stealthcov/run/mission.hpp"
-#include "stealthcov/serve/frames.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -266,7 +267,7 @@ TEST_F(LiveServerTest, AnswersTheSubprotocolOffered) {
     for (const char* key : {"max_linear", "max_angular", "deadman_timeout"}) {
       EXPECT_GT(std::stod(metadata[key].get<std::string>()), 0.0) << key;
     }
-    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), heat_colormap_stops());
+    EXPECT_EQ(json::parse(metadata["colormap"].get<std::string>()), io::heat_colormap_stops());
     const std::optional<json> advertise = client.wait_op("advertise");
     ASSERT_TRUE(advertise);
     std::vector<std::string> topics;
@@ -634,6 +635,44 @@ TEST_F(LiveServerTest, RecordingReplaysTheLiveRun) {
   EXPECT_GT(column("pv_x"), 0.05);  // the commands moved it
   EXPECT_NEAR(record->virtual_drone.position.x(), column("pv_x"), 1e-9);
   EXPECT_NEAR(record->virtual_drone.position.y(), column("pv_y"), 1e-9);
+
+  // recording.mcap: a /state per step, and each command the mission applied, at the time of the
+  // row commands.csv logged for it when it was first applied.
+  const io::McapContents recording = io::read_mcap(out_dir_ / "recording.mcap");
+  EXPECT_TRUE(recording.finished) << recording.damage;
+  std::map<std::uint16_t, std::string> topic_of;
+  for (const io::McapChannel& channel : recording.channels) topic_of[channel.id] = channel.topic;
+  std::map<double, std::vector<double>> command_rows;  // t → vx, vy, vz, wh, wv
+  {
+    std::ifstream commands(out_dir_ / "commands.csv");
+    std::string row_text, field;
+    std::getline(commands, row_text);
+    while (std::getline(commands, row_text)) {
+      std::vector<double> row;
+      for (std::stringstream in(row_text); std::getline(in, field, ',');) row.push_back(std::stod(field));
+      command_rows[row[0]] = {row.begin() + 1, row.end()};
+    }
+  }
+  long states = 0, commands = 0;
+  long long last_seq = 0;
+  for (const io::McapMessage& message : recording.messages) {
+    const std::string& topic = topic_of.at(message.channel_id);
+    if (topic == "/state") ++states;
+    if (topic != "/operator/command") continue;
+    ++commands;
+    const json command = json::parse(message.data);
+    EXPECT_EQ(command["client"], "alice");
+    EXPECT_GT(command["seq"].get<long long>(), last_seq);
+    last_seq = command["seq"];
+    const double t = 1e-9 * static_cast<double>(message.log_time);
+    const auto row = command_rows.lower_bound(t - 1e-6);
+    ASSERT_NE(row, command_rows.end()) << t;
+    EXPECT_NEAR(row->first, t, 1e-6);
+    EXPECT_EQ(row->second[0], command["v"][0].get<double>());
+    EXPECT_EQ(row->second[1], command["v"][1].get<double>());
+  }
+  EXPECT_EQ(states, steps);
+  EXPECT_GT(commands, 5);
 }
 
 // `stealthcov serve` as its own process, killed (SIGKILL) at seeded random moments while an
@@ -758,9 +797,13 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     // Only the recording's own files, each whole: no half-written summary or staging directory.
     for (const auto& entry : std::filesystem::directory_iterator(out_dir_)) {
       const std::string name = entry.path().filename().string();
-      EXPECT_TRUE(name == "summary.json" || name == "timeseries.csv" || name == "commands.csv" || name == "state.jsonl")
+      EXPECT_TRUE(name == "summary.json" || name == "timeseries.csv" || name == "commands.csv" ||
+                  name == "state.jsonl" || name == "recording.mcap")
           << "unexpected " << name;
     }
+    // The recording reads up to its last complete chunk (closed at least every second).
+    const io::McapContents cut = io::read_mcap(out_dir_ / "recording.mcap");
+    EXPECT_FALSE(cut.finished);
     const json started = json::parse(std::ifstream(out_dir_ / "summary.json"));
     EXPECT_FALSE(started["finished"].get<bool>());
     EXPECT_EQ(started["parameters"]["scenario"]["name"], "live_small");
@@ -785,6 +828,11 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     EXPECT_EQ(rebuilt["runs"]["exact"]["steps"], rows.size() - 1);
     EXPECT_FALSE(rebuilt["finished"].get<bool>());
     EXPECT_TRUE(rebuilt["runs"]["exact"]["inside_flight_field"].get<bool>());
+    // summarize made it a finished file of the same messages, and kept the cut one.
+    const io::McapContents repaired = io::read_mcap(out_dir_ / "recording.mcap");
+    EXPECT_TRUE(repaired.finished) << repaired.damage;
+    EXPECT_EQ(repaired.messages.size(), cut.messages.size());
+    EXPECT_TRUE(std::filesystem::exists(out_dir_ / "recording.mcap.cut"));
 
     // The replay of the commands up to the last recorded row's time gives its virtual drone.
     const std::vector<std::string> last = fields_of(rows.back());
