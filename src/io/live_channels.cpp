@@ -186,8 +186,8 @@ json operator_command_schema() {
   json schema = object("stealthcov.OperatorCommand",
                        {{"seq", {{"type", "integer"}, {"minimum", 1}, {"description", "sequence number within the lease"}}},
                         {"client", {{"type", "string"}, {"description", "client id of the control holder"}}},
-                        {"v", described(fixed_numbers(3), "vx, vy, vz (m/s), as applied (saturated)")},
-                        {"w", described(fixed_numbers(2), "wh, wv (rad/s), as applied (saturated)")}});
+                        {"v", described(fixed_numbers(3), "vx, vy, vz (m/s), as sent (the step's gate saturates them)")},
+                        {"w", described(fixed_numbers(2), "wh, wv (rad/s), as sent (the step's gate saturates them)")}});
   schema["description"] = "An operator command the mission applied";
   return schema;
 }

@@ -126,7 +126,7 @@ void LiveMission::log_command(double t) {
         t - logged_time_ < 0.5 * link_.limits().deadman_timeout) {
       return;
     }
-    value = applied->saturated;
+    value = applied->value;
     if (applied->generation != logged_generation_) {
       writer_.record_command(t, link_.lease().holder.value_or(""), applied->seq, value);
     }

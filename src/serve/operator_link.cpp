@@ -52,11 +52,11 @@ Verdict OperatorLink::command(ConnectionId connection, const std::string& client
   if (!value.allFinite()) return {false, "command refused: a value is not finite"};
   last_seq_ = seq;
   has_command_ = true;
-  raw_ = value;
-  saturated_ = sim::saturate_command(value, limits_);
+  latest_ = value;
   received_ = received;
   ++generation_;
-  return {true, saturated_ != raw_ ? "command accepted, saturated" : "command accepted"};
+  // The simulation's gate saturates it; the reply only tells the operator that it will.
+  return {true, sim::saturate_command(value, limits_) != value ? "command accepted, saturated" : "command accepted"};
 }
 
 void OperatorLink::close() {
@@ -80,7 +80,7 @@ std::optional<OperatorLink::FreshCommand> OperatorLink::fresh_command(WallClock:
   std::lock_guard lock(mutex_);
   if (!holder_connection_ || !has_command_) return std::nullopt;
   if (std::chrono::duration<double>(now - received_).count() > limits_.deadman_timeout) return std::nullopt;
-  return FreshCommand{raw_, saturated_, generation_, last_seq_};
+  return FreshCommand{latest_, generation_, last_seq_};
 }
 
 LiveInput::LiveInput(const OperatorLink& link, double speed)
@@ -94,7 +94,7 @@ std::optional<sim::HumanCommand> LiveInput::latest(double t, const core::Virtual
   }
   if (applied_ && t - first_applied_time_ > mission_deadman_) applied_.reset();
   if (!applied_) return std::nullopt;
-  return sim::HumanCommand{t, applied_->raw};
+  return sim::HumanCommand{t, applied_->value};
 }
 
 }  // namespace stealthcov::serve

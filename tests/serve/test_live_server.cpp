@@ -505,7 +505,7 @@ TEST(LiveInput, DeadmanHoldsInMissionTimeAcrossACatchUp) {
     const std::optional<sim::HumanCommand> first = input.latest(10.0, virtual_drone);
     ASSERT_TRUE(first);  // applied at once
     EXPECT_DOUBLE_EQ(first->value[0], 0.9);                  // raw: the simulation's gate saturates it
-    EXPECT_DOUBLE_EQ(input.applied()->saturated[0], 0.5);    // what commands.csv logs
+    EXPECT_DOUBLE_EQ(input.applied()->value[0], 0.9);  // what commands.csv logs; a replay's gate saturates it
     // Steps of 0.05 s of mission time in no wall time at all, as a catching-up mission takes them.
     double last_applied = 10.0;
     for (int k = 1; k <= 40; ++k) {

@@ -406,7 +406,9 @@ TEST_F(OperatorLinkTest, CommandsFromTheHolderInOrderAndFinite) {
   ASSERT_TRUE(link.take(1, "a").accepted);
   EXPECT_FALSE(link.command(2, "b", 1, command, now).accepted);  // a viewer
   EXPECT_FALSE(link.command(1, "someone", 1, command, now).accepted);
-  EXPECT_TRUE(link.command(1, "a", 5, command, now).accepted);
+  const Verdict accepted = link.command(1, "a", 5, command, now);
+  EXPECT_TRUE(accepted.accepted);
+  EXPECT_EQ(accepted.reason, "command accepted, saturated");
   EXPECT_FALSE(link.command(1, "a", 5, command, now).accepted);
   EXPECT_FALSE(link.command(1, "a", 4, command, now).accepted);
   Vector5 infinite = command;
@@ -415,8 +417,7 @@ TEST_F(OperatorLinkTest, CommandsFromTheHolderInOrderAndFinite) {
   EXPECT_EQ(link.lease().last_seq, 5);
   const auto fresh = link.fresh_command(now);
   ASSERT_TRUE(fresh);
-  EXPECT_EQ(fresh->saturated, (Vector5() << 0.3, -0.5, 0, 0.15, 0).finished());
-  EXPECT_EQ(fresh->raw, command);
+  EXPECT_EQ(fresh->value, command);
 }
 
 TEST_F(OperatorLinkTest, DeadmanInWallTime) {
@@ -442,7 +443,7 @@ TEST_F(OperatorLinkTest, LiveInputHandsOverWhatItApplies) {
   EXPECT_EQ(latest->time, 0.05);  // stamped now, so the gate sees it fresh
   EXPECT_EQ(latest->value, command);
   ASSERT_TRUE(input.applied());  // what the live mission logs to commands.csv
-  EXPECT_EQ(input.applied()->saturated, (Vector5() << 0.3, -0.5, 0, 0.15, 0).finished());
+  EXPECT_EQ(input.applied()->value, command);
   ASSERT_TRUE(link.release(1, "a").accepted);
   EXPECT_FALSE(input.latest(0.1, virtual_drone));
   EXPECT_FALSE(input.applied());

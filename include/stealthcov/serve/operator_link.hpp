@@ -36,7 +36,8 @@ class OperatorLink {
   Verdict release(ConnectionId connection, const std::string& client);
   void disconnect(ConnectionId connection);  // frees control if this connection holds it
   // A command (v, w) with sequence number seq, received at `received`. Accepted only from the
-  // holder, with seq above the lease's last and finite values; stored saturated and raw.
+  // holder, with seq above the lease's last and finite values; stored as received (the
+  // simulation's gate saturates it).
   Verdict command(ConnectionId connection, const std::string& client, long long seq,
                   const Vector5& value, WallClock::time_point received);
   // After the mission's end no command is accepted any more.
@@ -46,8 +47,7 @@ class OperatorLink {
 
   // The holder's latest command while it is fresh at `now` (younger than the deadman timeout).
   struct FreshCommand {
-    Vector5 raw;        // as received: the simulation's gate saturates and flags it
-    Vector5 saturated;  // as applied
+    Vector5 value;      // as received: the simulation's gate saturates and flags it
     long generation;    // counts accepted commands
     long long seq;      // as sent
   };
@@ -62,7 +62,7 @@ class OperatorLink {
   std::string holder_client_;
   long long last_seq_ = 0;
   bool has_command_ = false;  // of the current lease
-  Vector5 raw_ = Vector5::Zero(), saturated_ = Vector5::Zero();
+  Vector5 latest_ = Vector5::Zero();
   WallClock::time_point received_;
   long generation_ = 0;
   bool closed_ = false;
