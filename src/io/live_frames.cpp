@@ -229,11 +229,11 @@ json importance_json(double time, const core::PlanarImportance& importance, doub
           {"data", base64_encode(little_endian_bytes(importance.values))}};
 }
 
-json operator_command_json(const std::string& client, long long seq, const Vector5& applied) {
+json operator_command_json(const std::string& client, long long seq, const Vector5& command) {
   return {{"seq", seq},
           {"client", client},
-          {"v", {applied[0], applied[1], applied[2]}},
-          {"w", {applied[3], applied[4]}}};
+          {"v", {command[0], command[1], command[2]}},
+          {"w", {command[3], command[4]}}};
 }
 
 json importance_json(const sim::Simulation& simulation) {

@@ -74,14 +74,14 @@ void McapRecording::record_model(double time, const recon::LabelledMesh& display
   write_text(model_scene_, time, model_scene);
 }
 
-void McapRecording::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {
+void McapRecording::record_command(double time, const std::string& client, long long seq, const Vector5& sent) {
   const std::lock_guard lock(mutex_);
   if (command_ == 0) {
     const std::uint16_t schema =
         writer_.add_schema(io::kOperatorCommandSchemaName, "jsonschema", io::operator_command_schema().dump());
     command_ = writer_.add_channel(schema, io::kOperatorCommandTopic, "json");
   }
-  write(command_, time, io::operator_command_json(client, seq, applied));
+  write(command_, time, io::operator_command_json(client, seq, sent));
 }
 
 void McapRecording::close() {

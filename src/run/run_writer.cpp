@@ -89,8 +89,8 @@ void RunWriter::record_model(double time, const recon::LabelledMesh& display_mes
   if (recording_) recording_->record_model(time, display_mesh, f_score_5cm);
 }
 
-void RunWriter::record_command(double time, const std::string& client, long long seq, const Vector5& applied) {
-  if (recording_) recording_->record_command(time, client, seq, applied);
+void RunWriter::record_command(double time, const std::string& client, long long seq, const Vector5& sent) {
+  if (recording_) recording_->record_command(time, client, seq, sent);
 }
 
 io::RecordFile& RunWriter::open_record(const std::string& file_name, std::string_view header,

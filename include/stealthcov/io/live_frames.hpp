@@ -83,8 +83,8 @@ nlohmann::json importance_json(double time, const core::PlanarImportance& import
 // The simulation's φ at its time, projected, at the height of the grid's floor.
 nlohmann::json importance_json(const sim::Simulation& simulation);
 
-// /operator/command as the page sends it ({"seq", "client", "v", "w"}), with the applied values.
-nlohmann::json operator_command_json(const std::string& client, long long seq, const Vector5& applied);
+// /operator/command as the page sends it ({"seq", "client", "v", "w"}).
+nlohmann::json operator_command_json(const std::string& client, long long seq, const Vector5& command);
 
 std::string base64_encode(std::span<const std::uint8_t> bytes);
 

@@ -36,7 +36,7 @@ class McapRecording {
   // for a re-extraction between evaluations. Safe to call from the reconstruction's thread.
   void record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm);
   // A command the live operator `client` sent as `seq` (its values as sent), applied from mission time `time`.
-  void record_command(double time, const std::string& client, long long seq, const Vector5& applied);
+  void record_command(double time, const std::string& client, long long seq, const Vector5& sent);
   // Writes the summary and the footer.
   void close();
 

@@ -52,8 +52,8 @@ class RunWriter {
   // The current run's reconstruction handed over a model at mission time `time` (see
   // McapRecording::record_model; safe from the reconstruction's thread).
   void record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm);
-  // A live operator's command, applied from mission time `time`.
-  void record_command(double time, const std::string& client, long long seq, const Vector5& applied);
+  // A live operator's command as sent, applied from mission time `time`.
+  void record_command(double time, const std::string& client, long long seq, const Vector5& sent);
   // Ends the current run: its figures (the state after the last step included), its
   // reconstruction's summary (null without one) and its operator's records. In a directory of one
   // run they are summary keys of their own; with several, keys of the run's entry in `runs`.
