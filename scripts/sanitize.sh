@@ -4,9 +4,12 @@
 # failure. Left out: the browser tests (web.*: a software-rendered Chromium against a sanitized
 # server is minutes per test and checks the page, not the C++) and ReducedPaperRoom (the
 # end-to-end experiment, 9 reconstruction runs; its C++ is covered by the recon and io tests), and
-# ServerSecurity.AcceptsAgainAfterRunningOutOfDescriptors: with the process out of file descriptors,
-# UBSan reports an invalid vptr in Boost.Beast's async_base (async_base.hpp:674), to be investigated
-# (issue 10); the test passes in the ordinary build.
+# ServerSecurity.AcceptsAgainAfterRunningOutOfDescriptors: the sanitizer runtime cannot check a
+# process that is out of file descriptors. Its vptr check reads the vtable through
+# IsAccessibleMemoryRange, which probes memory by writing it into a fresh pipe and returns false
+# when pipe() fails, so every virtual call reports an invalid vptr (`<memory cannot be printed>`),
+# first in Boost.Beast's async_base, then, suppressed, in TBB's ets_base. The test passes in the
+# ordinary build, and the server's other descriptor paths run here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "$(id -u)" -eq 0 ]; then bash scripts/install_deps.sh; fi
