@@ -10,11 +10,11 @@ endfunction()
 
 stealthcov_add_fuzzer(fuzz_config LIBS stealthcov_io)
 stealthcov_add_fuzzer(fuzz_step LIBS stealthcov_io)
-# The server's decoders are pure: built from their own sources, without the server and the
-# layers below it.
+# The server's decoders are pure: built from their own sources (and the live channels' table they
+# name channels by), without the server and the layers below it.
 set(serve_src ${PROJECT_SOURCE_DIR}/src/serve)
 stealthcov_add_fuzzer(fuzz_client_message
-  SOURCES ${serve_src}/client_messages.cpp ${serve_src}/protocol.cpp
+  SOURCES ${serve_src}/client_messages.cpp ${serve_src}/protocol.cpp ${PROJECT_SOURCE_DIR}/src/io/live_channels.cpp
   LIBS Eigen3::Eigen nlohmann_json::nlohmann_json)
 stealthcov_add_fuzzer(fuzz_http_path SOURCES ${serve_src}/http_path.cpp)
 foreach(target fuzz_client_message fuzz_http_path)
