@@ -273,8 +273,9 @@ class MarchingCubes {
 
 // Depth pixels between the samples that choose the blocks a frame updates (Open3D's default).
 constexpr int kAllocationStride = 4;
-// Depth pixels between the rays that find the blocks a frame carves: at 4 m and a 90° field of
-// view over 320 pixels, 8 pixels are 10 cm, under a block's 16 cm.
+// Depth pixels between the rays that find the blocks a frame carves. With 87° over 320 pixels, 8
+// pixels span a block (16 cm) at 3.4 m: nearer, every block in the frustum is crossed; farther,
+// some blocks fall between rays, and other views cross them.
 constexpr int kCarvingStride = 8;
 
 o3i::UniformTSDFVolume& open_block(o3i::ScalableTSDFVolume& volume, const Eigen::Vector3i& index) {
