@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/run_program.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -19,13 +21,9 @@ struct Result {
 };
 
 Result run(const std::string& arguments) {
-  const std::string command = std::string(STEALTHCOV_BINARY) + " " + arguments + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  Result result;
+  result.status = stealthcov::test_support::run_program(arguments, result.output);
+  return result;
 }
 
 std::string read(const fs::path& path) {

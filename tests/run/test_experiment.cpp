@@ -18,6 +18,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/run_program.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -29,13 +31,7 @@ std::string read(const fs::path& path) {
   return text.str();
 }
 
-int run(const std::string& arguments, std::string& output) {
-  FILE* pipe = popen((std::string(STEALTHCOV_BINARY) + " " + arguments + " 2>&1").c_str(), "r");
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using stealthcov::test_support::run_program;
 
 // Column `name` of a CSV with a header line.
 std::vector<double> column(const std::string& csv, const std::string& name) {
@@ -120,18 +116,18 @@ class ReducedPaperRoom : public ::testing::Test {
   static void SetUpTestSuite() {
     out_ = fs::temp_directory_path() / "stealthcov_experiment_reduced";
     fs::remove_all(out_);
-    status_ = run(experiment_arguments(out_), output_);
+    status_ = run_program(experiment_arguments(out_), output_);
 
     // The same experiment cell by cell, each cell its own process, two at a time, from its plan.
     cells_out_ = fs::temp_directory_path() / "stealthcov_experiment_cells";
     fs::remove_all(cells_out_);
-    plan_status_ = run(experiment_arguments(cells_out_) + " --plan", plan_);
+    plan_status_ = run_program(experiment_arguments(cells_out_) + " --plan", plan_);
     const fs::path plan_file = fs::temp_directory_path() / "stealthcov_experiment_plan.txt";
     std::ofstream(plan_file) << plan_;
     cells_status_ = std::system(("xargs -d '\\n' -n 1 -P 2 sh -c < " + plan_file.string() + " > " +
                                  (fs::temp_directory_path() / "stealthcov_experiment_cells.log").string() + " 2>&1")
                                     .c_str());
-    cells_report_status_ = run("report " + cells_out_.string(), cells_report_output_);
+    cells_report_status_ = run_program("report " + cells_out_.string(), cells_report_output_);
   }
 
   static inline fs::path out_;
@@ -289,7 +285,7 @@ TEST_F(ReducedPaperRoom, PlanListsEveryCellOnceAsTheCommandThatRunsItAlone) {
   EXPECT_EQ(cells, every_cell());
 
   std::string oracle_plan;
-  ASSERT_EQ(run(experiment_arguments(cells_out_) + " --plan --only operator=oracle", oracle_plan), 0) << oracle_plan;
+  ASSERT_EQ(run_program(experiment_arguments(cells_out_) + " --plan --only operator=oracle", oracle_plan), 0) << oracle_plan;
   EXPECT_EQ(lines_of(oracle_plan), (std::vector<std::string>{lines[1], lines[4]}));
 }
 
@@ -323,7 +319,7 @@ TEST_F(ReducedPaperRoom, ReportRebuildsTheOneProcessRunBitForBit) {
   const fs::path rebuilt = fs::temp_directory_path() / "stealthcov_experiment_rebuilt";
   link_cells(out_, rebuilt);
   std::string output;
-  ASSERT_EQ(run("report " + rebuilt.string(), output), 0) << output;
+  ASSERT_EQ(run_program("report " + rebuilt.string(), output), 0) << output;
   long files = 0;
   for (const fs::directory_entry& file : fs::directory_iterator(out_)) {
     if (!file.is_regular_file()) continue;
@@ -365,11 +361,11 @@ TEST_F(ReducedPaperRoom, AKilledCellIsRedoneAndFinishedCellsAreSkipped) {
   ASSERT_EQ(read_json(killed / "summary.json")["finished"], false);
 
   std::string output;
-  EXPECT_EQ(run("report " + resume.string(), output), 3) << output;
+  EXPECT_EQ(run_program("report " + resume.string(), output), 3) << output;
   EXPECT_NE(output.find("not finished, left out: oracle-seed2"), std::string::npos) << output;
 
   output.clear();
-  ASSERT_EQ(run(oracle, output), 0) << output;
+  ASSERT_EQ(run_program(oracle, output), 0) << output;
   EXPECT_NE(output.find("oracle-seed1: finished before, skipped"), std::string::npos) << output;
   EXPECT_EQ(output.find("oracle-seed2: finished before"), std::string::npos) << output;
   // The finished cell is untouched (still the one-process run's file), the killed one redone whole.
@@ -378,7 +374,7 @@ TEST_F(ReducedPaperRoom, AKilledCellIsRedoneAndFinishedCellsAreSkipped) {
   EXPECT_EQ(read(killed / "timeseries.csv"), read(out_ / "oracle-seed2" / "timeseries.csv"));
 
   output.clear();
-  ASSERT_EQ(run("report " + resume.string(), output), 0) << output;
+  ASSERT_EQ(run_program("report " + resume.string(), output), 0) << output;
   EXPECT_EQ(without_timings(read_json(resume / "summary.json")), without_timings(read_json(out_ / "summary.json")));
   fs::remove_all(resume);
 }
@@ -388,7 +384,7 @@ TEST_F(ReducedPaperRoom, ReportOfAnExperimentWithACellMissingNamesItAndWritesThe
   const fs::path partial = fs::temp_directory_path() / "stealthcov_experiment_partial";
   link_cells(out_, partial, "none-seed2");
   std::string output;
-  EXPECT_EQ(run("report " + partial.string(), output), 3) << output;
+  EXPECT_EQ(run_program("report " + partial.string(), output), 3) << output;
   EXPECT_NE(output.find("left out: none-seed2"), std::string::npos) << output;
 
   const nlohmann::json summary = read_json(partial / "summary.json");
@@ -420,18 +416,18 @@ TEST_F(ReducedPaperRoom, BadCellSelectionsAndOtherExperimentsAreRefusedNamingWhy
       {"seed=1,seed=2", {"seed given twice"}}};
   for (const auto& [selection, messages] : cases) {
     std::string output;
-    EXPECT_EQ(run(experiment_arguments(out_) + " --only " + selection, output), 2) << selection;
+    EXPECT_EQ(run_program(experiment_arguments(out_) + " --only " + selection, output), 2) << selection;
     for (const char* message : messages) EXPECT_NE(output.find(message), std::string::npos) << output;
   }
   // A cell of other parameters would mix two experiments in one report.
   const std::string before = read(out_ / "none-seed1" / "summary.json");
   std::string output;
-  EXPECT_EQ(run(experiment_arguments(out_) + " --set scenario.duration=45 --only operator=none,seed=1", output), 2);
+  EXPECT_EQ(run_program(experiment_arguments(out_) + " --set scenario.duration=45 --only operator=none,seed=1", output), 2);
   EXPECT_NE(output.find("describes another experiment"), std::string::npos) << output;
   EXPECT_EQ(read(out_ / "none-seed1" / "summary.json"), before);
 
   output.clear();
-  EXPECT_EQ(run("report " + (fs::temp_directory_path() / "stealthcov_no_experiment").string(), output), 2);
+  EXPECT_EQ(run_program("report " + (fs::temp_directory_path() / "stealthcov_no_experiment").string(), output), 2);
   EXPECT_NE(output.find("experiment.json: not found"), std::string::npos) << output;
 }
 

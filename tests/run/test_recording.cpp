@@ -17,6 +17,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/run_program.hpp"
+
 #include "stealthcov/io/mcap.hpp"
 
 namespace stealthcov {
@@ -25,13 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-int run(const std::string& arguments, std::string& output) {
-  FILE* pipe = popen((std::string(STEALTHCOV_BINARY) + " " + arguments + " 2>&1").c_str(), "r");
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using stealthcov::test_support::run_program;
 
 std::string config(const char* name) { return std::string(STEALTHCOV_SOURCE_DIR) + "/configs/" + name; }
 
@@ -106,7 +102,7 @@ class Recording : public ::testing::Test {
 TEST_F(Recording, ARunRecordsTheLiveChannelsWithOneStatePerControlStep) {
   // 3 s at dt 0.05: 60 steps, every second one in the time series.
   std::string output;
-  ASSERT_EQ(run("run " + config("paper_circle.yaml") + " --out " + dir_.string() +
+  ASSERT_EQ(run_program("run " + config("paper_circle.yaml") + " --out " + dir_.string() +
                     " --set scenario.duration=3 --set scenario.variants=[exact] --set output.record_every=2",
                 output),
             0)
@@ -156,7 +152,7 @@ TEST_F(Recording, ARunRecordsTheLiveChannelsWithOneStatePerControlStep) {
 
 TEST_F(Recording, EachVariantRecordsInItsOwnDirectoryAndTheKeyTurnsItOff) {
   std::string output;
-  ASSERT_EQ(run("run " + config("paper_circle.yaml") + " --out " + dir_.string() +
+  ASSERT_EQ(run_program("run " + config("paper_circle.yaml") + " --out " + dir_.string() +
                     " --set scenario.duration=1 --set scenario.variants=[off,exact]",
                 output),
             0)
@@ -172,7 +168,7 @@ TEST_F(Recording, EachVariantRecordsInItsOwnDirectoryAndTheKeyTurnsItOff) {
 
   const fs::path off = dir_ / "off_key";
   output.clear();
-  ASSERT_EQ(run("run " + config("paper_circle.yaml") + " --out " + off.string() +
+  ASSERT_EQ(run_program("run " + config("paper_circle.yaml") + " --out " + off.string() +
                     " --set scenario.duration=1 --set scenario.variants=[off,exact] --set recording.mcap=false",
                 output),
             0)
@@ -187,7 +183,7 @@ TEST_F(Recording, EachVariantRecordsInItsOwnDirectoryAndTheKeyTurnsItOff) {
 TEST_F(Recording, TheRoomRecordsEachModelItsReconstructionMakesAndItsFScore) {
   // live_small evaluates every 10 s: at 10 s, and at the end (12 s).
   std::string output;
-  ASSERT_EQ(run("run " + config("live_small.yaml") + " --out " + dir_.string() + " --set scenario.duration=12", output),
+  ASSERT_EQ(run_program("run " + config("live_small.yaml") + " --out " + dir_.string() + " --set scenario.duration=12", output),
             0)
       << output;
   const io::McapContents contents = io::read_mcap(dir_ / "recording.mcap");
@@ -259,7 +255,7 @@ TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
   const std::string cut_bytes{std::istreambuf_iterator<char>(cut_in), std::istreambuf_iterator<char>()};
 
   std::string output;
-  ASSERT_EQ(run("summarize " + dir_.string(), output), 0) << output;
+  ASSERT_EQ(run_program("summarize " + dir_.string(), output), 0) << output;
   EXPECT_NE(output.find("recording: off/recording.mcap: cut"), std::string::npos) << output;
   const io::McapContents repaired = io::read_mcap(recording);
   EXPECT_TRUE(repaired.finished) << repaired.damage;
@@ -274,7 +270,7 @@ TEST_F(Recording, AKilledRunLeavesARecordingThatSummarizeRepairs) {
 
   // Once repaired, it is left alone.
   output.clear();
-  ASSERT_EQ(run("summarize " + dir_.string(), output), 0) << output;
+  ASSERT_EQ(run_program("summarize " + dir_.string(), output), 0) << output;
   EXPECT_EQ(output.find("recording:"), std::string::npos) << output;
 }
 

@@ -31,6 +31,7 @@
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/server.hpp"
+#include "../support/run_program.hpp"
 
 namespace stealthcov::serve {
 namespace {
@@ -757,16 +758,6 @@ std::vector<std::string> fields_of(const std::string& line) {
   return fields;
 }
 
-int program(const std::string& arguments, std::string* output = nullptr) {
-  FILE* pipe = popen((std::string(STEALTHCOV_BINARY) + " " + arguments + " 2>&1").c_str(), "r");
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) {
-    if (output) *output += buffer;
-  }
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
   std::mt19937 random(20261216);
   constexpr int kKills = 5;
@@ -823,7 +814,7 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     if (rows.size() < 2) continue;  // killed before the first row reached the file
 
     std::string output;
-    ASSERT_EQ(program("summarize " + out_dir_.string(), &output), 0) << output;
+    ASSERT_EQ(stealthcov::test_support::run_program("summarize " + out_dir_.string(), output), 0) << output;
     const json rebuilt = json::parse(std::ifstream(out_dir_ / "summary.json"));
     EXPECT_EQ(rebuilt["runs"]["exact"]["steps"], rows.size() - 1);
     EXPECT_FALSE(rebuilt["finished"].get<bool>());
@@ -841,11 +832,11 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     };
     const std::filesystem::path replay_dir = out_dir_ / "replay";
     output.clear();
-    ASSERT_EQ(program("run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml --out " +
+    ASSERT_EQ(stealthcov::test_support::run_program("run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml --out " +
                           replay_dir.string() + " --set reconstruction.enabled=false --set output.plots=false" +
                           " --set scenario.duration=" + std::to_string(0.05 * static_cast<double>(rows.size() - 1)) +
                           " --set 'operator.input={type: replay, file: " + (out_dir_ / "commands.csv").string() + "}'",
-                      &output),
+                      output),
               0)
         << output;
     const std::vector<std::string> replayed = whole_lines(replay_dir / "timeseries.csv");
