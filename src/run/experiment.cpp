@@ -137,8 +137,10 @@ ExperimentCellsRun run_experiment(const io::ScenarioConfig& config, const std::f
     std::filesystem::remove_all(run_dir);  // a half-written or forced cell starts afresh
     RunWriter writer(run_dir, run_config, name);
     Mission mission(run_config, run_config.variants.front());
-    const RunResult result = run_mission(mission, writer, name, run_dir, config.experiment.snapshot_times,
-                                         [&](double fraction) { if (options.progress) options.progress(name, fraction); });
+    BatchHooks hooks(mission, config.experiment.snapshot_times,
+                     [&](double fraction) { if (options.progress) options.progress(name, fraction); });
+    RunResult result = run_mission(mission, writer, name, run_dir, hooks);
+    result.snapshots = std::move(hooks.snapshots());
     write_report_inputs(run_dir, result);
     writer.finish();  // last: "finished" means every file is there
     outcome.ran.push_back(name);

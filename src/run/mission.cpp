@@ -160,15 +160,13 @@ std::unique_ptr<sim::OperatorInput> make_operator_input(const io::OperatorInputS
 }
 
 Mission::Mission(const io::ScenarioConfig& config, core::StealthMode mode,
-                 std::unique_ptr<sim::OperatorInput> input, ReconstructionThread thread,
-                 ReconstructionObserver observer)
+                 std::unique_ptr<sim::OperatorInput> input, ReconstructionThread thread)
     : config_(config),
       reconstruction_(make_reconstruction(config)),
       simulation_(with_mode(config.simulation, mode),
                   input ? std::move(input)
                         : make_operator_input(config.input, reconstruction_.get())),
-      total_steps_(std::lround(config.duration / config.simulation.dt)),
-      observer_(std::move(observer)) {
+      total_steps_(std::lround(config.duration / config.simulation.dt)) {
   if (reconstruction_ && thread == ReconstructionThread::Background) {
     worker_ = std::make_unique<ReconstructionWorker>(*reconstruction_, observer_);
   }

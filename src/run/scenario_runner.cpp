@@ -59,55 +59,80 @@ void write_run_plots(const std::filesystem::path& out_dir, const std::string& ti
 }
 
 
+BatchHooks::BatchHooks(const Mission& mission, std::vector<double> snapshot_times,
+                       std::function<void(double)> progress)
+    : mission_(mission), snapshot_times_(std::move(snapshot_times)), progress_(std::move(progress)) {}
+
+bool BatchHooks::before_step(long k) {
+  if (k == 0) take_due_snapshots();
+  return true;
+}
+
+void BatchHooks::step_recorded(long k, const sim::StepRecord& /*record*/) {
+  take_due_snapshots();
+  const long num_steps = mission_.total_steps();
+  if (progress_ && (k % 20 == 0 || k + 1 == num_steps)) {
+    progress_(static_cast<double>(k + 1) / static_cast<double>(num_steps));
+  }
+}
+
+void BatchHooks::take_due_snapshots() {
+  const sim::Simulation& simulation = mission_.simulation();
+  while (snapshots_.size() < snapshot_times_.size() &&
+         simulation.time() + 1e-9 >= snapshot_times_[snapshots_.size()]) {
+    const core::AveragePose average = core::average_pose(simulation.swarm());
+    snapshots_.push_back({.time = simulation.time(),
+                          .importance = core::project_importance_xy(simulation.grid(), simulation.importance()),
+                          .average_position = average.position,
+                          .average_axis = average.axis});
+  }
+}
+
 RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
-                      const std::filesystem::path& recon_dir, const std::vector<double>& snapshot_times,
-                      const std::function<void(double)>& progress) {
-  RunResult result;
+                      const std::filesystem::path& recon_dir, MissionHooks& hooks) {
   const sim::Simulation& simulation = mission.simulation();
-  std::size_t next_snapshot = 0;
-  const auto take_due_snapshots = [&] {
-    for (; next_snapshot < snapshot_times.size() && simulation.time() + 1e-9 >= snapshot_times[next_snapshot];
-         ++next_snapshot) {
-      const core::AveragePose average = core::average_pose(simulation.swarm());
-      result.snapshots.push_back({.time = simulation.time(),
-                                  .importance = core::project_importance_xy(simulation.grid(), simulation.importance()),
-                                  .average_position = average.position,
-                                  .average_axis = average.axis});
-    }
+  const auto record_model = [&](const recon::ReconstructionSession& session, double time,
+                                const recon::LabelledMesh& model, std::optional<double> f_score_5cm) {
+    const recon::LabelledMesh display_mesh = recon::simplify_for_display(model);
+    writer.record_model(time, display_mesh, f_score_5cm);
+    hooks.model_recorded(session, time, display_mesh, f_score_5cm);
   };
-  // The model after each evaluation (the final one included) goes to the recording.
+  // The model after each evaluation, and between them when the hooks ask for it.
   std::size_t evaluations_recorded = 0;
-  const auto record_new_model = [&] {
-    const recon::ReconstructionSession* reconstruction = mission.reconstruction();
-    if (!reconstruction || reconstruction->history().size() == evaluations_recorded) return;
-    evaluations_recorded = reconstruction->history().size();
-    writer.record_model(simulation.time(), recon::simplify_for_display(reconstruction->model()),
-                        reconstruction->history().back().metrics.at_5cm.fscore);
-  };
-  const long num_steps = mission.total_steps();
+  mission.set_reconstruction_observer([&](recon::ReconstructionSession& session, double time) {
+    if (session.history().size() != evaluations_recorded) {
+      evaluations_recorded = session.history().size();
+      record_model(session, time, session.model(), session.history().back().metrics.at_5cm.fscore);
+    } else if (hooks.model_refresh_due(session)) {
+      record_model(session, time, session.refresh_model(), std::nullopt);
+    }
+  });
+
   writer.begin_run(name, simulation);
   const auto run_start = Clock::now();
-  take_due_snapshots();
-  for (long k = 0; k < num_steps; ++k) {
+  for (long k = 0; k < mission.total_steps() && hooks.before_step(k); ++k) {
     const auto step_start = Clock::now();
     const sim::StepRecord& record = mission.step();
-    writer.record(record, std::chrono::duration<double, std::milli>(Clock::now() - step_start).count());
-    record_new_model();
-    take_due_snapshots();
-    if (progress && (k % 20 == 0 || k + 1 == num_steps)) {
-      progress(static_cast<double>(k + 1) / static_cast<double>(num_steps));
-    }
+    const double step_ms = std::chrono::duration<double, std::milli>(Clock::now() - step_start).count();
+    writer.record(record, step_ms, hooks.step_taken(k, record));
+    hooks.step_recorded(k, record);
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - run_start).count();
+  hooks.steps_done();
+
+  RunResult result;
   result.reconstruction = mission.finish_reconstruction(recon_dir);
-  record_new_model();
+  if (const recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
+    if (reconstruction->history().size() != evaluations_recorded) {
+      record_model(*reconstruction, simulation.time(), reconstruction->model(),
+                   reconstruction->history().back().metrics.at_5cm.fscore);
+    }
+    result.reconstruction_history = reconstruction->history();
+  }
   const RunWriter::EndedRun& ended = writer.end_run(simulation, wall_s, result.reconstruction);
   result.figures = ended.figures;
   result.trace = ended.trace;
   result.operator_records = ended.operator_records;
-  if (const recon::ReconstructionSession* reconstruction = mission.reconstruction()) {
-    result.reconstruction_history = reconstruction->history();
-  }
   return result;
 }
 
@@ -119,8 +144,8 @@ std::vector<RunFigures> run_scenario(const io::ScenarioConfig& config,
   for (std::size_t v = 0; v < config.variants.size(); ++v) {
     const std::string name = io::to_string(config.variants[v]);
     Mission mission(config, config.variants[v]);
-    RunResult result = run_mission(mission, writer, name, config.variants.size() == 1 ? out_dir : out_dir / name, {},
-                                   [&](double fraction) { if (progress) progress(v, fraction); });
+    BatchHooks hooks(mission, {}, [&](double fraction) { if (progress) progress(v, fraction); });
+    RunResult result = run_mission(mission, writer, name, config.variants.size() == 1 ? out_dir : out_dir / name, hooks);
     runs.push_back(result.figures);
   }
   writer.finish();  // last: "finished" means every file is there

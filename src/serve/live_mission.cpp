@@ -7,7 +7,6 @@
 #include <thread>
 
 #include "stealthcov/io/live_frames.hpp"
-#include "stealthcov/recon/display_mesh.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
 
 namespace stealthcov::serve {
@@ -56,64 +55,64 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       next_model_(WallClock::now() + kModelPeriod) {
   auto input = std::make_unique<LiveInput>(link_, speed_);
   input_ = input.get();
-  mission_ = std::make_unique<run::Mission>(
-      config_, mode_, std::move(input), run::ReconstructionThread::Background,
-      [this](recon::ReconstructionSession& session, double time) { observe_reconstruction(session, time); });
-  writer_.begin_run(io::to_string(mode_), mission_->simulation());
+  mission_ = std::make_unique<run::Mission>(config_, mode_, std::move(input), run::ReconstructionThread::Background);
 }
 
 LiveMission::~LiveMission() = default;
 
 void LiveMission::run(const std::atomic<bool>& stop) {
-  const double wall_per_step = config_.simulation.dt / speed_;
-  const auto start = WallClock::now();
-  auto origin = start;
-  long origin_step = 0;
-  auto next_state = start, next_importance = start;
-  long published_generation = 0;
-  std::deque<std::pair<WallClock::time_point, double>> speed_samples;
-  const sim::StepRecord* last = nullptr;
-
-  for (long k = 0; !mission_->finished() && !stop; ++k) {
-    const auto due = origin + std::chrono::duration_cast<WallClock::duration>(Seconds((k - origin_step) * wall_per_step));
-    for (auto now = WallClock::now(); now < due && !stop; now = WallClock::now()) {
-      std::this_thread::sleep_until(std::min(due, now + milliseconds(100)));
-    }
-    if (stop) break;
-    if (WallClock::now() - due > kMaxLag) {
-      origin = WallClock::now();
-      origin_step = k;
-    }
-
-    const auto step_start = WallClock::now();
-    const sim::StepRecord& record = mission_->step();
-    const auto now = WallClock::now();
-    speed_samples.emplace_back(now, mission_->time());
-    while (speed_samples.size() > 2 && now - speed_samples.front().first > kSpeedWindow) speed_samples.pop_front();
-    const Seconds span = speed_samples.back().first - speed_samples.front().first;
-    if (span.count() > 0) achieved_speed_ = (speed_samples.back().second - speed_samples.front().second) / span.count();
-
-    writer_.record(record, std::chrono::duration<double, std::milli>(now - step_start).count(), live_status());
-    log_command(record.time);
-    last = &record;
-
-    // A new command is shown at once, so the operator sees the drones answer without waiting for
-    // the next period.
-    const long applied_generation = input_->applied() ? input_->applied()->generation : published_generation;
-    if (now >= next_state || applied_generation != published_generation) {
-      published_generation = applied_generation;
-      publish_state(record, false);
-      publish_scene();
-      if (now >= next_state) next_state = next_on_grid(next_state, now, kStatePeriod);
-    }
-    if (now >= next_importance) {
-      publish_importance();
-      next_importance = next_on_grid(next_importance, now, kImportancePeriod);
-    }
-  }
-
-  finish(Seconds(WallClock::now() - start).count(), last);
+  stop_ = &stop;
+  origin_ = next_state_ = next_importance_ = WallClock::now();
+  run::run_mission(*mission_, writer_, io::to_string(mode_), out_dir_, *this);
+  writer_.finish();
+  // The final state is the last line of state.jsonl, so it is written after the summary.
+  if (last_record_) publish_state(*last_record_, true);
+  states_.close();
 }
+
+bool LiveMission::before_step(long k) {
+  const double wall_per_step = config_.simulation.dt / speed_;
+  const auto due = origin_ + std::chrono::duration_cast<WallClock::duration>(Seconds((k - origin_step_) * wall_per_step));
+  for (auto now = WallClock::now(); now < due && !*stop_; now = WallClock::now()) {
+    std::this_thread::sleep_until(std::min(due, now + milliseconds(100)));
+  }
+  if (*stop_) return false;
+  if (WallClock::now() - due > kMaxLag) {
+    origin_ = WallClock::now();
+    origin_step_ = k;
+  }
+  return true;
+}
+
+std::optional<io::LiveStatus> LiveMission::step_taken(long /*k*/, const sim::StepRecord& /*record*/) {
+  const auto now = WallClock::now();
+  speed_samples_.emplace_back(now, mission_->time());
+  while (speed_samples_.size() > 2 && now - speed_samples_.front().first > kSpeedWindow) speed_samples_.pop_front();
+  const Seconds span = speed_samples_.back().first - speed_samples_.front().first;
+  if (span.count() > 0) achieved_speed_ = (speed_samples_.back().second - speed_samples_.front().second) / span.count();
+  return live_status();
+}
+
+void LiveMission::step_recorded(long /*k*/, const sim::StepRecord& record) {
+  last_record_ = &record;
+  log_command(record.time);
+  // A new command is shown at once, so the operator sees the drones answer without waiting for
+  // the next period.
+  const auto now = WallClock::now();
+  const long applied_generation = input_->applied() ? input_->applied()->generation : published_generation_;
+  if (now >= next_state_ || applied_generation != published_generation_) {
+    published_generation_ = applied_generation;
+    publish_state(record, false);
+    publish_scene();
+    if (now >= next_state_) next_state_ = next_on_grid(next_state_, now, kStatePeriod);
+  }
+  if (now >= next_importance_) {
+    publish_importance();
+    next_importance_ = next_on_grid(next_importance_, now, kImportancePeriod);
+  }
+}
+
+void LiveMission::steps_done() { link_.close(); }
 
 // commands.csv: a row when a command is first applied, the held one again every half deadman
 // timeout of simulation time, so that a replay's deadman (in simulation time) sees it as fresh
@@ -168,41 +167,19 @@ void LiveMission::publish_importance() {
   publish_(Channel::Importance, simulation.time(), io::importance_json(simulation).dump());
 }
 
-void LiveMission::publish_model(double time, const recon::LabelledMesh& model, std::optional<double> f_score_5cm) {
-  const recon::LabelledMesh display_mesh = recon::simplify_for_display(model);
-  writer_.record_model(time, display_mesh, f_score_5cm);
+// On the thread that made the model: the reconstruction's, or the mission's for the final one.
+void LiveMission::model_recorded(const recon::ReconstructionSession& session, double time,
+                                 const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm) {
+  if (f_score_5cm) f_score_5cm_ = *f_score_5cm;
+  frames_at_extract_ = session.fusion().frames_integrated();
+  next_model_ = WallClock::now() + kModelPeriod;
   publish_(Channel::Model, time, io::model_json(time, display_mesh).dump());
 }
 
-// On the reconstruction's thread: the model after each evaluation, and re-extracted between
-// evaluations every kModelPeriod of wall time when frames were fused since.
-void LiveMission::observe_reconstruction(recon::ReconstructionSession& session, double time) {
-  const std::size_t frames = session.fusion().frames_integrated();
-  if (session.history().size() != evaluations_seen_) {
-    evaluations_seen_ = session.history().size();
-    f_score_5cm_ = session.history().back().metrics.at_5cm.fscore;
-    publish_model(time, session.model(), f_score_5cm_.load());
-  } else if (WallClock::now() >= next_model_ && frames != frames_at_extract_) {
-    publish_model(time, session.refresh_model(), std::nullopt);
-  } else {
-    return;
-  }
-  frames_at_extract_ = frames;
-  next_model_ = WallClock::now() + kModelPeriod;
-}
-
-void LiveMission::finish(double wall_s, const sim::StepRecord* last) {
-  link_.close();
-  const nlohmann::json reconstruction = mission_->finish_reconstruction(out_dir_);
-  if (!reconstruction.is_null()) {
-    f_score_5cm_ = mission_->reconstruction()->history().back().metrics.at_5cm.fscore;
-    publish_model(mission_->time(), mission_->reconstruction()->model(), f_score_5cm_.load());
-  }
-  writer_.end_run(mission_->simulation(), wall_s, reconstruction);
-  writer_.finish();
-  // The final state is the last line of state.jsonl, so it is written after the summary.
-  if (last) publish_state(*last, true);
-  states_.close();
+// Between evaluations the model is re-extracted every kModelPeriod of wall time when frames were
+// fused since.
+bool LiveMission::model_refresh_due(const recon::ReconstructionSession& session) {
+  return WallClock::now() >= next_model_ && session.fusion().frames_integrated() != frames_at_extract_;
 }
 
 }  // namespace stealthcov::serve

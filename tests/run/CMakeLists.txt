@@ -12,3 +12,6 @@ stealthcov_add_test(test_recording SOURCES test_recording.cpp LIBS stealthcov_io
 target_compile_definitions(test_recording PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                   STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_recording stealthcov)
+# run_mission's hooks, on a short live_small mission.
+stealthcov_add_test(test_mission_loop SOURCES test_mission_loop.cpp LIBS stealthcov_run)
+target_compile_definitions(test_mission_loop PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -205,11 +205,11 @@ TEST_F(Recording, TheRoomRecordsEachModelItsReconstructionMakesAndItsFScore) {
     EXPECT_EQ(primitive["media_type"], "model/gltf-binary");
     EXPECT_EQ(primitive["data"].get<std::string>().substr(0, 4), "Z2xU");  // base64 of "glTF"
   }
-  // /state shows the F-score after the first evaluation, null before: the evaluation at time t
-  // comes after the step that ends at t, so that step's state has none yet.
+  // /state shows the F-score from the first evaluation on, null before: in a batch run the
+  // evaluation due at time t is part of the step that ends at t, so that step's state has it.
   const auto& states = topics.messages.at("/state");
   for (const auto& [log_time, state] : states) {
-    EXPECT_EQ(state["f_score_5cm"].is_null(), log_time <= models.front().first) << log_time;
+    EXPECT_EQ(state["f_score_5cm"].is_null(), log_time < models.front().first) << log_time;
   }
   EXPECT_NEAR(states.back().second["f_score_5cm"].get<double>(), std::stod(evaluations.front().at("f_score_5cm")), 1e-5);
   EXPECT_EQ(read_json(dir_ / "summary.json")["finished"], true);

@@ -40,7 +40,7 @@ class Mission {
   // input: the operator; null builds the one config.input describes.
   Mission(const io::ScenarioConfig& config, core::StealthMode mode,
           std::unique_ptr<sim::OperatorInput> input = nullptr,
-          ReconstructionThread thread = ReconstructionThread::Inline, ReconstructionObserver observer = {});
+          ReconstructionThread thread = ReconstructionThread::Inline);
   ~Mission();
   Mission(const Mission&) = delete;
   Mission& operator=(const Mission&) = delete;
@@ -48,6 +48,9 @@ class Mission {
   // One simulation step, then the capture and the evaluation due at the new time (or their
   // hand-over to the background thread, whose failure is rethrown here).
   const sim::StepRecord& step();
+
+  // Before the first step only: the background thread reads it from then on.
+  void set_reconstruction_observer(ReconstructionObserver observer) { observer_ = std::move(observer); }
 
   // Waits for the reconstruction's work, then writes its outputs into out_dir, each file whole or
   // absent, and returns its summary; null without reconstruction.

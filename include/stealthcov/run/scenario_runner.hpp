@@ -2,6 +2,7 @@
 // Runs every variant of a scenario and writes its outputs: timeseries.csv, summary.json, plots.
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -9,11 +10,11 @@
 
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/core/importance_map.hpp"
+#include "stealthcov/recon/session.hpp"
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/run/run_writer.hpp"
 
 namespace stealthcov::run {
-
 
 // φ on the x–y plane and the drones' average pose at one time of a run.
 struct ImportanceSnapshot {
@@ -29,16 +30,61 @@ struct RunResult {
   RunTrace trace;
   nlohmann::json reconstruction;  // the session's summary; null without reconstruction
   std::vector<recon::ReconstructionSample> reconstruction_history;
-  std::vector<ImportanceSnapshot> snapshots;  // one per requested time, in order
+  std::vector<ImportanceSnapshot> snapshots;  // an experiment's (BatchHooks::snapshots)
   sim::OperatorRecords operator_records;
 };
 
-// Runs a mission to its end as the run `name` of writer's directory, recording every step; the
-// reconstruction (if any) writes its outputs into recon_dir. progress is called with the
-// fraction done.
+// What a runner adds to run_mission's one step loop. The batch runs take snapshots and report
+// progress (BatchHooks); the live mission paces the steps by the wall clock, publishes them, and
+// stops on request.
+class MissionHooks {
+ public:
+  virtual ~MissionHooks() = default;
+  // Before step k (from 0) is taken; false ends the mission there.
+  virtual bool before_step(long /*k*/) { return true; }
+  // Right after step k, before it is recorded: the live status its record carries.
+  virtual std::optional<io::LiveStatus> step_taken(long /*k*/, const sim::StepRecord& /*record*/) {
+    return std::nullopt;
+  }
+  // After step k is recorded.
+  virtual void step_recorded(long /*k*/, const sim::StepRecord& /*record*/) {}
+  // On the reconstruction's thread after a step's work that made no new evaluation: whether to
+  // re-extract the model now and record it.
+  virtual bool model_refresh_due(const recon::ReconstructionSession& /*session*/) { return false; }
+  // A model was recorded (after an evaluation, a refresh or the final evaluation), on the thread
+  // that made it; f_score_5cm is that evaluation's, none for a refresh.
+  virtual void model_recorded(const recon::ReconstructionSession& /*session*/, double /*time*/,
+                              const recon::LabelledMesh& /*display_mesh*/, std::optional<double> /*f_score_5cm*/) {}
+  // After the last step, before the reconstruction's final work.
+  virtual void steps_done() {}
+};
+
+// The hooks of a batch run: φ snapshots at the requested times (the first before any step), and
+// the fraction done every 20 steps and at the end.
+class BatchHooks final : public MissionHooks {
+ public:
+  explicit BatchHooks(const Mission& mission, std::vector<double> snapshot_times = {},
+                      std::function<void(double)> progress = {});
+  bool before_step(long k) override;
+  void step_recorded(long k, const sim::StepRecord& record) override;
+  // One per requested time reached, in order.
+  std::vector<ImportanceSnapshot>& snapshots() { return snapshots_; }
+
+ private:
+  void take_due_snapshots();
+
+  const Mission& mission_;
+  std::vector<double> snapshot_times_;
+  std::function<void(double)> progress_;
+  std::vector<ImportanceSnapshot> snapshots_;
+};
+
+// The one step loop of every runner: runs the mission to its end (or until hooks stop it) as the
+// run `name` of writer's directory, recording every step and every model the reconstruction makes;
+// the reconstruction (if any) writes its outputs into recon_dir. Installs the mission's
+// reconstruction observer, so the mission must not have taken a step yet.
 RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
-                      const std::filesystem::path& recon_dir, const std::vector<double>& snapshot_times = {},
-                      const std::function<void(double)>& progress = {});
+                      const std::filesystem::path& recon_dir, MissionHooks& hooks);
 
 // Writes path_xy.svg, deviation.svg, axis_drift.svg and cost.svg of runs named names.
 void write_run_plots(const std::filesystem::path& out_dir, const std::string& title,

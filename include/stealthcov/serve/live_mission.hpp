@@ -4,6 +4,7 @@
 // applied and the state frames sent). The reconstruction works on a thread of its own, so that
 // the steps never wait for it.
 #include <atomic>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -15,6 +16,7 @@
 #include "stealthcov/io/record_file.hpp"
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/run/run_writer.hpp"
+#include "stealthcov/run/scenario_runner.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
 
@@ -24,12 +26,13 @@ namespace stealthcov::serve {
 // and on the reconstruction's.
 using FramePublisher = std::function<void(Channel channel, double time, std::string payload)>;
 
-class LiveMission {
+// The mission's pacing and publishing are its hooks into run::run_mission's step loop.
+class LiveMission : private run::MissionHooks {
  public:
   // speed: mission seconds per wall second. The recording goes to out_dir (created here).
   LiveMission(const io::ScenarioConfig& config, OperatorLink& link, FramePublisher publish, double speed,
               const std::filesystem::path& out_dir);
-  ~LiveMission();
+  ~LiveMission() override;
   LiveMission(const LiveMission&) = delete;
   LiveMission& operator=(const LiveMission&) = delete;
 
@@ -38,15 +41,20 @@ class LiveMission {
   void run(const std::atomic<bool>& stop);
 
  private:
+  // run::MissionHooks: wait for the step's wall-clock time, then log and publish it.
+  bool before_step(long k) override;
+  std::optional<io::LiveStatus> step_taken(long k, const sim::StepRecord& record) override;
+  void step_recorded(long k, const sim::StepRecord& record) override;
+  bool model_refresh_due(const recon::ReconstructionSession& session) override;
+  void model_recorded(const recon::ReconstructionSession& session, double time,
+                      const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm) override;
+  void steps_done() override;
+
   void log_command(double t);
   void publish_state(const sim::StepRecord& record, bool finished);
   void publish_scene();
   void publish_importance();
   io::LiveStatus live_status() const;
-  // f_score_5cm: of the evaluation that made the model; none for a re-extraction.
-  void publish_model(double time, const recon::LabelledMesh& model, std::optional<double> f_score_5cm);
-  void observe_reconstruction(recon::ReconstructionSession& session, double time);
-  void finish(double wall_s, const sim::StepRecord* last);
 
   io::ScenarioConfig config_;
   core::StealthMode mode_;
@@ -60,10 +68,17 @@ class LiveMission {
   // Written by the reconstruction's thread (declared before the mission, which stops it): the
   // newest F-score, NaN before the first evaluation, and the model's schedule.
   std::atomic<double> f_score_5cm_;
-  std::size_t evaluations_seen_ = 0, frames_at_extract_ = 0;
+  std::size_t frames_at_extract_ = 0;
   WallClock::time_point next_model_;
   const LiveInput* input_ = nullptr;  // owned by the mission
   std::unique_ptr<run::Mission> mission_;
+  // The pace of the current run: step k is due at origin_ + (k − origin_step_) wall steps.
+  const std::atomic<bool>* stop_ = nullptr;
+  WallClock::time_point origin_, next_state_, next_importance_;
+  long origin_step_ = 0;
+  long published_generation_ = 0;
+  const sim::StepRecord* last_record_ = nullptr;  // the simulation's, of the newest step
+  std::deque<std::pair<WallClock::time_point, double>> speed_samples_;
   double achieved_speed_ = 0.0;
   // commands.csv: what the last row logged.
   long logged_generation_ = 0;
