@@ -260,17 +260,18 @@ PanelLayout layout_panel(const Panel& panel, double top, double left, double wid
   for (const Series& s : panel.series) {
     const std::size_t n = std::min(s.x.size(), s.y.size());
     for (std::size_t i = 0; i < n; ++i) {
-      if (!std::isfinite(s.x[i])) continue;
+      if (!std::isfinite(s.x[i]) || (panel.log_x && s.x[i] <= 0)) continue;
       xs.add(s.x[i]);
       if (std::isfinite(s.y[i]) && (!panel.log_y || s.y[i] > 0)) ys.add(s.y[i]);
     }
   }
-  const int x_target = tick_target(layout.plot.w, 90);
+  const int x_target = tick_target(layout.plot.w, panel.log_x ? 45 : 90);
   const int y_target = tick_target(layout.plot.h, panel.log_y ? 28 : 45);
-  layout.x = make_linear_axis(xs, panel.x_range, x_target);
+  layout.x = panel.log_x ? make_log_axis(xs, panel.x_range, x_target)
+                         : make_linear_axis(xs, panel.x_range, x_target);
   layout.y = panel.log_y ? make_log_axis(ys, panel.y_range, y_target)
                          : make_linear_axis(ys, panel.y_range, y_target);
-  if (panel.equal_aspect && !panel.log_y) {
+  if (panel.equal_aspect && !panel.log_x && !panel.log_y) {
     equalize(layout.x, layout.y, layout.plot, x_target, y_target);
   }
   return layout;
@@ -361,16 +362,18 @@ void append_grid(std::string& out, const PanelLayout& layout) {
     const double y = b.bottom() - layout.y.fraction(v) * b.h;
     append_line(out, b.x, y, b.right(), y);
   };
-  if (!layout.y.minor.empty()) {
+  const auto vertical = [&](double v) {
+    const double x = b.x + layout.x.fraction(v) * b.w;
+    append_line(out, x, b.y, x, b.bottom());
+  };
+  if (!layout.x.minor.empty() || !layout.y.minor.empty()) {
     out += "<g class=\"minor-grid\" stroke=\"#f0f0f0\" stroke-width=\"1\">\n";
+    for (const double v : layout.x.minor) vertical(v);
     for (const double v : layout.y.minor) horizontal(v);
     out += "</g>\n";
   }
   out += "<g class=\"grid\" stroke=\"#dddddd\" stroke-width=\"1\">\n";
-  for (const double v : layout.x.ticks) {
-    const double x = b.x + layout.x.fraction(v) * b.w;
-    append_line(out, x, b.y, x, b.bottom());
-  }
+  for (const double v : layout.x.ticks) vertical(v);
   for (const double v : layout.y.ticks) horizontal(v);
   out += "</g>\n";
 }
@@ -446,26 +449,28 @@ void append_axes(std::string& out, const Panel& panel, const PanelLayout& layout
   out += "<g class=\"tick-labels\" fill=\"#222222\"";
   append_attr(out, "font-size", kTickFont);
   out += ">\n";
-  const std::vector<std::string> x_labels = axis_labels(layout.x);
-  for (std::size_t i = 0; i < xs.size(); ++i) {
-    open_text(out, xs[i], b.bottom() + kTickLength + kTickFont + 2, "middle");
-    out += '>' + escape(x_labels[i]) + "</text>\n";
-  }
-  const std::vector<std::string> y_labels = axis_labels(layout.y);
-  for (std::size_t i = 0; i < ys.size(); ++i) {
-    open_text(out, b.x - kTickLength - 3, ys[i] + 0.35 * kTickFont, "end");
+  const auto append_label = [&](const Axis& axis, const std::string& label) {
     out += '>';
-    if (layout.y.log) {
+    if (axis.log) {
       // 10 with a raised exponent; U+2212 is the typographic minus sign.
-      const std::string exponent =
-          y_labels[i].starts_with('-') ? "&#8722;" + y_labels[i].substr(1) : y_labels[i];
+      const std::string exponent = label.starts_with('-') ? "&#8722;" + label.substr(1) : label;
       out += "10<tspan dy=\"-0.45em\"";
       append_attr(out, "font-size", 0.75 * kTickFont);
       out += ">" + exponent + "</tspan>";
     } else {
-      out += escape(y_labels[i]);
+      out += escape(label);
     }
     out += "</text>\n";
+  };
+  const std::vector<std::string> x_labels = axis_labels(layout.x);
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    open_text(out, xs[i], b.bottom() + kTickLength + kTickFont + 2, "middle");
+    append_label(layout.x, x_labels[i]);
+  }
+  const std::vector<std::string> y_labels = axis_labels(layout.y);
+  for (std::size_t i = 0; i < ys.size(); ++i) {
+    open_text(out, b.x - kTickLength - 3, ys[i] + 0.35 * kTickFont, "end");
+    append_label(layout.y, y_labels[i]);
   }
   out += "</g>\n";
 

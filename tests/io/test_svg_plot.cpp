@@ -580,6 +580,39 @@ TEST(RenderSvg, LogAxisSkipsNonPositiveValuesAndLabelsDecades) {
   EXPECT_TRUE(labels.contains("10" + minus + "1"));
 }
 
+// Both axes logarithmic (a cost against problem size): x is placed by log10 like y, a point with
+// x <= 0 splits the line, and the x ticks are labelled as decades too.
+TEST(RenderSvg, LogXAxisPlacesByDecadesAndSkipsNonPositiveX) {
+  Panel p;
+  p.log_x = true;
+  p.log_y = true;
+  p.series = {series({1e5, 0, 1e6, 1e7}, {1, 2, 10, 100})};
+  const Document doc = parse_ok(render_svg(one_panel(p)));
+  const auto groups = find_all(doc, "g", "series");
+  ASSERT_EQ(groups.size(), 1U);
+  const auto lines = children(doc, groups[0], "polyline");
+  ASSERT_EQ(lines.size(), 1U);
+  const std::vector<Pt> pts = points_of(lines[0]);
+  ASSERT_EQ(pts.size(), 2U);  // 1e6 and 1e7; 1e5 is isolated by the x = 0 point
+  const Area a = plot_area(doc);
+  // Auto x range: the decades 1e5 .. 1e7, so 1e6 is half-way and 1e7 at the right edge (the
+  // plot area's x and width are each rounded to 0.1 px).
+  EXPECT_NEAR(pts[0].x, a.x + 0.5 * a.w, 0.11);
+  EXPECT_NEAR(pts[1].x, a.x + a.w, 0.11);
+  EXPECT_NEAR(pts[0].y, a.y + 0.5 * a.h, 0.051);
+  const auto dots = children(doc, groups[0], "circle");
+  ASSERT_EQ(dots.size(), 1U);
+  EXPECT_NEAR(num(dots[0], "cx"), a.x, 0.051);
+
+  const auto label_groups = find_all(doc, "g", "tick-labels");
+  ASSERT_EQ(label_groups.size(), 1U);
+  std::set<std::string> labels;
+  for (const Element* t : children(doc, label_groups[0], "text")) labels.insert(t->text);
+  EXPECT_TRUE(labels.contains("105"));  // 10 with the exponent 5 in a raised tspan
+  EXPECT_TRUE(labels.contains("107"));
+  expect_finite_numbers(doc);
+}
+
 TEST(RenderSvg, AllZeroLogSeriesStillHasAnAxis) {
   Panel p;
   p.log_y = true;

@@ -10,7 +10,7 @@
 namespace stealthcov::io {
 
 // One curve. Points are (x[i], y[i]) for i < min(x.size(), y.size()); a point with a non-finite
-// coordinate (or y <= 0 on a log axis) is not plotted and splits the curve into segments. An
+// coordinate (or a coordinate <= 0 on a log axis) is not plotted and splits the curve into segments. An
 // isolated plottable point between two such gaps is drawn as a dot.
 struct Series {
   std::string label;  // empty: no legend entry
@@ -23,9 +23,9 @@ struct Series {
 
 struct Panel {
   std::string title, x_label, y_label;
-  bool log_y = false;
+  bool log_x = false, log_y = false;
   // Same data units per pixel on x and y; the range of one axis is widened (about its centre) to
-  // achieve it, so explicit ranges act as the minimum visible region. Ignored when log_y is set.
+  // achieve it, so explicit ranges act as the minimum visible region. Ignored on a log axis.
   bool equal_aspect = false;
   // Explicit axis ranges (lo < hi, and lo > 0 for a log axis); otherwise, or when invalid,
   // automatic: the data range widened to the enclosing ticks.
