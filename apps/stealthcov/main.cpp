@@ -196,6 +196,47 @@ int step_command(const std::string& state_path) {
   return 0;
 }
 
+struct SweepRequest {
+  std::vector<std::string> sweeps;  // rooms, swarms; empty: the named cases instead
+  std::string out_dir = "out/bench_sweep";
+  double max_cells = 1e8;
+  int max_drones = 128;
+};
+
+// The scaling study: each sweep's cases in turn, then bench_sweep.json and bench_sweep.svg.
+int sweep_command(const SweepRequest& request, int threads, bool json) {
+  std::vector<run::BenchmarkResult> rooms, swarms;
+  for (const std::string& sweep : request.sweeps) {
+    std::vector<run::BenchmarkResult>* results = nullptr;
+    std::vector<run::BenchmarkCase> cases;
+    if (sweep == "rooms") {
+      cases = run::room_size_sweep(static_cast<std::int64_t>(request.max_cells));
+      results = &rooms;
+    } else if (sweep == "swarms") {
+      cases = run::swarm_size_sweep(request.max_drones);
+      results = &swarms;
+    } else {
+      throw io::ConfigError("--sweep: unknown sweep '" + sweep + "' (known: rooms, swarms)");
+    }
+    for (const run::BenchmarkCase& benchmark : cases) {
+      if (!json) std::fprintf(stderr, "running %s ...\n", benchmark.name.c_str());
+      results->push_back(run::run_benchmark(benchmark, threads));
+    }
+  }
+  std::vector<run::BenchmarkResult> all = rooms;
+  all.insert(all.end(), swarms.begin(), swarms.end());
+  const std::filesystem::path out_dir = request.out_dir;
+  std::filesystem::create_directories(out_dir);
+  io::write_json(out_dir / "bench_sweep.json", run::benchmark_json(all));
+  run::write_sweep_plot(out_dir / "bench_sweep.svg", rooms, swarms);
+  if (json) {
+    std::cout << run::benchmark_json(all).dump(2) << '\n';
+  } else {
+    std::cout << run::benchmark_table(all) << "written to " << out_dir.string() << "/bench_sweep.{json,svg}\n";
+  }
+  return 0;
+}
+
 int bench_command(const std::vector<std::string>& cases, int threads, bool json, int steps) {
   std::vector<run::BenchmarkResult> results;
   for (const std::string& name : cases) {
@@ -272,6 +313,18 @@ int main(int argc, char** argv) {
   bench->add_option("--threads", bench_threads, "worker threads (0 = every core)")->check(CLI::Range(0, 1024));
   bench->add_option("--steps", bench_steps, "timed steps per case (0 = the case's default)")->check(CLI::Range(0, 100000));
   bench->add_flag("--json", bench_json, "print machine-readable JSON instead of the table");
+  SweepRequest sweep_request;
+  bench->add_option("--sweep", sweep_request.sweeps,
+                    "scaling study instead of the cases: rooms (m from 1e5 up), swarms (n from 1 up), or both")
+      ->delimiter(',');
+  bench->add_option("--out", sweep_request.out_dir, "the sweep's directory (bench_sweep.json, bench_sweep.svg)")
+      ->capture_default_str();
+  bench->add_option("--max-cells", sweep_request.max_cells, "largest m of the rooms sweep")
+      ->check(CLI::Range(1e5, 1e9))
+      ->capture_default_str();
+  bench->add_option("--max-drones", sweep_request.max_drones, "largest n of the swarms sweep")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
 
   CLI11_PARSE(app, argc, argv);
   try {
@@ -287,7 +340,10 @@ int main(int argc, char** argv) {
       std::cout << io::configuration_keys_markdown();
       return 0;
     }
-    if (*bench) return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
+    if (*bench) {
+      if (!sweep_request.sweeps.empty()) return sweep_command(sweep_request, bench_threads, bench_json);
+      return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
+    }
   } catch (const std::exception& error) {
     std::cerr << "stealthcov: error: " << error.what() << '\n';
     return 2;

@@ -14,6 +14,7 @@
 
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
+#include "stealthcov/io/svg_plot.hpp"
 #include "stealthcov/statistics.hpp"
 
 namespace stealthcov::run {
@@ -77,6 +78,55 @@ BenchmarkCase large_benchmark_case() {
   return benchmark;
 }
 
+std::vector<BenchmarkCase> room_size_sweep(std::int64_t max_cells) {
+  const BenchmarkCase paper = paper_benchmark_case();
+  const core::GridSpec& grid = paper.config.grid;
+  const double cells_per_square_metre = grid.num_yaw_bins * grid.num_pitch_bins *
+                                        std::round((grid.hi.z() - grid.lo.z()) / grid.cell_size) /
+                                        (grid.cell_size * grid.cell_size);
+  std::vector<BenchmarkCase> cases;
+  for (double target = 1e5; target <= static_cast<double>(max_cells) * 1.0001; target *= std::sqrt(10.0)) {
+    // A side of whole pairs of cells keeps the room centred on the drones.
+    const double side = std::max(1.0, std::round(std::sqrt(target / cells_per_square_metre) / (2 * grid.cell_size))) *
+                        2 * grid.cell_size;
+    BenchmarkCase benchmark = paper;
+    benchmark.config.grid.lo.head<2>().setConstant(-side / 2);
+    benchmark.config.grid.hi.head<2>().setConstant(side / 2);
+    benchmark.config.controller.safety.flight_lo.head<2>().setConstant(-side / 2);
+    benchmark.config.controller.safety.flight_hi.head<2>().setConstant(side / 2);
+    const double m = cells_per_square_metre * side * side;
+    benchmark.name = "room_" + std::to_string(static_cast<long long>(std::llround(side * 10))) + "dm";
+    benchmark.steps = static_cast<int>(std::clamp(3e7 / m, 5.0, 200.0));
+    benchmark.reference_repetitions = 0;
+    cases.push_back(std::move(benchmark));
+  }
+  return cases;
+}
+
+std::vector<BenchmarkCase> swarm_size_sweep(int max_drones) {
+  std::vector<BenchmarkCase> cases;
+  for (int n = 1; n <= max_drones; n *= 2) {
+    BenchmarkCase benchmark = paper_benchmark_case();
+    benchmark.name = "swarm_" + std::to_string(n);
+    benchmark.steps = std::clamp(600 / n, 10, 200);
+    benchmark.reference_repetitions = 0;
+    // A k × k lattice over the middle of P, filled row by row, every camera facing the centre.
+    const int k = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+    const core::SafetyParams& safety = benchmark.config.controller.safety;
+    const Vector3 lo = safety.flight_lo, hi = safety.flight_hi;
+    benchmark.config.initial_poses.clear();
+    for (int i = 0; i < n; ++i) {
+      const double fx = k == 1 ? 0.5 : 0.1 + 0.8 * (i % k) / (k - 1);
+      const double fy = k == 1 ? 0.5 : 0.1 + 0.8 * (i / k) / (k - 1);
+      const double x = lo.x() + fx * (hi.x() - lo.x()), y = lo.y() + fy * (hi.y() - lo.y());
+      const double z = 0.5 * (lo.z() + hi.z());
+      benchmark.config.initial_poses.push_back((Vector5() << x, y, z, std::atan2(-y, -x), 1.2).finished());
+    }
+    cases.push_back(std::move(benchmark));
+  }
+  return cases;
+}
+
 BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads) {
   sim::SimulationConfig config = benchmark.config;
   config.coverage.evaluation.threads = threads;
@@ -126,6 +176,7 @@ BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads) {
       static_cast<double>(std::max<std::int64_t>(1, evaluator.statistics().positions));
   result.peak_rss_mb = peak_rss_mb();
 
+  if (benchmark.reference_repetitions == 0) return result;
   std::vector<double> reference_phi(phi.values.begin(), phi.values.end());
   std::vector<double> reference_ms;
   for (int k = 0; k < benchmark.reference_repetitions; ++k) {
@@ -134,6 +185,7 @@ BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads) {
                                       reference_phi, config.dt, evaluation);
     reference_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
   }
+  result.has_reference = true;
   result.reference_ms_median = quantile(reference_ms, 0.5) + result.qp_ms + result.integrate_ms;
   result.speedup = result.reference_ms_median / result.step_ms_median;
   return result;
@@ -148,8 +200,8 @@ nlohmann::json benchmark_json(const std::vector<BenchmarkResult>& results) {
                      {"threads", r.threads},
                      {"step_ms_median", r.step_ms_median},
                      {"step_ms_p90", r.step_ms_p90},
-                     {"reference_ms_median", r.reference_ms_median},
-                     {"speedup", r.speedup},
+                     {"reference_ms_median", r.has_reference ? nlohmann::json(r.reference_ms_median) : nlohmann::json()},
+                     {"speedup", r.has_reference ? nlohmann::json(r.speedup) : nlohmann::json()},
                      {"phases_ms", {{"coverage_pass", r.coverage_ms},
                                     {"phi_update", r.phi_update_ms},
                                     {"qp", r.qp_ms},
@@ -167,18 +219,55 @@ nlohmann::json benchmark_json(const std::vector<BenchmarkResult>& results) {
 std::string benchmark_table(const std::vector<BenchmarkResult>& results) {
   std::string table;
   char line[512];
-  std::snprintf(line, sizeof line, "%-6s %10s %4s %4s %10s %9s %12s %9s %9s %9s %8s %9s %8s\n", "case",
+  std::snprintf(line, sizeof line, "%-10s %10s %4s %4s %10s %9s %12s %9s %9s %9s %8s %9s %8s\n", "case",
                 "m", "n", "thr", "step_ms", "p90_ms", "reference_ms", "speedup", "pass_ms",
                 "phi_ms", "qp_ms", "integ_ms", "rss_mb");
   table += line;
   for (const BenchmarkResult& r : results) {
-    std::snprintf(line, sizeof line, "%-6s %10lld %4ld %4d %10.3f %9.3f %12.1f %8.1fx %9.3f %9.3f %8.3f %9.3f %8.1f\n",
+    char reference[32] = "-", speedup[32] = "-";
+    if (r.has_reference) {
+      std::snprintf(reference, sizeof reference, "%.1f", r.reference_ms_median);
+      std::snprintf(speedup, sizeof speedup, "%.1fx", r.speedup);
+    }
+    std::snprintf(line, sizeof line, "%-10s %10lld %4ld %4d %10.3f %9.3f %12s %9s %9.3f %9.3f %8.3f %9.3f %8.1f\n",
                   r.name.c_str(), static_cast<long long>(r.m), static_cast<long>(r.n), r.threads,
-                  r.step_ms_median, r.step_ms_p90, r.reference_ms_median, r.speedup, r.coverage_ms,
+                  r.step_ms_median, r.step_ms_p90, reference, speedup, r.coverage_ms,
                   r.phi_update_ms, r.qp_ms, r.integrate_ms, r.peak_rss_mb);
     table += line;
   }
   return table;
+}
+
+void write_sweep_plot(const std::filesystem::path& path, const std::vector<BenchmarkResult>& rooms,
+                      const std::vector<BenchmarkResult>& swarms) {
+  constexpr double kRealTimeMs = 50.0;
+  io::Figure figure{.title = "Controller step against the problem's size (medians)"};
+  const auto panel = [&](const std::vector<BenchmarkResult>& results, const std::string& title,
+                         const std::string& x_label, auto size_of) {
+    io::Panel p{.title = title, .x_label = x_label, .y_label = "ms", .log_x = true, .log_y = true};
+    io::Series step{.label = "step", .markers = true}, pass{.label = "coverage pass", .dashed = true};
+    for (const BenchmarkResult& r : results) {
+      step.x.push_back(size_of(r));
+      step.y.push_back(r.step_ms_median);
+      pass.x.push_back(size_of(r));
+      pass.y.push_back(r.coverage_ms);
+    }
+    io::Series real_time{.label = "50 ms (real time at dt = 0.05 s)",
+                         .x = {step.x.front(), step.x.back()},
+                         .y = {kRealTimeMs, kRealTimeMs},
+                         .color = "#999999",
+                         .dashed = true};
+    p.series = {std::move(step), std::move(pass), std::move(real_time)};
+    figure.panels.push_back(std::move(p));
+  };
+  if (!rooms.empty()) {
+    panel(rooms, "3 drones, rooms of growing size", "cells m", [](const BenchmarkResult& r) { return double(r.m); });
+  }
+  if (!swarms.empty()) {
+    panel(swarms, "the paper room (m = 672 000), growing swarms", "drones n",
+          [](const BenchmarkResult& r) { return double(r.n); });
+  }
+  io::write_svg(path, figure);
 }
 
 }  // namespace stealthcov::run

@@ -179,6 +179,42 @@ TEST(Cli, SummarizeRebuildsTheFiguresFromTheTimeSeries) {
   EXPECT_TRUE(older_summary["runs"]["exact"]["max_axis_reseat_rad"].is_null());
 }
 
+// The scaling study on its smallest cases: one room near 1e5 cells, swarms of 1 and 2 drones;
+// the JSON has them without a reference, and the figure has one panel per sweep.
+TEST(Cli, BenchSweepWritesTheScalingStudy) {
+  const fs::path dir = scratch();
+  const Result result = run("bench --sweep rooms,swarms --max-cells 150000 --max-drones 2 --threads 1 --out " +
+                            (dir / "sweep").string());
+  ASSERT_EQ(result.status, 0) << result.output;
+  const nlohmann::json sweep = nlohmann::json::parse(read(dir / "sweep/bench_sweep.json"));
+  const nlohmann::json& cases = sweep["cases"];
+  ASSERT_EQ(cases.size(), 3u) << cases.dump();
+  EXPECT_NEAR(cases[0]["m"].get<double>(), 1e5, 0.15e5);
+  EXPECT_EQ(cases[0]["n"], 3);
+  EXPECT_EQ(cases[1]["n"], 1);
+  EXPECT_EQ(cases[2]["n"], 2);
+  EXPECT_EQ(cases[1]["m"], 672000);
+  EXPECT_EQ(cases[2]["m"], 672000);
+  for (const nlohmann::json& c : cases) {
+    EXPECT_TRUE(c["reference_ms_median"].is_null()) << c.dump();
+    EXPECT_TRUE(c["speedup"].is_null()) << c.dump();
+    EXPECT_GT(c["step_ms_median"].get<double>(), 0.0);
+  }
+  const std::string svg = read(dir / "sweep/bench_sweep.svg");
+  std::size_t panels = 0;
+  for (std::size_t at = svg.find("class=\"plot-area\""); at != std::string::npos;
+       at = svg.find("class=\"plot-area\"", at + 1)) {
+    ++panels;
+  }
+  EXPECT_EQ(panels, 2u);
+  EXPECT_EQ(result.output.find("nan"), std::string::npos) << result.output;
+
+  const Result unknown = run("bench --sweep planets --out " + (dir / "unknown").string());
+  EXPECT_EQ(unknown.status, 2);
+  EXPECT_NE(unknown.output.find("unknown sweep 'planets' (known: rooms, swarms)"), std::string::npos) << unknown.output;
+  EXPECT_FALSE(fs::exists(dir / "unknown"));
+}
+
 TEST(Cli, SummarizeRefusesADirectoryThatIsNotARun) {
   const fs::path dir = scratch();
   const Result empty = run("summarize " + dir.string());
