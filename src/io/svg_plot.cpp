@@ -510,7 +510,7 @@ void append_legend(std::string& out, const Panel& panel, const PanelLayout& layo
   constexpr double pad = 6, sample = 22, gap = 6, row = 16;
   const double w = pad + sample + gap + widest + pad;
   const double h = row * static_cast<double>(entries.size()) + 2 * pad - 4;
-  const double x = layout.plot.right() - 8 - w;
+  const double x = panel.legend_top_left ? layout.plot.x + 8 : layout.plot.right() - 8 - w;
   const double y = layout.plot.y + 8;
   out += "<g class=\"legend\"";
   append_attr(out, "font-size", kTickFont);

@@ -244,7 +244,8 @@ void write_sweep_plot(const std::filesystem::path& path, const std::vector<Bench
   io::Figure figure{.title = "Controller step against the problem's size (medians)"};
   const auto panel = [&](const std::vector<BenchmarkResult>& results, const std::string& title,
                          const std::string& x_label, auto size_of) {
-    io::Panel p{.title = title, .x_label = x_label, .y_label = "ms", .log_x = true, .log_y = true};
+    // The cost rises to the right, so the legend goes top left.
+    io::Panel p{.title = title, .x_label = x_label, .y_label = "ms", .log_x = true, .log_y = true, .legend_top_left = true};
     io::Series step{.label = "step", .markers = true}, pass{.label = "coverage pass", .dashed = true};
     for (const BenchmarkResult& r : results) {
       step.x.push_back(size_of(r));

@@ -613,6 +613,29 @@ TEST(RenderSvg, LogXAxisPlacesByDecadesAndSkipsNonPositiveX) {
   expect_finite_numbers(doc);
 }
 
+// The legend's box sits in the corner the panel asks for, inside the plot area.
+TEST(RenderSvg, LegendGoesToTheCornerAsked) {
+  for (const bool top_left : {false, true}) {
+    Panel p;
+    p.legend_top_left = top_left;
+    p.series = {series({0, 1}, {0, 1}, "rising")};
+    const Document doc = parse_ok(render_svg(one_panel(p)));
+    const auto legends = find_all(doc, "g", "legend");
+    ASSERT_EQ(legends.size(), 1U);
+    const auto boxes = children(doc, legends[0], "rect");
+    ASSERT_FALSE(boxes.empty());
+    const Area a = plot_area(doc);
+    const double left = num(boxes[0], "x"), right = left + num(boxes[0], "width");
+    EXPECT_GT(left, a.x);
+    EXPECT_LT(right, a.x + a.w);
+    if (top_left) {
+      EXPECT_NEAR(left, a.x + 8, 0.11);
+    } else {
+      EXPECT_NEAR(right, a.x + a.w - 8, 0.11);
+    }
+  }
+}
+
 TEST(RenderSvg, AllZeroLogSeriesStillHasAnAxis) {
   Panel p;
   p.log_y = true;

@@ -24,6 +24,7 @@ struct Series {
 struct Panel {
   std::string title, x_label, y_label;
   bool log_x = false, log_y = false;
+  bool legend_top_left = false;  // the legend's corner; top right by default
   // Same data units per pixel on x and y; the range of one axis is widened (about its centre) to
   // achieve it, so explicit ranges act as the minimum visible region. Ignored on a log axis.
   bool equal_aspect = false;
