@@ -1,5 +1,5 @@
 // stealthcov: the command-line program (run a scenario or an experiment's cells, rebuild an
-// experiment's report, serve it live, rebuild a run's summary, evaluate one step, benchmark the step).
+// experiment's report, serve it live or replay its recording, rebuild a run's summary, evaluate one step, benchmark the step).
 #include <signal.h>
 #include <unistd.h>
 
@@ -132,6 +132,19 @@ int run_command(const std::string& config_path, const std::string& out_dir,
   return 0;
 }
 
+// SIGINT and SIGTERM, blocked in this thread and so in every thread started after; only the
+// waits below take them.
+sigset_t block_stop_signals() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+const timespec kSignalPoll{.tv_sec = 0, .tv_nsec = 200'000'000};
+
 // Runs until SIGINT or SIGTERM, then finishes the recording; a failure of the mission ends it too.
 int serve_command(const std::string& config_path, serve::ServeOptions options,
                   const std::vector<std::string>& settings) {
@@ -140,21 +153,14 @@ int serve_command(const std::string& config_path, serve::ServeOptions options,
   const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
   if (options.out_dir.empty()) options.out_dir = std::filesystem::path("out") / (config.name + "-live");
 
-  // Blocked here, so in every thread started below; only the wait below takes them.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-
+  sigset_t signals = block_stop_signals();
   serve::LiveServer server(config, options);
   server.start();
   std::printf("open %s\n", server.url().c_str());
   std::printf("recording into %s; Ctrl-C ends the mission\n", options.out_dir.c_str());
   std::fflush(stdout);
-  const timespec poll{.tv_sec = 0, .tv_nsec = 200'000'000};
   bool mission_reported = false;
-  while (sigtimedwait(&signals, nullptr, &poll) < 0 && !server.mission_failed()) {
+  while (sigtimedwait(&signals, nullptr, &kSignalPoll) < 0 && !server.mission_failed()) {
     if (server.mission_finished() && !mission_reported) {
       std::printf("mission finished; serving its final state until Ctrl-C\n");
       std::fflush(stdout);
@@ -163,6 +169,20 @@ int serve_command(const std::string& config_path, serve::ServeOptions options,
   }
   server.stop();
   std::printf("recording written to %s\n", options.out_dir.c_str());
+  return 0;
+}
+
+// Serves the recording until SIGINT or SIGTERM.
+int replay_command(const std::filesystem::path& recording, const serve::ServeOptions& options) {
+  sigset_t signals = block_stop_signals();
+  serve::LiveServer server(recording, options);
+  server.start();
+  std::printf("open %s\n", server.url().c_str());
+  std::printf("replaying %s; Ctrl-C ends it\n", recording.c_str());
+  std::fflush(stdout);
+  while (sigtimedwait(&signals, nullptr, &kSignalPoll) < 0 && !server.mission_failed()) {
+  }
+  server.stop();
   return 0;
 }
 
@@ -296,6 +316,19 @@ int main(int argc, char** argv) {
                     "also answer requests for this host name (repeatable)");
   serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
 
+  serve::ServeOptions replay_options{.web_root = serve::default_web_root()};
+  std::string recording_path;
+  CLI::App* replay = app.add_subcommand("replay", "serve a recording.mcap to the page and to Foxglove, with play, pause and seek");
+  replay->add_option("recording", recording_path, "the run's recording.mcap")->required();
+  replay->add_option("--listen", replay_options.listen, "HOST:PORT to listen on")->capture_default_str();
+  replay->add_option("--speed", replay_options.speed, "recording seconds per wall second (0.01 to 1000)")->capture_default_str();
+  replay->add_flag("--loop", replay_options.loop, "start again at the end");
+  replay->add_option("--token", replay_options.token, "secret the page and WebSocket must give (?token=T)");
+  replay->add_option("--web-root", replay_options.web_root, "directory of the page's files")->capture_default_str();
+  replay->add_option("--allow-origin", replay_options.allowed_origins,
+                     "also accept WebSockets from pages of this origin (scheme://host[:port], null or *; repeatable)");
+  replay->add_option("--allow-host", replay_options.allowed_hosts, "also answer requests for this host name (repeatable)");
+
   std::string summarize_dir;
   CLI::App* summarize = app.add_subcommand("summarize", "rebuild a run directory's summary.json from its files (a killed run's too) and repair a cut recording.mcap");
   summarize->add_option("dir", summarize_dir, "run directory (holds timeseries.csv)")->required();
@@ -334,6 +367,7 @@ int main(int argc, char** argv) {
       serve_options.out_dir = serve_out;
       return serve_command(config_path, serve_options, settings);
     }
+    if (*replay) return replay_command(recording_path, replay_options);
     if (*summarize) return summarize_command(summarize_dir);
     if (*step) return step_command(state_path);
     if (*keys) {

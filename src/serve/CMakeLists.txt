@@ -8,6 +8,7 @@ add_library(stealthcov_serve STATIC
   live_mission.cpp
   operator_link.cpp
   protocol.cpp
+  replay.cpp
   send_queue.cpp
   server.cpp
 )

@@ -1,5 +1,6 @@
 #include "stealthcov/serve/client_messages.hpp"
 
+#include <bit>
 #include <limits>
 #include <optional>
 
@@ -181,7 +182,29 @@ BinaryMessage decode_command(const json& request) {
   return command;
 }
 
+std::uint64_t get_le(std::span<const std::uint8_t> bytes, std::size_t offset, int count) {
+  std::uint64_t value = 0;
+  for (int k = 0; k < count; ++k) value |= static_cast<std::uint64_t>(bytes[offset + k]) << (8 * k);
+  return value;
+}
+
+BinaryMessage decode_playback_control(std::span<const std::uint8_t> bytes) {
+  constexpr std::size_t kFixed = 1 + 1 + 4 + 1 + 8 + 4;
+  if (bytes.size() < kFixed || bytes.size() != kFixed + get_le(bytes, 15, 4)) {
+    return protocol_error("malformed playback control request (want 0x03, command, speed, had_seek, seek time, "
+                          "request id length and bytes)");
+  }
+  if (bytes[1] > 1) return protocol_error("playback control request: unknown command " + std::to_string(bytes[1]));
+  PlaybackControlRequest request;
+  request.command = bytes[1] == 0 ? PlaybackControlRequest::Command::Play : PlaybackControlRequest::Command::Pause;
+  request.playback_speed = std::bit_cast<float>(static_cast<std::uint32_t>(get_le(bytes, 2, 4)));
+  if (bytes[6] != 0) request.seek_time = get_le(bytes, 7, 8);
+  request.request_id.assign(reinterpret_cast<const char*>(bytes.data()) + kFixed, bytes.size() - kFixed);
+  return request;
+}
+
 BinaryMessage decode_binary(std::span<const std::uint8_t> bytes, const std::map<std::uint32_t, ClientTopic>& advertised) {
+  if (!bytes.empty() && bytes[0] == 0x03) return decode_playback_control(bytes);
   const std::optional<ClientMessage> message = parse_client_message(bytes);
   if (!message) return protocol_error("malformed binary message (want 0x01, uint32 channel id, JSON)");
   const auto topic = advertised.find(message->channel_id);

@@ -182,4 +182,46 @@ bool LiveMission::model_refresh_due(const recon::ReconstructionSession& session)
   return WallClock::now() >= next_model_ && session.fusion().frames_integrated() != frames_at_extract_;
 }
 
+namespace {
+
+nlohmann::json live_server_info(const io::ScenarioConfig& config, double speed) {
+  const sim::CommandLimits& limits = config.simulation.command_limits;
+  return {{"op", "serverInfo"},
+          {"name", "stealthcov"},
+          {"capabilities", {"clientPublish"}},
+          {"supportedEncodings", {"json"}},
+          {"metadata", {{"scenario", config.name},
+                        {"stealth_mode", io::to_string(config.variants.front())},
+                        {"duration", std::to_string(config.duration)},
+                        {"dt", std::to_string(config.simulation.dt)},
+                        {"speed", std::to_string(speed)},
+                        {"max_linear", std::to_string(limits.linear)},
+                        {"max_angular", std::to_string(limits.angular)},
+                        {"deadman_timeout", std::to_string(limits.deadman_timeout)},
+                        {"colormap", io::heat_colormap_stops().dump()}}}};
+}
+
+}  // namespace
+
+LiveMissionSource::LiveMissionSource(const io::ScenarioConfig& config, double speed,
+                                     const std::filesystem::path& out_dir)
+    : server_info_(live_server_info(config, speed)),
+      link_(config.simulation.command_limits),
+      mission_(
+          config, link_,
+          [this](Channel channel, double time, std::string payload) {
+            if (FrameSink* sink = sink_.load()) {
+              sink->frame(static_cast<std::uint32_t>(channel),
+                          static_cast<std::uint64_t>(std::llround(std::max(time, 0.0) * 1e9)), std::move(payload));
+            }
+          },
+          speed, out_dir) {}
+
+nlohmann::json LiveMissionSource::server_info() const { return server_info_; }
+
+void LiveMissionSource::run(const std::atomic<bool>& stop, FrameSink& sink) {
+  sink_ = &sink;
+  mission_.run(stop);
+}
+
 }  // namespace stealthcov::serve

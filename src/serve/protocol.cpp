@@ -1,6 +1,7 @@
 #include "stealthcov/serve/protocol.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cctype>
 
 namespace stealthcov::serve {
@@ -34,18 +35,33 @@ std::optional<Channel> channel_from_id(std::uint32_t id) {
   return std::nullopt;
 }
 
-json advertise_message() {
-  json channels = json::array();
+std::vector<AdvertisedChannel> live_channels() {
+  std::vector<AdvertisedChannel> channels;
   for (Channel channel : kChannels) {
-    channels.push_back({{"id", static_cast<std::uint32_t>(channel)},
-                        {"topic", topic(channel)},
-                        {"encoding", "json"},
-                        {"schemaName", io::schema_name(channel)},
-                        {"schema", io::schema(channel).dump()},
-                        {"schemaEncoding", "jsonschema"}});
+    channels.push_back({.id = static_cast<std::uint32_t>(channel),
+                        .topic = topic(channel),
+                        .encoding = "json",
+                        .schema_name = io::schema_name(channel),
+                        .schema = io::schema(channel).dump(),
+                        .schema_encoding = "jsonschema"});
   }
-  return {{"op", "advertise"}, {"channels", channels}};
+  return channels;
 }
+
+json advertise_message(const std::vector<AdvertisedChannel>& channels) {
+  json entries = json::array();
+  for (const AdvertisedChannel& channel : channels) {
+    entries.push_back({{"id", channel.id},
+                       {"topic", channel.topic},
+                       {"encoding", channel.encoding},
+                       {"schemaName", channel.schema_name},
+                       {"schema", channel.schema},
+                       {"schemaEncoding", channel.schema_encoding}});
+  }
+  return {{"op", "advertise"}, {"channels", entries}};
+}
+
+json advertise_message() { return advertise_message(live_channels()); }
 
 json status_message(StatusLevel level, const std::string& message, std::uint64_t id, std::string_view category) {
   return {{"op", "status"},
@@ -62,6 +78,25 @@ std::array<std::uint8_t, kMessageDataHeaderBytes> message_data_header(std::uint3
   put_le(&header[1], subscription_id, 4);
   put_le(&header[5], timestamp_ns, 8);
   return header;
+}
+
+std::array<std::uint8_t, 9> time_message(std::uint64_t timestamp_ns) {
+  std::array<std::uint8_t, 9> message{};
+  message[0] = 0x02;
+  put_le(&message[1], timestamp_ns, 8);
+  return message;
+}
+
+std::vector<std::uint8_t> encode_playback_state(const PlaybackState& state) {
+  std::vector<std::uint8_t> bytes(1 + 1 + 8 + 4 + 1 + 4 + state.request_id.size());
+  bytes[0] = 0x05;
+  bytes[1] = static_cast<std::uint8_t>(state.status);
+  put_le(&bytes[2], state.current_time, 8);
+  put_le(&bytes[10], std::bit_cast<std::uint32_t>(state.playback_speed), 4);
+  bytes[14] = state.did_seek ? 1 : 0;
+  put_le(&bytes[15], state.request_id.size(), 4);
+  std::copy(state.request_id.begin(), state.request_id.end(), bytes.begin() + 19);
+  return bytes;
 }
 
 std::optional<ClientMessage> parse_client_message(std::span<const std::uint8_t> bytes) {

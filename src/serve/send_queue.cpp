@@ -1,13 +1,14 @@
 #include "stealthcov/serve/send_queue.hpp"
 
+#include <algorithm>
 #include <cassert>
 
 namespace stealthcov::serve {
 
 SendQueue::Push SendQueue::push(OutgoingMessage message) {
-  if (message.channel) {
+  if (message.replaces) {
     for (std::size_t k = writing_ ? 1 : 0; k < queue_.size(); ++k) {
-      if (queue_[k].channel == message.channel) {
+      if (queue_[k].replaces == message.replaces) {
         queue_[k] = std::move(message);
         return Push::Replaced;
       }
@@ -28,6 +29,15 @@ void SendQueue::end_write() {
   assert(writing_);
   queue_.pop_front();
   writing_ = false;
+}
+
+void SendQueue::drop_frames() {
+  const auto first = queue_.begin() + (writing_ ? 1 : 0);
+  queue_.erase(std::remove_if(first, queue_.end(),
+                              [](const OutgoingMessage& message) {
+                                return message.replaces && message.replaces->kind == LatestWins::Kind::Frame;
+                              }),
+               queue_.end());
 }
 
 }  // namespace stealthcov::serve

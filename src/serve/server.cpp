@@ -6,6 +6,7 @@
 #include <cmath>
 #include <exception>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <random>
@@ -20,13 +21,14 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
-#include "stealthcov/io/live_frames.hpp"
 #include "stealthcov/serve/client_messages.hpp"
+#include "stealthcov/serve/frame_source.hpp"
 #include "stealthcov/serve/http_access.hpp"
 #include "stealthcov/serve/http_path.hpp"
 #include "stealthcov/serve/live_mission.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
+#include "stealthcov/serve/replay.hpp"
 #include "stealthcov/serve/send_queue.hpp"
 
 namespace stealthcov::serve {
@@ -146,24 +148,34 @@ std::optional<http::status> status_of_read_error(beast::error_code ec) {
 
 class WebSocketSession;
 
-// What every connection shares; touched on the network thread only (except `link`).
+// What every connection shares; touched on the network thread only (except `source` and `link`).
 struct Hub {
-  OperatorLink& link;
+  FrameSource& source;
+  FrameSink& sink;
+  OperatorLink* link;  // null: no clientPublish
   std::string server_info;
   std::string advertise;
+  std::map<std::uint32_t, std::string> topics;  // of the advertised channels, by id
   AccessPolicy access;
   std::map<ConnectionId, std::weak_ptr<WebSocketSession>> sessions;
   struct Frame {
     std::uint64_t timestamp_ns = 0;
     std::shared_ptr<const std::string> payload;
   };
-  std::map<Channel, Frame> latest;  // sent to each new subscriber
+  std::map<std::uint32_t, Frame> latest;  // by channel id: sent to each new subscriber
   ConnectionId next_id = 1;
   std::uint64_t next_status_id = 1;
   std::set<std::string> logged_origins;  // refused origins already reported on stderr
 
-  void broadcast(Channel channel, const Frame& frame);
+  void broadcast(std::uint32_t channel_id, const Frame& frame);
+  void broadcast_time(std::uint64_t timestamp_ns);
+  void broadcast_playback_state(const PlaybackState& state);
 };
+
+const std::shared_ptr<const std::string>& no_payload() {
+  static const auto empty = std::make_shared<const std::string>();
+  return empty;
+}
 
 // Runs a handler of one connection; what it throws (a bug, memory) ends that connection only.
 template <class Handler, class OnFailure>
@@ -202,11 +214,33 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // Closes with "going away" after the frame being written; frames still queued are dropped.
   void close_going_away() { close(websocket::close_code::going_away); }
 
-  void send_frame(Channel channel, const Hub::Frame& frame) {
+  void send_frame(std::uint32_t channel_id, const Hub::Frame& frame) {
     guard([&] {
-      const auto subscription = subscription_of_channel_.find(channel);
+      const auto subscription = subscription_of_channel_.find(channel_id);
       if (subscription == subscription_of_channel_.end()) return;
-      enqueue({channel, message_data_header(subscription->second, frame.timestamp_ns), frame.payload});
+      const auto header = message_data_header(subscription->second, frame.timestamp_ns);
+      enqueue({.replaces = LatestWins{.kind = LatestWins::Kind::Frame, .channel_id = channel_id},
+               .binary = true,
+               .header = {header.begin(), header.end()},
+               .payload = frame.payload});
+    });
+  }
+
+  void send_time(std::uint64_t timestamp_ns) {
+    guard([&] {
+      const auto message = time_message(timestamp_ns);
+      enqueue({.replaces = LatestWins{.kind = LatestWins::Kind::Time},
+               .binary = true,
+               .header = {message.begin(), message.end()},
+               .payload = no_payload()});
+    });
+  }
+
+  // After a seek, the frames still waiting are of the time before it: they go.
+  void send_playback_state(const PlaybackState& state) {
+    guard([&] {
+      if (state.did_seek) queue_.drop_frames();
+      enqueue({.binary = true, .header = encode_playback_state(state), .payload = no_payload()});
     });
   }
 
@@ -227,6 +261,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     hub_.sessions[id_] = weak_from_this();
     send_text(hub_.server_info);
     send_text(hub_.advertise);
+    if (const std::optional<PlaybackState> playback = hub_.source.playback_state()) send_playback_state(*playback);
     last_refill_ = WallClock::now();
     read();
   }
@@ -252,6 +287,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       if (ws_.got_text()) {
         std::visit([this](const auto& message) { apply(message); },
                    decode_text_message(std::string_view(reinterpret_cast<const char*>(data), buffer_.size())));
+      } else if (!hub_.link && buffer_.size() > 0 && data[0] == 0x01) {
+        status(StatusLevel::Error, "client message refused: this server takes none (a replay has no clientPublish)",
+               "protocol");
       } else {
         std::visit([this](const auto& message) { apply(message); },
                    decode_binary_message(std::span<const std::uint8_t>(data, buffer_.size()), client_topics_));
@@ -265,7 +303,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     if (closed_) return;
     closed_ = true;
     hub_.sessions.erase(id_);
-    hub_.link.disconnect(id_);
+    if (hub_.link) hub_.link->disconnect(id_);
   }
 
   bool take_rate_token() {
@@ -287,17 +325,19 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void apply(const Subscribe& message) {
     refuse_each(message.refused);
     for (const Subscription& entry : message.subscriptions) {
-      const std::optional<Channel> channel = channel_from_id(entry.channel_id);
-      if (!channel) {
+      const auto channel = hub_.topics.find(entry.channel_id);
+      if (channel == hub_.topics.end()) {
         status(StatusLevel::Error, "subscribe: no advertised channel " + std::to_string(entry.channel_id), "protocol");
       } else if (channel_of_subscription_.contains(entry.id)) {
         status(StatusLevel::Error, "subscribe: subscription id " + std::to_string(entry.id) + " is in use", "protocol");
-      } else if (subscription_of_channel_.contains(*channel)) {
-        status(StatusLevel::Error, std::string("subscribe: already subscribed to ") + topic(*channel), "protocol");
+      } else if (subscription_of_channel_.contains(entry.channel_id)) {
+        status(StatusLevel::Error, "subscribe: already subscribed to " + channel->second, "protocol");
       } else {
-        channel_of_subscription_[entry.id] = *channel;
-        subscription_of_channel_[*channel] = entry.id;
-        if (const auto latest = hub_.latest.find(*channel); latest != hub_.latest.end()) send_frame(*channel, latest->second);
+        channel_of_subscription_[entry.id] = entry.channel_id;
+        subscription_of_channel_[entry.channel_id] = entry.id;
+        if (const auto latest = hub_.latest.find(entry.channel_id); latest != hub_.latest.end()) {
+          send_frame(entry.channel_id, latest->second);
+        }
       }
     }
   }
@@ -316,6 +356,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   }
 
   void apply(const Advertise& message) {
+    if (!hub_.link) {
+      return status(StatusLevel::Error, "advertise refused: this server takes no client messages (a replay has no "
+                                        "clientPublish)", "protocol");
+    }
     refuse_each(message.refused);
     for (const ClientChannel& channel : message.channels) {
       if (const auto existing = client_topics_.find(channel.id); existing != client_topics_.end()) {
@@ -338,15 +382,23 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     }
   }
 
+  // Decoded only on channels the connection advertised, which needs the operator link.
   void apply(const ControlRequest& request) {
-    const Verdict verdict = request.action == ControlRequest::Action::Take ? hub_.link.take(id_, request.client)
-                                                                           : hub_.link.release(id_, request.client);
+    const Verdict verdict = request.action == ControlRequest::Action::Take ? hub_.link->take(id_, request.client)
+                                                                           : hub_.link->release(id_, request.client);
     status(verdict.accepted ? StatusLevel::Info : StatusLevel::Error, verdict.reason, "control");
   }
 
   void apply(const OperatorCommand& command) {
-    const Verdict verdict = hub_.link.command(id_, command.client, command.seq, command.value, WallClock::now());
+    const Verdict verdict = hub_.link->command(id_, command.client, command.seq, command.value, WallClock::now());
     if (!verdict.accepted) status(StatusLevel::Error, verdict.reason, "command");
+  }
+
+  void apply(const PlaybackControlRequest& request) {
+    if (!hub_.source.control_playback(request, hub_.sink)) {
+      status(StatusLevel::Error, "playback control refused: a live mission has no playback (no playbackControl)",
+             "protocol");
+    }
   }
 
   void status(StatusLevel level, const std::string& message, std::string_view category) {
@@ -354,7 +406,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
                   .dump(-1, ' ', false, json::error_handler_t::replace));
   }
 
-  void send_text(const std::string& text) { enqueue({std::nullopt, {}, std::make_shared<const std::string>(text)}); }
+  void send_text(const std::string& text) { enqueue({.payload = std::make_shared<const std::string>(text)}); }
 
   void enqueue(OutgoingMessage message) {
     if (closed_) return;
@@ -367,7 +419,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     auto on_write = [self = shared_from_this()](beast::error_code ec, std::size_t) {
       self->guard([&] { self->on_write(ec); });
     };
-    if (front.channel) {
+    if (front.binary) {
       ws_.binary(true);
       ws_.async_write(std::array<asio::const_buffer, 2>{asio::buffer(front.header), asio::buffer(*front.payload)},
                       std::move(on_write));
@@ -389,17 +441,29 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   beast::flat_buffer buffer_;
   SendQueue queue_;
   bool closed_ = false;
-  std::map<std::uint32_t, Channel> channel_of_subscription_;
-  std::map<Channel, std::uint32_t> subscription_of_channel_;
+  std::map<std::uint32_t, std::uint32_t> channel_of_subscription_;  // subscription id → channel id
+  std::map<std::uint32_t, std::uint32_t> subscription_of_channel_;
   std::map<std::uint32_t, ClientTopic> client_topics_;
   double tokens_ = kMessagesPerSecond;
   WallClock::time_point last_refill_;
 };
 
-void Hub::broadcast(Channel channel, const Frame& frame) {
-  latest[channel] = frame;
+void Hub::broadcast(std::uint32_t channel_id, const Frame& frame) {
+  latest[channel_id] = frame;
   for (const auto& [id, weak] : sessions) {
-    if (const std::shared_ptr<WebSocketSession> session = weak.lock()) session->send_frame(channel, frame);
+    if (const std::shared_ptr<WebSocketSession> session = weak.lock()) session->send_frame(channel_id, frame);
+  }
+}
+
+void Hub::broadcast_time(std::uint64_t timestamp_ns) {
+  for (const auto& [id, weak] : sessions) {
+    if (const std::shared_ptr<WebSocketSession> session = weak.lock()) session->send_time(timestamp_ns);
+  }
+}
+
+void Hub::broadcast_playback_state(const PlaybackState& state) {
+  for (const auto& [id, weak] : sessions) {
+    if (const std::shared_ptr<WebSocketSession> session = weak.lock()) session->send_playback_state(state);
   }
 }
 
@@ -522,24 +586,6 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   const ServeOptions& options_;
 };
 
-json server_info(const io::ScenarioConfig& config, double speed) {
-  const sim::CommandLimits& limits = config.simulation.command_limits;
-  return {{"op", "serverInfo"},
-          {"name", "stealthcov"},
-          {"capabilities", {"clientPublish"}},
-          {"supportedEncodings", {"json"}},
-          {"metadata", {{"scenario", config.name},
-                        {"stealth_mode", io::to_string(config.variants.front())},
-                        {"duration", std::to_string(config.duration)},
-                        {"dt", std::to_string(config.simulation.dt)},
-                        {"speed", std::to_string(speed)},
-                        {"max_linear", std::to_string(limits.linear)},
-                        {"max_angular", std::to_string(limits.angular)},
-                        {"deadman_timeout", std::to_string(limits.deadman_timeout)},
-                        {"colormap", io::heat_colormap_stops().dump()}}},
-          {"sessionId", random_hex(8)}};
-}
-
 AccessPolicy access_policy(const ServeOptions& options, const std::string& listen_ip, unsigned short port) {
   AccessPolicy policy{.listen_ip = listen_ip, .port = port};
   for (const std::string& host : options.allowed_hosts) {
@@ -562,12 +608,27 @@ AccessPolicy access_policy(const ServeOptions& options, const std::string& liste
 
 std::filesystem::path default_web_root() { return STEALTHCOV_WEB_ROOT; }
 
-struct LiveServer::Impl {
-  Impl(const io::ScenarioConfig& config, const ServeOptions& serve_options)
-      : options(serve_options),
-        link(config.simulation.command_limits),
-        hub{.link = link, .server_info = server_info(config, options.speed).dump(), .advertise = advertise_message().dump()},
-        acceptor(ioc) {
+// The network loop is the sink of the source's messages: each is posted to it, so they go out in
+// the order the source made them.
+struct LiveServer::Impl final : FrameSink {
+  using MakeSource = std::function<std::unique_ptr<FrameSource>()>;
+
+  // The options are checked and the port bound before the source is made (a mission, say).
+  Impl(const ServeOptions& serve_options, const MakeSource& make_source)
+      : options(checked(serve_options)), acceptor(ioc), source(bind_then(make_source)),
+        hub{.source = *source,
+            .sink = *this,
+            .link = source->operator_link(),
+            .server_info = "",
+            .advertise = advertise_message(source->channels()).dump()} {
+    json info = source->server_info();
+    info["sessionId"] = random_hex(8);
+    hub.server_info = info.dump();
+    for (const AdvertisedChannel& channel : source->channels()) hub.topics[channel.id] = channel.topic;
+    hub.access = access_policy(options, address.address.to_string(), acceptor.local_endpoint().port());
+  }
+
+  static const ServeOptions& checked(const ServeOptions& options) {
     if (!(options.speed > 0) || !std::isfinite(options.speed)) {
       std::ostringstream speed;
       speed << options.speed;
@@ -576,14 +637,18 @@ struct LiveServer::Impl {
     if (!token_characters_ok(options.token)) {
       throw io::ConfigError("--token: use only letters, digits and - _ . ~");
     }
-    const ListenAddress address = parse_listen(options.listen);
-    if (!address.address.is_loopback() && options.token.empty()) {
-      throw io::ConfigError("--listen " + options.listen +
-                            ": not a loopback address, so anyone on the network could steer the drones; "
-                            "give --token T (then open the page with ?token=T)");
-    }
     if (!std::filesystem::is_directory(options.web_root)) {
       throw io::ConfigError("--web-root " + options.web_root.string() + ": no such directory");
+    }
+    return options;
+  }
+
+  std::unique_ptr<FrameSource> bind_then(const MakeSource& make_source) {
+    address = parse_listen(options.listen);
+    if (!address.address.is_loopback() && options.token.empty()) {
+      throw io::ConfigError("--listen " + options.listen +
+                            ": not a loopback address, so anyone on the network could connect (and steer the "
+                            "drones of a live mission); give --token T (then open the page with ?token=T)");
     }
     const tcp::endpoint endpoint(address.address, address.port);
     boost::system::error_code ec;
@@ -593,15 +658,21 @@ struct LiveServer::Impl {
     if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
     if (ec) throw io::ConfigError("--listen " + options.listen + ": cannot listen: " + ec.message());
     host = address.address.is_v6() ? "[" + address.address.to_string() + "]" : address.address.to_string();
-    hub.access = access_policy(options, address.address.to_string(), acceptor.local_endpoint().port());
-    mission = std::make_unique<LiveMission>(
-        config, link,
-        [this](Channel channel, double time, std::string payload) {
-          Hub::Frame frame{static_cast<std::uint64_t>(std::llround(std::max(time, 0.0) * 1e9)),
-                           std::make_shared<const std::string>(std::move(payload))};
-          asio::post(ioc, [this, channel, frame] { hub.broadcast(channel, frame); });
-        },
-        options.speed, options.out_dir);
+    return make_source();
+  }
+
+  void frame(std::uint32_t channel_id, std::uint64_t timestamp_ns, std::string payload) override {
+    Hub::Frame frame{timestamp_ns, std::make_shared<const std::string>(std::move(payload))};
+    asio::post(ioc, [this, channel_id, frame] { hub.broadcast(channel_id, frame); });
+  }
+  void time(std::uint64_t timestamp_ns) override {
+    asio::post(ioc, [this, timestamp_ns] { hub.broadcast_time(timestamp_ns); });
+  }
+  void playback_state(const PlaybackState& state) override {
+    asio::post(ioc, [this, state] { hub.broadcast_playback_state(state); });
+  }
+  void forget_frames() override {
+    asio::post(ioc, [this] { hub.latest.clear(); });
   }
 
   void accept() {
@@ -635,23 +706,30 @@ struct LiveServer::Impl {
   }
 
   ServeOptions options;
-  OperatorLink link;
   asio::io_context ioc;
-  Hub hub;
   tcp::acceptor acceptor;
-  asio::steady_timer accept_retry{ioc};
+  ListenAddress address;
   std::string host;
-  std::unique_ptr<LiveMission> mission;
-  std::atomic<bool> stop_mission{false};
+  std::unique_ptr<FrameSource> source;
+  Hub hub;
+  asio::steady_timer accept_retry{ioc};
+  std::atomic<bool> stop_source{false};
   std::atomic<bool> finished{false};
   std::atomic<bool> failed{false};
-  std::exception_ptr mission_error;
-  std::thread network_thread, mission_thread;
+  std::exception_ptr source_error;
+  std::thread network_thread, source_thread;
   bool stopped = false;
 };
 
 LiveServer::LiveServer(const io::ScenarioConfig& config, const ServeOptions& options)
-    : impl_(std::make_unique<Impl>(config, options)) {}
+    : impl_(std::make_unique<Impl>(options, [&] {
+        return std::make_unique<LiveMissionSource>(config, options.speed, options.out_dir);
+      })) {}
+
+LiveServer::LiveServer(const std::filesystem::path& recording, const ServeOptions& options)
+    : impl_(std::make_unique<Impl>(options, [&] {
+        return std::make_unique<RecordingReplay>(recording, options.speed, options.loop);
+      })) {}
 
 LiveServer::~LiveServer() {
   try {
@@ -673,11 +751,11 @@ void LiveServer::start() {
   Impl& impl = *impl_;
   impl.accept();
   impl.network_thread = std::thread([&impl] { impl.run_network(); });
-  impl.mission_thread = std::thread([&impl] {
+  impl.source_thread = std::thread([&impl] {
     try {
-      impl.mission->run(impl.stop_mission);
+      impl.source->run(impl.stop_source, impl);
     } catch (...) {
-      impl.mission_error = std::current_exception();
+      impl.source_error = std::current_exception();
       impl.failed = true;
     }
     impl.finished = true;
@@ -688,8 +766,8 @@ void LiveServer::stop() {
   Impl& impl = *impl_;
   if (impl.stopped) return;
   impl.stopped = true;
-  impl.stop_mission = true;
-  if (impl.mission_thread.joinable()) impl.mission_thread.join();
+  impl.stop_source = true;
+  if (impl.source_thread.joinable()) impl.source_thread.join();
   // Every WebSocket is closed properly, within a grace period; then the loop ends whatever is left
   // (idle keep-alive HTTP connections).
   asio::steady_timer grace(impl.ioc, std::chrono::milliseconds(500));
@@ -703,7 +781,7 @@ void LiveServer::stop() {
   });
   if (impl.network_thread.joinable()) impl.network_thread.join();
   impl.ioc.stop();
-  if (impl.mission_error) std::rethrow_exception(impl.mission_error);
+  if (impl.source_error) std::rethrow_exception(impl.source_error);
 }
 
 bool LiveServer::mission_finished() const { return impl_->finished; }

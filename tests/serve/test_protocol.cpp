@@ -211,7 +211,9 @@ TEST(Protocol, StatusIdsAreTheCallersAndTheCategoryIsKept) {
 
 TEST(SendQueue, LatestFrameOfAChannelWins) {
   const auto frame = [](std::optional<Channel> channel, const std::string& text) {
-    return OutgoingMessage{.channel = channel, .payload = std::make_shared<const std::string>(text)};
+    std::optional<LatestWins> replaces;
+    if (channel) replaces = LatestWins{.channel_id = static_cast<std::uint32_t>(*channel)};
+    return OutgoingMessage{.replaces = replaces, .binary = true, .payload = std::make_shared<const std::string>(text)};
   };
   SendQueue queue(3);
   EXPECT_EQ(queue.push(frame(Channel::State, "s1")), SendQueue::Push::Queued);

@@ -4,6 +4,7 @@
 // and never throwing; the WebSocket session only applies what these return.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -68,7 +69,16 @@ struct OperatorCommand {
   std::string client;
   Vector5 value = Vector5::Zero();  // (vx, vy, vz, ωh, ωv), finite
 };
-using BinaryMessage = std::variant<ControlRequest, OperatorCommand, DecodeError>;
+// Binary opcode 0x03 (foxglove-sdk's ws protocol): command (uint8: 0 play, 1 pause), playback
+// speed (float32 LE), had_seek (uint8), seek time (uint64 LE ns), request id (uint32 LE length, UTF-8).
+struct PlaybackControlRequest {
+  enum class Command { Play, Pause };
+  Command command = Command::Play;
+  float playback_speed = 1.0f;
+  std::optional<std::uint64_t> seek_time;  // ns
+  std::string request_id;
+};
+using BinaryMessage = std::variant<ControlRequest, OperatorCommand, PlaybackControlRequest, DecodeError>;
 // `advertised`: the connection's client channels by id.
 BinaryMessage decode_binary_message(std::span<const std::uint8_t> bytes,
                                     const std::map<std::uint32_t, ClientTopic>& advertised) noexcept;

@@ -17,6 +17,7 @@
 #include "stealthcov/run/mission.hpp"
 #include "stealthcov/run/run_writer.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
+#include "stealthcov/serve/frame_source.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
 
@@ -84,6 +85,23 @@ class LiveMission : private run::MissionHooks {
   long logged_generation_ = 0;
   double logged_time_ = 0.0;
   bool live_row_ = false;  // the last row is a live command (not the zero that ended one)
+};
+
+// `stealthcov serve`'s frame source: the live mission and its operator (clientPublish).
+class LiveMissionSource final : public FrameSource {
+ public:
+  LiveMissionSource(const io::ScenarioConfig& config, double speed, const std::filesystem::path& out_dir);
+
+  nlohmann::json server_info() const override;
+  std::vector<AdvertisedChannel> channels() const override { return live_channels(); }
+  OperatorLink* operator_link() override { return &link_; }
+  void run(const std::atomic<bool>& stop, FrameSink& sink) override;
+
+ private:
+  nlohmann::json server_info_;
+  OperatorLink link_;
+  std::atomic<FrameSink*> sink_{nullptr};  // while run() runs
+  LiveMission mission_;
 };
 
 }  // namespace stealthcov::serve

@@ -8,6 +8,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -22,7 +23,15 @@ using io::topic;
 
 std::optional<Channel> channel_from_id(std::uint32_t id);
 
-// {"op":"advertise","channels":[…]} with every channel and its JSON schema.
+// A channel as the server advertises it.
+struct AdvertisedChannel {
+  std::uint32_t id = 0;
+  std::string topic, encoding, schema_name, schema, schema_encoding;
+};
+std::vector<AdvertisedChannel> live_channels();  // kChannels with their JSON schemas
+
+// {"op":"advertise","channels":[…]}: of `channels`, or of every live channel.
+nlohmann::json advertise_message(const std::vector<AdvertisedChannel>& channels);
 nlohmann::json advertise_message();
 // {"op":"status","level":…,"message":…,"id":"<id>","category":…}: `id` is unique per message (the
 // protocol's handle of a status), `category` says what it answers ("control", "command",
@@ -35,6 +44,21 @@ nlohmann::json status_message(StatusLevel level, const std::string& message, std
 inline constexpr std::size_t kMessageDataHeaderBytes = 13;
 std::array<std::uint8_t, kMessageDataHeaderBytes> message_data_header(std::uint32_t subscription_id,
                                                                       std::uint64_t timestamp_ns);
+
+// Playback (foxglove-sdk's ws protocol, which docs/live_protocol.md cites): the server's Time
+// (0x02, uint64 LE ns) and PlaybackState (0x05) binary messages.
+std::array<std::uint8_t, 9> time_message(std::uint64_t timestamp_ns);
+enum class PlaybackStatus : std::uint8_t { Playing = 0, Paused = 1, Buffering = 2, Ended = 3 };
+struct PlaybackState {
+  PlaybackStatus status = PlaybackStatus::Paused;
+  std::uint64_t current_time = 0;  // ns
+  float playback_speed = 1.0f;
+  bool did_seek = false;
+  std::string request_id;  // of the request it answers; empty when none
+};
+// 0x05, status (1), current_time (uint64 LE), playback_speed (float32 LE), did_seek (1),
+// request_id length (uint32 LE), request_id.
+std::vector<std::uint8_t> encode_playback_state(const PlaybackState& state);
 
 // Client message data: 0x01, uint32 LE client channel id, payload. Null when malformed.
 struct ClientMessage {

@@ -1,21 +1,31 @@
 #pragma once
 // One connection's outgoing messages. Frames of a channel are "latest wins": a new frame replaces
 // one of the same channel that still waits, so a slow client skips frames instead of falling
-// behind; control (text) messages are all kept, up to a capacity.
+// behind; so does the Time. Control messages (text, playback states) are all kept, up to a capacity.
 #include <array>
 #include <cstdint>
 #include <deque>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "stealthcov/serve/protocol.hpp"
 
 namespace stealthcov::serve {
 
+// What replaces a waiting message of the same key: a channel's frame (by channel id) or the Time.
+struct LatestWins {
+  enum class Kind { Frame, Time };
+  Kind kind = Kind::Frame;
+  std::uint32_t channel_id = 0;
+  bool operator==(const LatestWins&) const = default;
+};
+
 struct OutgoingMessage {
-  std::optional<Channel> channel;  // null for a text (control) message
-  std::array<std::uint8_t, kMessageDataHeaderBytes> header{};  // of message data
+  std::optional<LatestWins> replaces;  // null: kept whatever follows
+  bool binary = false;
+  std::vector<std::uint8_t> header;  // binary messages: the bytes before the payload
   std::shared_ptr<const std::string> payload;
 };
 
@@ -29,6 +39,7 @@ class SendQueue {
   // The message to write next, marked as being written (never replaced); the queue is not empty.
   const OutgoingMessage& begin_write();
   void end_write();  // drops the message written
+  void drop_frames();  // the channels' frames that wait (not the one being written)
   bool writing() const { return writing_; }
   bool empty() const { return queue_.empty(); }
   std::size_t size() const { return queue_.size(); }

@@ -1,6 +1,7 @@
 #pragma once
-// `stealthcov serve`: the live mission on its own thread and one port for HTTP (the page's files)
-// and WebSocket (the Foxglove protocol of docs/live_protocol.md) on an Asio thread.
+// `stealthcov serve` and `stealthcov replay`: a frame source (frame_source.hpp: the live mission, or
+// a recording played back) on its own thread and one port for HTTP (the page's files) and
+// WebSocket (the Foxglove protocol of docs/live_protocol.md) on an Asio thread.
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -12,7 +13,8 @@ namespace stealthcov::serve {
 
 struct ServeOptions {
   std::string listen = "127.0.0.1:8080";  // host:port; port 0 picks a free one
-  double speed = 1.0;                     // mission seconds per wall second
+  double speed = 1.0;                     // mission (recording) seconds per wall second
+  bool loop = false;                      // replay: start again at the end
   std::string token;                      // required beyond loopback
   std::filesystem::path out_dir;          // the recording
   std::filesystem::path web_root;         // the page's files
@@ -28,9 +30,12 @@ std::filesystem::path default_web_root();
 
 class LiveServer {
  public:
-  // Validates the options (throws io::ConfigError naming the option), prepares the mission and
-  // binds the port. Nothing runs until start().
+  // Validates the options (throws io::ConfigError naming the option), binds the port and prepares
+  // the mission. Nothing runs until start().
   LiveServer(const io::ScenarioConfig& config, const ServeOptions& options);
+  // The same for a replay of `recording` (serve/replay.hpp; io::ConfigError naming the file when
+  // it is missing or no MCAP file). `out_dir` is not used.
+  LiveServer(const std::filesystem::path& recording, const ServeOptions& options);
   ~LiveServer();  // stop()
   LiveServer(const LiveServer&) = delete;
   LiveServer& operator=(const LiveServer&) = delete;
@@ -39,10 +44,10 @@ class LiveServer {
   std::string url() const;  // the page's address, with the token when there is one
 
   void start();
-  // Ends the mission if it still runs, waits until its recording is written, then closes every
-  // connection. Idempotent. Rethrows an error of the mission thread.
+  // Ends the mission (or replay) if it still runs, waits until its recording is written, then
+  // closes every connection. Idempotent. Rethrows an error of the source's thread.
   void stop();
-  bool mission_finished() const;  // its recording is written
+  bool mission_finished() const;  // its recording is written (a replay: never before stop())
   bool mission_failed() const;    // stop() rethrows the error
 
  private:
