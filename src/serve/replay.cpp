@@ -15,7 +15,7 @@ namespace {
 using nlohmann::json;
 
 constexpr double kMinSpeed = 0.01, kMaxSpeed = 1000.0;
-constexpr std::uint64_t kTimePeriodNs = 1'000'000'000 / 60;  // of recording time between Time messages
+constexpr double kTimesPerSecond = 60.0;  // of wall time: Time messages, as foxglove-sdk's player
 // The longest the playback thread sleeps before it looks at `stop` again.
 constexpr auto kMaxWait = std::chrono::milliseconds(100);
 
@@ -135,7 +135,9 @@ void RecordingReplay::set_speed(double speed) {
 }
 
 void RecordingReplay::publish(const io::McapMessage& message, FrameSink& sink) {
-  if (!last_time_sent_ || message.log_time < *last_time_sent_ || message.log_time - *last_time_sent_ >= kTimePeriodNs) {
+  const double period_ns = 1e9 * speed_ / kTimesPerSecond;
+  if (!last_time_sent_ || message.log_time < *last_time_sent_ ||
+      static_cast<double>(message.log_time - *last_time_sent_) >= period_ns) {
     sink.time(message.log_time);
     last_time_sent_ = message.log_time;
   }

@@ -34,9 +34,7 @@ void SendQueue::end_write() {
 void SendQueue::drop_frames() {
   const auto first = queue_.begin() + (writing_ ? 1 : 0);
   queue_.erase(std::remove_if(first, queue_.end(),
-                              [](const OutgoingMessage& message) {
-                                return message.replaces && message.replaces->kind == LatestWins::Kind::Frame;
-                              }),
+                              [](const OutgoingMessage& message) { return message.replaces.has_value(); }),
                queue_.end());
 }
 

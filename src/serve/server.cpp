@@ -236,7 +236,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
     });
   }
 
-  // After a seek, the frames still waiting are of the time before it: they go.
+  // After a seek, the frames and the Time still waiting are of the time before it: they go.
   void send_playback_state(const PlaybackState& state) {
     guard([&] {
       if (state.did_seek) queue_.drop_frames();

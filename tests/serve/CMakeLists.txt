@@ -6,3 +6,7 @@ target_compile_definitions(test_serve_live PRIVATE STEALTHCOV_SOURCE_DIR="${PROJ
 add_dependencies(test_serve_live stealthcov)  # the kill test runs the program
 stealthcov_add_test(test_serve_http_security SOURCES test_http_security.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
 target_compile_definitions(test_serve_http_security PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+stealthcov_add_test(test_serve_replay SOURCES test_replay.cpp LIBS stealthcov_serve Boost::headers Threads::Threads)
+target_compile_definitions(test_serve_replay PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                     STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>")
+add_dependencies(test_serve_replay stealthcov)  # the command's errors run the program

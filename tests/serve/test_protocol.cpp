@@ -209,6 +209,75 @@ TEST(Protocol, StatusIdsAreTheCallersAndTheCategoryIsKept) {
   EXPECT_EQ(status["category"], "command");
 }
 
+// The byte layouts of foxglove-sdk's ws protocol (commit ca8a1ced, rust/foxglove/src/protocol/v1/
+// snapshots): its encodings of the same messages, byte for byte.
+TEST(Playback, EncodesTimeAndPlaybackStateAsFoxgloveSdk) {
+  const auto time = time_message(1234567890);
+  EXPECT_EQ(std::vector<std::uint8_t>(time.begin(), time.end()),
+            (std::vector<std::uint8_t>{0x02, 0xd2, 0x02, 0x96, 0x49, 0x00, 0x00, 0x00, 0x00}));
+  const std::string request_id = "i-am-a-request";
+  std::vector<std::uint8_t> expected{0x05, 0x00, 0x39, 0x30, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+                                     0x00, 0x00, 0x80, 0x3f, 0x00, 0x0e, 0x00, 0x00, 0x00};
+  expected.insert(expected.end(), request_id.begin(), request_id.end());
+  EXPECT_EQ(encode_playback_state({.status = PlaybackStatus::Playing,
+                                   .current_time = 12345,
+                                   .playback_speed = 1.0f,
+                                   .did_seek = false,
+                                   .request_id = request_id}),
+            expected);
+  const std::vector<std::uint8_t> seeked = encode_playback_state(
+      {.status = PlaybackStatus::Ended, .current_time = 0, .playback_speed = 2.0f, .did_seek = true});
+  EXPECT_EQ(seeked.size(), 19u);
+  EXPECT_EQ(seeked[1], 3);
+  EXPECT_EQ(seeked[14], 1);
+}
+
+TEST(Playback, DecodesTheControlRequestOfFoxgloveSdk) {
+  const std::vector<std::uint8_t> play_with_seek{0x03, 0x00, 0x00, 0x00, 0x80, 0x3f, 0x01, 0x15, 0xcd,
+                                                 0x5b, 0x07, 0x00, 0x00, 0x00, 0x00, 0x07, 0x00, 0x00,
+                                                 0x00, 0x73, 0x6f, 0x6d, 0x65, 0x2d, 0x69, 0x64};
+  const PlaybackControlRequest request =
+      expect_decoded<PlaybackControlRequest>(decode_binary_message(play_with_seek, {}));
+  EXPECT_EQ(request.command, PlaybackControlRequest::Command::Play);
+  EXPECT_EQ(request.playback_speed, 1.0f);
+  EXPECT_EQ(request.seek_time, std::optional<std::uint64_t>(123456789));
+  EXPECT_EQ(request.request_id, "some-id");
+
+  std::vector<std::uint8_t> pause = play_with_seek;
+  pause[1] = 1;
+  pause[6] = 0;  // no seek: the seek time's bytes are there and ignored
+  const PlaybackControlRequest paused = expect_decoded<PlaybackControlRequest>(decode_binary_message(pause, {}));
+  EXPECT_EQ(paused.command, PlaybackControlRequest::Command::Pause);
+  EXPECT_EQ(paused.seek_time, std::nullopt);
+
+  std::vector<std::uint8_t> unknown_command = play_with_seek;
+  unknown_command[1] = 2;
+  EXPECT_EQ(expect_error(decode_binary_message(unknown_command, {})).category, "protocol");
+  const std::vector<std::uint8_t> cut(play_with_seek.begin(), play_with_seek.end() - 1);
+  EXPECT_EQ(expect_error(decode_binary_message(cut, {})).category, "protocol");
+  std::vector<std::uint8_t> longer = play_with_seek;
+  longer.push_back(0);
+  EXPECT_EQ(expect_error(decode_binary_message(longer, {})).category, "protocol");
+  EXPECT_EQ(expect_error(decode_binary_message(std::vector<std::uint8_t>{0x03}, {})).category, "protocol");
+}
+
+TEST(SendQueue, ASeekDropsTheWaitingFramesAndTime) {
+  const auto latest = [](LatestWins key, const std::string& text) {
+    return OutgoingMessage{.replaces = key, .binary = true, .payload = std::make_shared<const std::string>(text)};
+  };
+  SendQueue queue(8);
+  queue.push(latest({.channel_id = 1}, "being written"));
+  queue.begin_write();
+  queue.push(latest({.channel_id = 1}, "old state"));
+  queue.push(OutgoingMessage{.payload = std::make_shared<const std::string>("status")});
+  queue.push(latest({.kind = LatestWins::Kind::Time}, "old time"));
+  EXPECT_EQ(queue.push(latest({.kind = LatestWins::Kind::Time}, "newer time")), SendQueue::Push::Replaced);
+  queue.drop_frames();
+  EXPECT_EQ(queue.size(), 2u);
+  queue.end_write();
+  EXPECT_EQ(*queue.begin_write().payload, "status");
+}
+
 TEST(SendQueue, LatestFrameOfAChannelWins) {
   const auto frame = [](std::optional<Channel> channel, const std::string& text) {
     std::optional<LatestWins> replaces;

@@ -39,7 +39,7 @@ class SendQueue {
   // The message to write next, marked as being written (never replaced); the queue is not empty.
   const OutgoingMessage& begin_write();
   void end_write();  // drops the message written
-  void drop_frames();  // the channels' frames that wait (not the one being written)
+  void drop_frames();  // the channels' frames and the Time that wait (not the one being written)
   bool writing() const { return writing_; }
   bool empty() const { return queue_.empty(); }
   std::size_t size() const { return queue_.size(); }
