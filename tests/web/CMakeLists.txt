@@ -1,5 +1,5 @@
 # The live page (web/): web.unit runs its protocol and command modules under Node; web.keyboard,
-# web.webxr, web.wall and web.scene drive it in headless Chromium (playwright-core) against `stealthcov serve` and check the
+# web.webxr, web.wall, web.scene and web.playback drive it in headless Chromium (playwright-core) against `stealthcov serve` and check the
 # server's own time series. Node, Chromium and web/node_modules + web/vendor come from
 # scripts/install_deps.sh; a test whose prerequisites are missing fails and names them.
 # Node >= 20: scripts/install_deps.sh puts one in .tools/node where the system's is older.
@@ -7,7 +7,7 @@ find_program(STEALTHCOV_NODE node HINTS ${PROJECT_SOURCE_DIR}/.tools/node/node_m
 
 set(web_config ${PROJECT_SOURCE_DIR}/configs/live_small.yaml)
 
-foreach(name IN ITEMS unit keyboard webxr wall scene)
+foreach(name IN ITEMS unit keyboard webxr wall scene playback)
   if(NOT STEALTHCOV_NODE)
     set(command ${CMAKE_COMMAND} -DMISSING=node -P ${CMAKE_CURRENT_SOURCE_DIR}/missing.cmake)
   elseif(name STREQUAL "unit")
@@ -22,4 +22,4 @@ endforeach()
 
 set_tests_properties(web.unit PROPERTIES TIMEOUT 60)
 # A server and a software-rendering browser each: alone, so that neither starves the other's timing.
-set_tests_properties(web.keyboard web.webxr web.wall web.scene PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+set_tests_properties(web.keyboard web.webxr web.wall web.scene web.playback PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)

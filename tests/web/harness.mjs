@@ -90,12 +90,24 @@ function httpStatus(port) {
 // `stealthcov serve CONFIG --listen 127.0.0.1:PORT --speed X --out DIR --web-root WEB [extraArgs]`,
 // ready when GET / answers.
 export async function startServer(options, name, extraArgs = []) {
-  const port = await freePort();
-  const out = mkdtempSync(join(tmpdir(), `stealthcov-${name}-`));
-  const args = [
+  return spawnServer(options, name, (port, out) => [
     'serve', options.config, '--listen', `127.0.0.1:${port}`, '--speed', options.speed, '--out', out,
     '--web-root', options.web, ...extraArgs,
-  ];
+  ]);
+}
+
+// `stealthcov replay RECORDING --listen 127.0.0.1:PORT --web-root WEB [extraArgs]`, ready when GET / answers.
+export async function startReplay(options, recording, name, extraArgs = []) {
+  return spawnServer(options, name, (port) => [
+    'replay', recording, '--listen', `127.0.0.1:${port}`, '--web-root', options.web, ...extraArgs,
+  ]);
+}
+
+// `argsFor(port, out)`: the program's arguments; its output goes to out/server.log.
+async function spawnServer(options, name, argsFor) {
+  const port = await freePort();
+  const out = mkdtempSync(join(tmpdir(), `stealthcov-${name}-`));
+  const args = argsFor(port, out);
   console.log(`server: ${options.stealthcov} ${args.join(' ')}`);
   const log = join(out, 'server.log');
   const logStream = createWriteStream(log);

@@ -4,7 +4,8 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import {
-  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, decodeMesh, encodeClientMessage, parseServerBinary,
+  COMMAND_CHANNEL, FoxgloveClient, decodeGridField, decodeMesh, encodeClientMessage, encodePlaybackControl,
+  parseServerBinary,
 } from '../../web/js/protocol.js';
 import {
   CommandSender, LIMITS, ZERO, compareCommands, deadzone, gamepadCommand, keyboardCommand, saturate,
@@ -32,7 +33,7 @@ test('server message data: little-endian header, JSON after 13 bytes', () => {
 });
 
 test('server binary: other opcodes are skipped, short or broken frames throw', () => {
-  assert.equal(parseServerBinary(new Uint8Array([2, 0, 0, 0, 0, 0, 0, 0, 0]).buffer), null);
+  assert.equal(parseServerBinary(new Uint8Array([4, 0, 0, 0, 0, 0, 0, 0, 0]).buffer), null);
   assert.throws(() => parseServerBinary(new Uint8Array([1, 0, 0]).buffer), /shorter than its header/);
   assert.throws(() => parseServerBinary(new Uint8Array(0).buffer), /empty/);
   const broken = new Uint8Array(serverFrame(1, 0n, {}));
@@ -139,10 +140,11 @@ test('client: offers both subprotocols, advertises its channels, subscribes to k
   const socket = FakeSocket.last;
   assert.deepEqual(socket.protocols, ['foxglove.sdk.v1', 'foxglove.websocket.v1']);
   socket.onopen();
+  assert.equal(socket.sent.length, 0, 'nothing before serverInfo');
+  socket.onmessage({ data: JSON.stringify({ op: 'serverInfo', name: 'x', capabilities: ['clientPublish'] }) });
   const advertise = JSON.parse(socket.sent[0]);
   assert.equal(advertise.op, 'advertise');
   assert.deepEqual(advertise.channels.map((c) => c.topic), ['/operator/command', '/operator/control']);
-  socket.onmessage({ data: JSON.stringify({ op: 'serverInfo', name: 'x', capabilities: ['clientPublish'] }) });
   socket.onmessage({ data: JSON.stringify({ op: 'advertise', channels: [
     { id: 7, topic: '/state', encoding: 'json', schemaName: 'stealthcov.State' },
     { id: 8, topic: '/unknown', encoding: 'json', schemaName: 'x' },
@@ -162,6 +164,55 @@ test('client: offers both subprotocols, advertises its channels, subscribes to k
   assert.equal(errors.length, 1);
   assert.ok(client.publish(COMMAND_CHANNEL, { seq: 1 }));
   assert.equal(new Uint8Array(socket.sent.at(-1))[1], COMMAND_CHANNEL.id);
+  client.close();
+});
+
+// The bytes of foxglove-sdk's own encodings (commit ca8a1ced, rust/foxglove/src/protocol/v1/snapshots).
+test('playback: Time, PlaybackState and PlaybackControlRequest as foxglove-sdk encodes them', () => {
+  assert.deepEqual(parseServerBinary(new Uint8Array([0x02, 0xd2, 0x02, 0x96, 0x49, 0, 0, 0, 0]).buffer),
+    { timeNs: 1234567890n });
+  const id = [...new TextEncoder().encode('i-am-a-request')];
+  const state = new Uint8Array([0x05, 0x00, 0x39, 0x30, 0, 0, 0, 0, 0, 0, 0x00, 0x00, 0x80, 0x3f, 0x00, 0x0e, 0, 0, 0, ...id]);
+  assert.deepEqual(parseServerBinary(state.buffer).playbackState,
+    { status: 'playing', currentTimeNs: 12345n, speed: 1, didSeek: false, requestId: 'i-am-a-request' });
+  assert.throws(() => parseServerBinary(state.subarray(0, state.length - 1).slice().buffer), /does not match its layout/);
+  const badStatus = state.slice();
+  badStatus[1] = 9;
+  assert.throws(() => parseServerBinary(badStatus.buffer), /unknown status 9/);
+  assert.deepEqual([...encodePlaybackControl({ play: true, speed: 1, seekNs: 123456789n, requestId: 'some-id' })],
+    [0x03, 0x00, 0x00, 0x00, 0x80, 0x3f, 0x01, 0x15, 0xcd, 0x5b, 0x07, 0, 0, 0, 0, 0x07, 0, 0, 0,
+      ...new TextEncoder().encode('some-id')]);
+  const pause = encodePlaybackControl({ play: false, speed: 2, requestId: 'p' });
+  assert.equal(pause[1], 1);
+  assert.equal(pause[6], 0, 'no seek');
+});
+
+test('client of a replay: advertises nothing, reports no error, hands on playback states and times', () => {
+  const states = [];
+  const times = [];
+  const errors = [];
+  const client = new FoxgloveClient('ws://h/ws', {
+    WebSocketImpl: FakeSocket,
+    events: { playbackState: (s) => states.push(s), time: (t) => times.push(t), error: (e) => errors.push(e) },
+  });
+  client.connect();
+  const socket = FakeSocket.last;
+  socket.onopen();
+  assert.equal(client.controlPlayback({ play: true, speed: 1 }), false, 'not before serverInfo');
+  socket.onmessage({ data: JSON.stringify({ op: 'serverInfo', name: 'r', capabilities: ['time', 'playbackControl'] }) });
+  assert.equal(socket.sent.length, 0);
+  assert.equal(errors.length, 0);
+  assert.ok(client.playback);
+  socket.onmessage({ data: new Uint8Array([0x02, 1, 0, 0, 0, 0, 0, 0, 0]).buffer });
+  socket.onmessage({ data: new Uint8Array([0x05, 3, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x80, 0x3f, 1, 0, 0, 0, 0]).buffer });
+  assert.deepEqual(times, [1n]);
+  assert.deepEqual(states, [{ status: 'ended', currentTimeNs: 1n, speed: 1, didSeek: true, requestId: '' }]);
+  assert.ok(client.controlPlayback({ play: false, speed: 4, seekNs: 5n }));
+  const request = new DataView(socket.sent[0].buffer);
+  assert.equal(request.getUint8(0), 0x03);
+  assert.equal(request.getUint8(1), 1);
+  assert.equal(request.getFloat32(2, true), 4);
+  assert.equal(request.getBigUint64(7, true), 5n);
   client.close();
 });
 

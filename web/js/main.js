@@ -1,4 +1,5 @@
-// The page: connects to the server, draws what it publishes, and sends the operator's commands.
+// The page: connects to the server, draws what it publishes, and sends the operator's commands; from
+// a replay (`stealthcov replay`), it shows the playback bar instead of the controls.
 // window.stealthcov exposes the live state for the browser tests.
 import { CONTROL_CHANNEL, COMMAND_CHANNEL, FoxgloveClient, decodeMesh } from './protocol.js';
 import { CommandSender, LIMITS, compareCommands, setLimitsFromServer } from './command.js';
@@ -44,6 +45,8 @@ const app = {
   xr: 'unsupported',
   marker: { command: 0, applied: 0 },  // lengths (m) of the command arrows on the virtual drone
   counts: { '/state': 0, '/scene': 0, '/model': 0, '/importance': 0 },
+  // A replay's: {startNs, endNs, status, speed, timeNs (the server's latest Time)}; null when live.
+  playback: null,
 };
 window.stealthcov = app;
 
@@ -78,7 +81,8 @@ const client = new FoxgloveClient(webSocketUrl(), {
       showStatus();
     },
     serverInfo: (info) => {
-      for (const take of [setLimitsFromServer, setColormapFromServer]) {
+      setPlayback(info);
+      for (const take of client.playback ? [setColormapFromServer] : [setLimitsFromServer, setColormapFromServer]) {
         try {
           take(info.metadata);
         } catch (error) {
@@ -89,8 +93,62 @@ const client = new FoxgloveClient(webSocketUrl(), {
     },
     status: (message) => { app.lastStatus = { ...message, at: new Date() }; showStatus(); },
     error: reportError,
+    playbackState: (state) => {
+      if (!app.playback) return;
+      Object.assign(app.playback, { status: state.status, speed: state.speed, timeNs: state.currentTimeNs });
+      showPlayback();
+    },
+    time: (timeNs) => {
+      if (!app.playback) return;
+      app.playback.timeNs = timeNs;
+      showPlayback();
+    },
   },
 });
+
+// serverInfo's data range, in ns, from {sec, nsec}.
+const nanoseconds = (time) => BigInt(time?.sec ?? 0) * 1000000000n + BigInt(time?.nsec ?? 0);
+const seconds = (ns) => Number(ns) / 1e9;
+
+function setPlayback(info) {
+  const replay = client.playback;
+  document.body.classList.toggle('replay', replay);
+  $('playback').hidden = !replay;
+  if (!replay) {
+    app.playback = null;
+    return;
+  }
+  const startNs = nanoseconds(info.dataStartTime), endNs = nanoseconds(info.dataEndTime);
+  app.playback = { startNs, endNs, status: 'paused', speed: 1, timeNs: startNs };
+  $('seek').min = String(seconds(startNs));
+  $('seek').max = String(seconds(endNs));
+  showPlayback();
+}
+
+let seeking = false;  // the slider is being dragged: the server's time does not move it
+function showPlayback() {
+  const p = app.playback;
+  if (!p) return;
+  $('play-button').textContent = p.status === 'playing' ? 'Pause' : 'Play';
+  if (!seeking) $('seek').value = String(seconds(p.timeNs));
+  const speed = Number.isFinite(p.speed) ? ` ×${p.speed.toFixed(2)}` : '';
+  $('playback-time').textContent = `${seconds(p.timeNs).toFixed(1)} / ${seconds(p.endNs).toFixed(1)} s${speed}${p.status === 'ended' ? ', ended' : ''}`;
+}
+
+// Play from the start once the replay ended (the protocol wants a seek first).
+function playOrPause() {
+  const p = app.playback;
+  if (!p) return;
+  if (p.status === 'playing') client.controlPlayback({ play: false, speed: p.speed });
+  else client.controlPlayback({ play: true, speed: p.speed, seekNs: p.status === 'ended' ? p.startNs : null });
+}
+
+function seekTo(secondsValue) {
+  const p = app.playback;
+  if (!p) return;
+  const seekNs = BigInt(Math.round(secondsValue * 1e9));
+  client.controlPlayback({ play: p.status === 'playing', speed: p.speed, seekNs });
+}
 
 function reportError(error) {
   app.errors.push(String(error?.message ?? error));
@@ -229,6 +287,9 @@ view.renderer.setAnimationLoop((time, frame) => {
 });
 
 $('control-button').addEventListener('click', takeOrRelease);
+$('play-button').addEventListener('click', playOrPause);
+$('seek').addEventListener('input', () => { seeking = true; });
+$('seek').addEventListener('change', (event) => { seeking = false; seekTo(Number(event.target.value)); });
 for (const layer of ['model', 'phi']) {
   $(`show-${layer}`).addEventListener('change', (event) => view.show(layer, event.target.checked));
 }

@@ -14,19 +14,33 @@ export const CONTROL_CHANNEL = {
 };
 
 const OP_MESSAGE_DATA = 0x01;
+// Playback (foxglove-sdk's ws protocol; docs/live_protocol.md, "Replay").
+const OP_TIME = 0x02;
+const OP_PLAYBACK_STATE = 0x05;
+const OP_PLAYBACK_CONTROL = 0x03;
 const SERVER_HEADER_BYTES = 1 + 4 + 8;
 const CLIENT_HEADER_BYTES = 1 + 4;
+const PLAYBACK_STATE_BYTES = 1 + 1 + 8 + 4 + 1 + 4;  // without the request id
+export const PLAYBACK_STATUS = ['playing', 'paused', 'buffering', 'ended'];
 
 const decoder = new TextDecoder();
 const encoder = new TextEncoder();
 
-// A binary server frame: {subscriptionId, timestampNs, payload} for message data, or null for an
-// opcode this client does not use (time, service responses, ...). Throws on a malformed frame.
+// A binary server frame: {subscriptionId, timestampNs, payload} for message data, {timeNs} for a
+// Time, {playbackState: {status, currentTimeNs, speed, didSeek, requestId}} for a PlaybackState
+// (status one of PLAYBACK_STATUS), or null for an opcode this client does not use (service
+// responses, ...). Throws on a malformed frame.
 export function parseServerBinary(buffer) {
   const bytes = buffer instanceof ArrayBuffer ? new Uint8Array(buffer) : buffer;
   if (bytes.byteLength < 1) throw new Error('empty binary frame');
   const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (view.getUint8(0) !== OP_MESSAGE_DATA) return null;
+  const opcode = view.getUint8(0);
+  if (opcode === OP_TIME) {
+    if (bytes.byteLength !== 9) throw new Error(`time frame of ${bytes.byteLength} bytes, not 9`);
+    return { timeNs: view.getBigUint64(1, true) };
+  }
+  if (opcode === OP_PLAYBACK_STATE) return { playbackState: parsePlaybackState(bytes, view) };
+  if (opcode !== OP_MESSAGE_DATA) return null;
   if (bytes.byteLength < SERVER_HEADER_BYTES) {
     throw new Error(`message data frame of ${bytes.byteLength} bytes, shorter than its header`);
   }
@@ -34,6 +48,38 @@ export function parseServerBinary(buffer) {
   const timestampNs = view.getBigUint64(5, true);
   const text = decoder.decode(bytes.subarray(SERVER_HEADER_BYTES));
   return { subscriptionId, timestampNs, payload: JSON.parse(text) };
+}
+
+function parsePlaybackState(bytes, view) {
+  const length = bytes.byteLength >= PLAYBACK_STATE_BYTES ? view.getUint32(15, true) : -1;
+  if (bytes.byteLength !== PLAYBACK_STATE_BYTES + length) {
+    throw new Error(`playback state frame of ${bytes.byteLength} bytes does not match its layout`);
+  }
+  const status = PLAYBACK_STATUS[view.getUint8(1)];
+  if (status === undefined) throw new Error(`playback state with unknown status ${view.getUint8(1)}`);
+  return {
+    status,
+    currentTimeNs: view.getBigUint64(2, true),
+    speed: view.getFloat32(10, true),
+    didSeek: view.getUint8(14) !== 0,
+    requestId: decoder.decode(bytes.subarray(PLAYBACK_STATE_BYTES)),
+  };
+}
+
+// A PlaybackControlRequest: 0x03, command (0 play, 1 pause), speed (float32 LE), had_seek,
+// seek time (uint64 LE ns), request id (uint32 LE length, UTF-8).
+export function encodePlaybackControl({ play, speed, seekNs = null, requestId }) {
+  const id = encoder.encode(requestId);
+  const bytes = new Uint8Array(1 + 1 + 4 + 1 + 8 + 4 + id.byteLength);
+  const view = new DataView(bytes.buffer);
+  view.setUint8(0, OP_PLAYBACK_CONTROL);
+  view.setUint8(1, play ? 0 : 1);
+  view.setFloat32(2, speed, true);
+  view.setUint8(6, seekNs === null ? 0 : 1);
+  view.setBigUint64(7, seekNs ?? 0n, true);
+  view.setUint32(15, id.byteLength, true);
+  bytes.set(id, 19);
+  return bytes;
 }
 
 // A binary client frame: 0x01, uint32 LE channel id, the JSON payload.
@@ -129,8 +175,9 @@ export function decodeGridField(grid, name) {
 }
 
 // The connection: opens the socket, subscribes to TOPICS as the server advertises them, advertises
-// our client channels, and hands each message to `handlers[topic](payload, timestampNs)`.
-// `events` receives connection changes, status messages and protocol errors.
+// our client channels (to a server with clientPublish: a live mission), and hands each message to
+// `handlers[topic](payload, timestampNs)`. `events` receives connection changes, serverInfo,
+// status messages, protocol errors and, from a replay (playbackControl), playback states and times.
 export class FoxgloveClient {
   constructor(url, { handlers = {}, events = {}, WebSocketImpl = globalThis.WebSocket } = {}) {
     this.url = url;
@@ -146,6 +193,12 @@ export class FoxgloveClient {
     this.errors = 0;
     this.retryMs = 500;
     this.closedByUs = false;
+    this.nextRequestId = 1;
+  }
+
+  // The server plays a recording back (a replay) rather than a live mission.
+  get playback() {
+    return (this.serverInfo?.capabilities ?? []).includes('playbackControl');
   }
 
   connect() {
@@ -155,7 +208,6 @@ export class FoxgloveClient {
     socket.onopen = () => {
       this.retryMs = 500;
       this.connected = true;
-      socket.send(JSON.stringify({ op: 'advertise', channels: [COMMAND_CHANNEL, CONTROL_CHANNEL] }));
       this.events.connection?.(true, socket.protocol);
     };
     socket.onclose = (event) => {
@@ -192,15 +244,27 @@ export class FoxgloveClient {
     return true;
   }
 
+  // Asks a replay to play or pause at `speed`, after a seek to `seekNs` (BigInt ns) when given;
+  // false when not connected to one.
+  controlPlayback({ play, speed, seekNs = null }) {
+    if (!this.connected || this.socket.readyState !== 1 || !this.playback) return false;
+    this.socket.send(encodePlaybackControl({ play, speed, seekNs, requestId: `web-${this.nextRequestId++}` }));
+    return true;
+  }
+
   onText(message) {
     switch (message.op) {
-      case 'serverInfo':
+      case 'serverInfo': {
         this.serverInfo = message;
-        if (!(message.capabilities ?? []).includes('clientPublish')) {
+        const capabilities = message.capabilities ?? [];
+        if (capabilities.includes('clientPublish')) {
+          this.socket.send(JSON.stringify({ op: 'advertise', channels: [COMMAND_CHANNEL, CONTROL_CHANNEL] }));
+        } else if (!this.playback) {
           this.reportError(new Error(`server ${message.name} does not accept client messages (no clientPublish)`));
         }
         this.events.serverInfo?.(message);
         break;
+      }
       case 'advertise':
         this.onAdvertise(message.channels ?? []);
         break;
@@ -244,6 +308,14 @@ export class FoxgloveClient {
   onBinary(data) {
     const message = parseServerBinary(data);
     if (message === null) return;
+    if (message.timeNs !== undefined) {
+      this.events.time?.(message.timeNs);
+      return;
+    }
+    if (message.playbackState) {
+      this.events.playbackState?.(message.playbackState);
+      return;
+    }
     const topic = this.subscriptions.get(message.subscriptionId);
     if (topic === undefined) return;  // unsubscribed meanwhile, or not ours
     this.handlers[topic]?.(message.payload, message.timestampNs);
