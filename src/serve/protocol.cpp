@@ -28,13 +28,6 @@ int hex_digit(char c) {
 
 }  // namespace
 
-std::optional<Channel> channel_from_id(std::uint32_t id) {
-  for (Channel channel : kChannels) {
-    if (static_cast<std::uint32_t>(channel) == id) return channel;
-  }
-  return std::nullopt;
-}
-
 std::vector<AdvertisedChannel> live_channels() {
   std::vector<AdvertisedChannel> channels;
   for (Channel channel : kChannels) {

@@ -231,11 +231,11 @@ class Replay : public ::testing::Test {
     delete recording_;
   }
 
-  void start(double speed) {
+  void start(double speed, bool loop = false) {
     ASSERT_TRUE(recording_->finished) << recording_->damage;
     web_root_ = temporary_directory("stealthcov-replay-web");
     std::ofstream(web_root_ / "index.html") << "<!doctype html><title>test page</title>\n";
-    ServeOptions options{.listen = "127.0.0.1:0", .speed = speed, .web_root = web_root_};
+    ServeOptions options{.listen = "127.0.0.1:0", .speed = speed, .loop = loop, .web_root = web_root_};
     server_.emplace(*run_dir_ / "recording.mcap", options);
     server_->start();
   }
@@ -405,6 +405,27 @@ TEST_F(Replay, PauseStopsTheMessagesAndSeekSendsEachChannelsLatestAtThatTime) {
   EXPECT_FLOAT_EQ(until_playing.back().speed, 2.0f);
   const std::vector<Message> played = client.read_until([](const Message& m) { return m.kind == Message::Kind::Data; });
   EXPECT_GT(played.back().timestamp, seek);
+}
+
+TEST_F(Replay, LoopsBackToTheStartAsASeek) {
+  start(40.0, /*loop=*/true);  // 12 s in 0.3 s
+  Client client(server_->port());
+  client.join();
+  const std::vector<Message> until_loop = client.read_until([](const Message& m) {
+    return m.kind == Message::Kind::PlaybackState && m.did_seek;
+  });
+  EXPECT_EQ(until_loop.back().status, kPlaying);
+  EXPECT_EQ(until_loop.back().request_id, "");
+  EXPECT_LT(until_loop.back().timestamp, first_time() + kSecond / 10);  // the clock runs on from the start
+  for (const Message& message : until_loop) {
+    EXPECT_FALSE(message.kind == Message::Kind::PlaybackState && message.status == kEnded) << "ended despite --loop";
+  }
+  // The frames at the start, then the recording plays again.
+  const std::vector<Message> again = client.read_until([](const Message& m) {
+    return m.kind == Message::Kind::Data && m.timestamp > kSecond;
+  });
+  EXPECT_EQ(again.front().kind, Message::Kind::Time);
+  EXPECT_EQ(again.front().timestamp, first_time());
 }
 
 TEST_F(Replay, RefusesClientPublicationsWithAStatus) {

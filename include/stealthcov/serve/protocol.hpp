@@ -21,8 +21,6 @@ using Channel = io::LiveChannel;
 inline constexpr auto kChannels = io::kLiveChannels;
 using io::topic;
 
-std::optional<Channel> channel_from_id(std::uint32_t id);
-
 // A channel as the server advertises it.
 struct AdvertisedChannel {
   std::uint32_t id = 0;
