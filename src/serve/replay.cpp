@@ -35,6 +35,10 @@ RecordingReplay::RecordingReplay(const std::filesystem::path& recording, double 
     throw io::ConfigError("--speed " + number_text(speed) + ": must be between " + number_text(kMinSpeed) + " and " +
                           number_text(kMaxSpeed));
   }
+  if (std::filesystem::is_directory(recording)) {
+    throw io::ConfigError(recording.string() + ": a directory; give its recording.mcap (a run of several variants has one "
+                                               "in each of its variant directories)");
+  }
   if (!std::filesystem::is_regular_file(recording)) throw io::ConfigError(recording.string() + ": no such file");
   io::McapContents contents;
   try {

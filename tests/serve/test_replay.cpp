@@ -481,6 +481,9 @@ TEST(ReplayCommand, NamesAFileThatIsMissingOrNoRecording) {
   std::string output;
   EXPECT_EQ(run_program("replay " + (dir / "missing.mcap").string(), output), 2);
   EXPECT_NE(output.find((dir / "missing.mcap").string() + ": no such file"), std::string::npos) << output;
+  output.clear();
+  EXPECT_EQ(run_program("replay " + dir.string(), output), 2);
+  EXPECT_NE(output.find(dir.string() + ": a directory; give its recording.mcap"), std::string::npos) << output;
   std::ofstream(dir / "notes.mcap") << "not a recording\n";
   output.clear();
   EXPECT_EQ(run_program("replay " + (dir / "notes.mcap").string(), output), 2);

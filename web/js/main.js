@@ -113,6 +113,7 @@ const seconds = (ns) => Number(ns) / 1e9;
 function setPlayback(info) {
   const replay = client.playback;
   document.body.classList.toggle('replay', replay);
+  document.querySelector('h1').textContent = replay ? 'stealthcov replay' : 'stealthcov live';
   $('playback').hidden = !replay;
   if (!replay) {
     app.playback = null;
