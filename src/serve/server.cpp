@@ -613,7 +613,8 @@ std::filesystem::path default_web_root() { return STEALTHCOV_WEB_ROOT; }
 struct LiveServer::Impl final : FrameSink {
   using MakeSource = std::function<std::unique_ptr<FrameSource>()>;
 
-  // The options are checked and the port bound before the source is made (a mission, say).
+  // The options are checked and the port bound before the source is made (a mission writes its
+  // run directory as it is made).
   Impl(const ServeOptions& serve_options, const MakeSource& make_source)
       : options(checked(serve_options)), acceptor(ioc), source(bind_then(make_source)),
         hub{.source = *source,
@@ -625,7 +626,7 @@ struct LiveServer::Impl final : FrameSink {
     info["sessionId"] = random_hex(8);
     hub.server_info = info.dump();
     for (const AdvertisedChannel& channel : source->channels()) hub.topics[channel.id] = channel.topic;
-    hub.access = access_policy(options, address.address.to_string(), acceptor.local_endpoint().port());
+    hub.access = std::move(access);
   }
 
   static const ServeOptions& checked(const ServeOptions& options) {
@@ -658,6 +659,7 @@ struct LiveServer::Impl final : FrameSink {
     if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
     if (ec) throw io::ConfigError("--listen " + options.listen + ": cannot listen: " + ec.message());
     host = address.address.is_v6() ? "[" + address.address.to_string() + "]" : address.address.to_string();
+    access = access_policy(options, address.address.to_string(), acceptor.local_endpoint().port());
     return make_source();
   }
 
@@ -710,6 +712,7 @@ struct LiveServer::Impl final : FrameSink {
   tcp::acceptor acceptor;
   ListenAddress address;
   std::string host;
+  AccessPolicy access;  // checked before the source is made; then the hub's
   std::unique_ptr<FrameSource> source;
   Hub hub;
   asio::steady_timer accept_retry{ioc};
