@@ -139,7 +139,8 @@ ExperimentCellsRun run_experiment(const io::ScenarioConfig& config, const std::f
     Mission mission(run_config, run_config.variants.front());
     BatchHooks hooks(mission, config.experiment.snapshot_times,
                      [&](double fraction) { if (options.progress) options.progress(name, fraction); });
-    RunResult result = run_mission(mission, writer, name, run_dir, hooks);
+    writer.begin_run(name, mission.simulation());
+    RunResult result = run_mission(mission, writer, run_dir, hooks);
     result.snapshots = std::move(hooks.snapshots());
     write_report_inputs(run_dir, result);
     writer.finish();  // last: "finished" means every file is there

@@ -88,8 +88,8 @@ void BatchHooks::take_due_snapshots() {
   }
 }
 
-RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
-                      const std::filesystem::path& recon_dir, MissionHooks& hooks) {
+RunResult run_mission(Mission& mission, RunWriter& writer, const std::filesystem::path& recon_dir,
+                      MissionHooks& hooks) {
   const sim::Simulation& simulation = mission.simulation();
   const auto record_model = [&](const recon::ReconstructionSession& session, double time,
                                 const recon::LabelledMesh& model, std::optional<double> f_score_5cm) {
@@ -108,7 +108,6 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& na
     }
   });
 
-  writer.begin_run(name, simulation);
   const auto run_start = Clock::now();
   for (long k = 0; k < mission.total_steps() && hooks.before_step(k); ++k) {
     const auto step_start = Clock::now();
@@ -145,7 +144,8 @@ std::vector<RunFigures> run_scenario(const io::ScenarioConfig& config,
     const std::string name = io::to_string(config.variants[v]);
     Mission mission(config, config.variants[v]);
     BatchHooks hooks(mission, {}, [&](double fraction) { if (progress) progress(v, fraction); });
-    RunResult result = run_mission(mission, writer, name, config.variants.size() == 1 ? out_dir : out_dir / name, hooks);
+    writer.begin_run(name, mission.simulation());
+    RunResult result = run_mission(mission, writer, config.variants.size() == 1 ? out_dir : out_dir / name, hooks);
     runs.push_back(result.figures);
   }
   writer.finish();  // last: "finished" means every file is there

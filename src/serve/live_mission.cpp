@@ -56,6 +56,7 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
   auto input = std::make_unique<LiveInput>(link_, speed_);
   input_ = input.get();
   mission_ = std::make_unique<run::Mission>(config_, mode_, std::move(input), run::ReconstructionThread::Background);
+  writer_.begin_run(io::to_string(mode_), mission_->simulation());
 }
 
 LiveMission::~LiveMission() = default;
@@ -63,7 +64,7 @@ LiveMission::~LiveMission() = default;
 void LiveMission::run(const std::atomic<bool>& stop) {
   stop_ = &stop;
   origin_ = next_state_ = next_importance_ = WallClock::now();
-  run::run_mission(*mission_, writer_, io::to_string(mode_), out_dir_, *this);
+  run::run_mission(*mission_, writer_, out_dir_, *this);
   writer_.finish();
   // The final state is the last line of state.jsonl, so it is written after the summary.
   if (last_record_) publish_state(*last_record_, true);

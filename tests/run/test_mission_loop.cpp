@@ -79,7 +79,8 @@ TEST_F(MissionLoop, HooksSeeEveryStepInOrderAndCanStopTheMission) {
   Mission mission(config, config.variants.front());
   RunWriter writer(dir_, config, config.name);
   RecordingHooks hooks(/*stop_before=*/17);
-  const RunResult result = run_mission(mission, writer, "exact", dir_, hooks);
+  writer.begin_run("exact", mission.simulation());
+  const RunResult result = run_mission(mission, writer, dir_, hooks);
   EXPECT_EQ(hooks.steps_taken, 17);
   EXPECT_EQ(hooks.steps_recorded, 17);
   EXPECT_TRUE(hooks.done);
@@ -98,7 +99,8 @@ TEST_F(MissionLoop, EveryModelIsRecordedAndHandedToTheHooks) {
   Mission mission(config, config.variants.front());
   RunWriter writer(dir_, config, config.name);
   RecordingHooks hooks(/*stop_before=*/mission.total_steps());
-  const RunResult result = run_mission(mission, writer, "exact", dir_, hooks);
+  writer.begin_run("exact", mission.simulation());
+  const RunResult result = run_mission(mission, writer, dir_, hooks);
   writer.finish();
   long evaluations = 0, refreshes = 0;
   for (const auto& [time, from_evaluation] : hooks.models) (from_evaluation ? evaluations : refreshes)++;

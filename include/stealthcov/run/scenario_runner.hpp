@@ -80,11 +80,13 @@ class BatchHooks final : public MissionHooks {
 };
 
 // The one step loop of every runner: runs the mission to its end (or until hooks stop it) as the
-// run `name` of writer's directory, recording every step and every model the reconstruction makes;
-// the reconstruction (if any) writes its outputs into recon_dir. Installs the mission's
-// reconstruction observer, so the mission must not have taken a step yet.
-RunResult run_mission(Mission& mission, RunWriter& writer, const std::string& name,
-                      const std::filesystem::path& recon_dir, MissionHooks& hooks);
+// run writer has begun (RunWriter::begin_run, which the caller does when the run's files should
+// open: the live mission before it serves, so that a recording it cannot create stops it at once),
+// recording every step and every model the reconstruction makes; the reconstruction (if any)
+// writes its outputs into recon_dir. Installs the mission's reconstruction observer, so the
+// mission must not have taken a step yet.
+RunResult run_mission(Mission& mission, RunWriter& writer, const std::filesystem::path& recon_dir,
+                      MissionHooks& hooks);
 
 // Writes path_xy.svg, deviation.svg, axis_drift.svg and cost.svg of runs named names.
 void write_run_plots(const std::filesystem::path& out_dir, const std::string& title,
