@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libtbb-dev
   libembree-dev libopen3d-dev libboost-dev libopencv-dev
   clang-14 libclang-rt-14-dev
+  libfastrtps-dev fastddsgen cyclonedds-dev cyclonedds-tools
   chromium
 )
 # The browser tests need Node >= 20 (playwright-core). Debian's npm conflicts with a Node that came
