@@ -1,0 +1,15 @@
+# The ROS 2 messages of ros2/idl, shared by the bridge's build (fastddsgen, src/ros2) and its
+# interop test's (Cyclone DDS's idlc, tests/ros2): package/msg/Name.
+set(ros2_idl_dir ${CMAKE_CURRENT_LIST_DIR}/idl)
+set(ros2_messages
+  builtin_interfaces/msg/Time
+  std_msgs/msg/Header
+  geometry_msgs/msg/Point
+  geometry_msgs/msg/Quaternion
+  geometry_msgs/msg/Pose
+  geometry_msgs/msg/PoseStamped
+  geometry_msgs/msg/Vector3
+  geometry_msgs/msg/Twist
+)
+list(TRANSFORM ros2_messages APPEND .idl OUTPUT_VARIABLE ros2_idl_files)
+list(TRANSFORM ros2_idl_files PREPEND ${ros2_idl_dir}/)

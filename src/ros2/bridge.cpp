@@ -1,0 +1,171 @@
+#include "stealthcov/ros2/bridge.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
+#include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+
+namespace stealthcov::ros2 {
+namespace dds = eprosima::fastdds::dds;
+namespace {
+
+constexpr int kMaxDomainId = 232;  // the highest domain whose ports fit UDP (RTPS port mapping)
+
+dds::DomainParticipantQos loopback_participant_qos() {
+  dds::DomainParticipantQos qos;
+  qos.name("stealthcov");
+  // UDPv4 on loopback only: no shared memory (a peer of another DDS could not use it), no
+  // multicast; with unicast metatraffic locators given, Fast DDS adds no multicast ones. A locator
+  // without a port gets this participant's well-known ports, an initial peer without one those of
+  // the first participants of the domain on this host.
+  qos.transport().use_builtin_transports = false;
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  qos.transport().user_transports.push_back(udp);
+  eprosima::fastrtps::rtps::Locator_t loopback;
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(loopback, 127, 0, 0, 1);
+  qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(loopback);
+  qos.wire_protocol().builtin.initialPeersList.push_back(loopback);
+  qos.wire_protocol().default_unicast_locator_list.push_back(loopback);
+  return qos;
+}
+
+// ROS 2's default QoS (rmw_qos_profile_default) in plain CDR, as every ROS 2 middleware reads it.
+dds::DataWriterQos ros2_default_writer_qos(const dds::Publisher& publisher) {
+  dds::DataWriterQos qos = publisher.get_default_datawriter_qos();
+  qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 10;
+  qos.representation().m_value = {dds::XCDR_DATA_REPRESENTATION};
+  // The write never waits for a slow reader's acknowledgement: keep-last drops the oldest sample.
+  qos.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 0);
+  return qos;
+}
+
+}  // namespace
+
+struct Bridge::Participant {
+  dds::DomainParticipant* participant = nullptr;
+  dds::Publisher* publisher = nullptr;
+  dds::Topic* average_topic = nullptr;
+  dds::Topic* virtual_topic = nullptr;
+  dds::DataWriter* average_writer = nullptr;
+  dds::DataWriter* virtual_writer = nullptr;
+
+  explicit Participant(int domain_id) {
+    dds::DomainParticipantFactory& factory = *dds::DomainParticipantFactory::get_instance();
+    participant = factory.create_participant(domain_id, loopback_participant_qos());
+    if (participant == nullptr) {
+      throw std::runtime_error("ros2: Fast DDS could not create a participant in domain " + std::to_string(domain_id));
+    }
+    dds::TypeSupport pose_type(new geometry_msgs::msg::dds_::PoseStamped_PubSubType());
+    pose_type.register_type(participant);
+    publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    average_topic = participant->create_topic("rt/stealthcov/average_pose", pose_type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    virtual_topic = participant->create_topic("rt/stealthcov/virtual_pose", pose_type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    if (publisher == nullptr || average_topic == nullptr || virtual_topic == nullptr) {
+      close();
+      throw std::runtime_error("ros2: Fast DDS could not create the publisher or the pose topics");
+    }
+    const dds::DataWriterQos writer_qos = ros2_default_writer_qos(*publisher);
+    average_writer = publisher->create_datawriter(average_topic, writer_qos);
+    virtual_writer = publisher->create_datawriter(virtual_topic, writer_qos);
+    if (average_writer == nullptr || virtual_writer == nullptr) {
+      close();
+      throw std::runtime_error("ros2: Fast DDS could not create the pose writers");
+    }
+  }
+  ~Participant() { close(); }
+
+  void close() {
+    if (participant == nullptr) return;
+    participant->delete_contained_entities();
+    dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+    participant = nullptr;
+  }
+};
+
+int domain_id_from_environment() {
+  const char* value = std::getenv("ROS_DOMAIN_ID");
+  if (value == nullptr || *value == '\0') return 0;
+  const std::string_view text(value);
+  int domain_id = -1;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), domain_id);
+  if (error != std::errc() || end != text.data() + text.size() || domain_id < 0 || domain_id > kMaxDomainId) {
+    throw std::runtime_error("ROS_DOMAIN_ID=" + std::string(text) + ": not an integer in [0, " +
+                             std::to_string(kMaxDomainId) + "]");
+  }
+  return domain_id;
+}
+
+Bridge::Bridge(const BridgeOptions& options)
+    : participant_(std::make_unique<Participant>(options.domain_id)), writer_([this] { write_loop(); }) {}
+
+Bridge::~Bridge() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  handed_over_.notify_one();
+  writer_.join();
+}
+
+void Bridge::publish(double time, const core::AveragePose& average, const core::VirtualDrone& virtual_drone) {
+  Poses poses{.average = pose_message(time, average), .virtual_drone = pose_message(time, virtual_drone)};
+  {
+    std::lock_guard lock(mutex_);
+    ++counts_.handed;
+    if (!poses.average) ++counts_.no_average;
+    if (pending_) ++counts_.superseded;
+    pending_ = std::move(poses);
+  }
+  handed_over_.notify_one();
+}
+
+void Bridge::write_loop() {
+  std::unique_lock lock(mutex_);
+  while (true) {
+    handed_over_.wait(lock, [this] { return pending_ || stopping_; });
+    if (!pending_) return;  // stopping with nothing left to write
+    Poses poses = std::move(*pending_);
+    pending_.reset();
+    lock.unlock();
+    if (poses.average) participant_->average_writer->write(&*poses.average);
+    participant_->virtual_writer->write(&poses.virtual_drone);
+    lock.lock();
+    ++counts_.published;
+  }
+}
+
+bool Bridge::wait_for_subscribers(int subscribers, std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    dds::PublicationMatchedStatus average, virtual_drone;
+    participant_->average_writer->get_publication_matched_status(average);
+    participant_->virtual_writer->get_publication_matched_status(virtual_drone);
+    if (average.current_count >= subscribers && virtual_drone.current_count >= subscribers) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+BridgeCounts Bridge::counts() const {
+  std::lock_guard lock(mutex_);
+  return counts_;
+}
+
+}  // namespace stealthcov::ros2
