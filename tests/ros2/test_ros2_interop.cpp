@@ -1,0 +1,156 @@
+// The bridge against an independent DDS: a Cyclone DDS participant in this process
+// (cyclone_peer.hpp) subscribes to the bridge's topics over UDP on loopback, as a ROS 2 node on
+// rmw_cyclonedds would. Every wait is bounded.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fastdds/rtps/common/SerializedPayload.h>
+
+#include "cyclone_peer.hpp"
+#include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "stealthcov/core/geometry.hpp"
+#include "stealthcov/ros2/bridge.hpp"
+
+namespace stealthcov::ros2 {
+namespace {
+
+using namespace std::chrono_literals;
+using test::CyclonePeer;
+using test::PeerPose;
+
+// A domain of this process's own, so that no other DDS program on the machine joins in.
+int test_domain() { return 100 + static_cast<int>(getpid() % 100); }
+
+bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(10ms);
+  }
+  return true;
+}
+
+long long stamp_ns(const PoseStamped& pose) {
+  return pose.header().stamp().sec() * 1'000'000'000LL + pose.header().stamp().nanosec();
+}
+
+PeerPose peer_pose(const PoseStamped& message) {
+  const auto& pose = message.pose();
+  return {.sec = message.header().stamp().sec(),
+          .nanosec = message.header().stamp().nanosec(),
+          .frame_id = message.header().frame_id(),
+          .position = {pose.position().x(), pose.position().y(), pose.position().z()},
+          .orientation = {pose.orientation().x(), pose.orientation().y(), pose.orientation().z(), pose.orientation().w()}};
+}
+
+void expect_same_pose(const PeerPose& received, const PoseStamped& sent, const std::string& what) {
+  const PeerPose expected = peer_pose(sent);
+  EXPECT_EQ(received.frame_id, expected.frame_id) << what;
+  EXPECT_EQ(received.position, expected.position) << what;
+  EXPECT_EQ(received.orientation, expected.orientation) << what;
+}
+
+TEST(Ros2Interop, CycloneReceivesTheBridgesPosesAsHanded) {
+  const int domain = test_domain();
+  Bridge bridge(BridgeOptions{.domain_id = domain});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int average_reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int virtual_reader = cyclone.pose_reader("rt/stealthcov/virtual_pose");
+  ASSERT_GT(average_reader, 0);
+  ASSERT_GT(virtual_reader, 0);
+  // A volatile writer drops what it writes before the match: wait for it on both sides.
+  ASSERT_TRUE(bridge.wait_for_subscribers(1, 10s)) << "the bridge's writers found no Cyclone reader in 10 s";
+  ASSERT_TRUE(wait_until(
+      [&] { return cyclone.matched_writers(average_reader) >= 1 && cyclone.matched_writers(virtual_reader) >= 1; }, 10s))
+      << "Cyclone's readers found no bridge writer in 10 s";
+
+  // A mission's worth of poses: the average turns and climbs, the virtual drone lags it.
+  std::map<long long, PoseStamped> sent_average, sent_virtual;
+  constexpr int kSteps = 60;
+  for (int k = 0; k < kSteps; ++k) {
+    const double time = 0.05 * (k + 1);
+    const core::AveragePose average{.position = Vector3(0.1 * k, -0.05 * k, 2.0 + 0.01 * k),
+                                    .axis = core::optical_axis(0.1 * k - 3.0, 0.3 + 0.01 * k)};
+    const core::VirtualDrone virtual_drone{.position = Vector3(0.1 * k - 0.2, 0.0, 2.0), .yaw = -0.02 * k, .pitch = 0.9};
+    bridge.publish(time, average, virtual_drone);
+    const PoseStamped average_message = *pose_message(time, average);
+    const PoseStamped virtual_message = pose_message(time, virtual_drone);
+    sent_average[stamp_ns(average_message)] = average_message;
+    sent_virtual[stamp_ns(virtual_message)] = virtual_message;
+    std::this_thread::sleep_for(2ms);
+  }
+  // Latest wins: the bridge may skip a pose a newer one replaced, never the last.
+  std::map<long long, PeerPose> received_average, received_virtual;
+  const long long last = sent_average.rbegin()->first;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        for (PeerPose& pose : cyclone.take(average_reader)) received_average[pose.stamp_ns()] = pose;
+        for (PeerPose& pose : cyclone.take(virtual_reader)) received_virtual[pose.stamp_ns()] = pose;
+        return received_average.contains(last) && received_virtual.contains(last);
+      },
+      10s))
+      << "the last pose did not arrive in 10 s (" << received_average.size() << " average and "
+      << received_virtual.size() << " virtual poses did)";
+
+  const BridgeCounts counts = bridge.counts();
+  EXPECT_EQ(counts.handed, kSteps);
+  EXPECT_EQ(counts.published + counts.superseded, kSteps);
+  EXPECT_EQ(static_cast<long>(received_average.size()), counts.published);
+  EXPECT_EQ(static_cast<long>(received_virtual.size()), counts.published);
+  for (const auto& [stamp, pose] : received_average) {
+    ASSERT_TRUE(sent_average.contains(stamp)) << "average pose at " << stamp << " ns was never handed over";
+    expect_same_pose(pose, sent_average.at(stamp), "average pose at " + std::to_string(stamp) + " ns");
+  }
+  for (const auto& [stamp, pose] : received_virtual) {
+    ASSERT_TRUE(sent_virtual.contains(stamp)) << "virtual pose at " << stamp << " ns was never handed over";
+    expect_same_pose(pose, sent_virtual.at(stamp), "virtual pose at " + std::to_string(stamp) + " ns");
+  }
+}
+
+// A reader asking for more than the bridge offers (transient local of a volatile writer) must not
+// match, while one with ROS 2's default QoS does.
+TEST(Ros2Interop, ReaderAskingForTransientLocalDoesNotMatch) {
+  const int domain = test_domain();
+  Bridge bridge(BridgeOptions{.domain_id = domain});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int default_reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int latched_reader = cyclone.pose_reader("rt/stealthcov/virtual_pose", true);
+  ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(default_reader) >= 1; }, 10s))
+      << "discovery found no bridge writer in 10 s";
+  ASSERT_TRUE(wait_until([&] { return cyclone.incompatible_qos_count(latched_reader) >= 1; }, 10s))
+      << "the transient-local reader was never told of an incompatible writer";
+  EXPECT_EQ(cyclone.matched_writers(latched_reader), 0);
+}
+
+// One message as Fast DDS serializes it and as Cyclone DDS does, two implementations written apart.
+TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
+  const core::AveragePose average{.position = Vector3(1.25, -0.5, 2.2), .axis = core::optical_axis(0.7, 1.1)};
+  PoseStamped message = *pose_message(12.5, average);
+  geometry_msgs::msg::dds_::PoseStamped_PubSubType fast_type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(fast_type.getSerializedSizeProvider(&message)());
+  ASSERT_TRUE(fast_type.serialize(&message, &payload));
+  const std::vector<unsigned char> fast_bytes(payload.data, payload.data + payload.length);
+
+  CyclonePeer cyclone(test_domain());
+  ASSERT_TRUE(cyclone.ok());
+  const std::vector<unsigned char> cyclone_bytes = cyclone.serialized(peer_pose(message));
+  ASSERT_FALSE(cyclone_bytes.empty()) << "Cyclone did not serialize the pose";
+  // The encapsulation header: plain CDR (XCDR1), little endian.
+  ASSERT_GE(fast_bytes.size(), 4u);
+  EXPECT_EQ(fast_bytes[0], 0x00);
+  EXPECT_EQ(fast_bytes[1], 0x01);
+  EXPECT_EQ(fast_bytes, cyclone_bytes);
+}
+
+}  // namespace
+}  // namespace stealthcov::ros2
