@@ -20,6 +20,6 @@ if(TARGET stealthcov)  # the rest needs the whole program
   add_subdirectory(web)
   add_subdirectory(mcap)
 endif()
-if(TARGET stealthcov_ros2)
+if(TARGET stealthcov_ros2 AND TARGET stealthcov)
   add_subdirectory(ros2)
 endif()

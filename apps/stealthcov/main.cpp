@@ -288,10 +288,12 @@ int main(int argc, char** argv) {
 
   std::string config_path, out_dir = "out", state_path;
   std::vector<std::string> settings;
+  bool ros2 = false;  // the same as --set ros2.enabled=true
   CLI::App* run = app.add_subcommand("run", "run a scenario and write its time series, summary and plots");
   run->add_option("config", config_path, "scenario YAML file")->required()->check(CLI::ExistingFile);
   run->add_option("--out", out_dir, "output directory")->capture_default_str();
   run->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+  run->add_flag("--ros2", ros2, "publish each step to ROS 2 (the key ros2.enabled)");
   RunRequest run_request{.program = argv[0]};
   run->add_flag("--plan", run_request.plan, "print the experiment's cells, one command line each, and run nothing");
   run->add_option("--only", run_request.only, "run only the experiment's cells matching key=value,... (keys: operator, seed)");
@@ -315,6 +317,7 @@ int main(int argc, char** argv) {
   serve->add_option("--allow-host", serve_options.allowed_hosts,
                     "also answer requests for this host name (repeatable)");
   serve->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+  serve->add_flag("--ros2", ros2, "publish each step to ROS 2 (the key ros2.enabled)");
 
   serve::ServeOptions replay_options{.web_root = serve::default_web_root()};
   std::string recording_path;
@@ -360,6 +363,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   CLI11_PARSE(app, argc, argv);
+  if (ros2) settings.emplace_back("ros2.enabled=true");
   try {
     if (*run) return run_command(config_path, out_dir, settings, run_request);
     if (*report) return report_outcome(report_dir, run::write_experiment_report(report_dir));

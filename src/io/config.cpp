@@ -325,6 +325,17 @@ std::vector<Key> make_scenario_keys() {
           [](const ScenarioConfig& c) { return c.mcap_recording ? nlohmann::json() : nlohmann::json(false); })
       .default_is("true");
 
+  // The same for the bridge: the key enters `parameters` only when it turns the bridge on.
+  SectionKeys(keys, "ros2", [](auto& c) -> auto& { return c; })
+      .custom(
+          "enabled", "`true`, `false`",
+          "publish each step's average pose and virtual drone to ROS 2 (`/stealthcov/average_pose`, "
+          "`/stealthcov/virtual_pose`; domain `ROS_DOMAIN_ID`, this machine only); needs a build with "
+          "`STEALTHCOV_WITH_ROS2`",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) { c.ros2_bridge = s.boolean("enabled", c.ros2_bridge); },
+          [](const ScenarioConfig& c) { return c.ros2_bridge ? nlohmann::json(true) : nlohmann::json(); })
+      .default_is("false");
+
   using recon::ReconstructionConfig;
   SectionKeys reconstruction(keys, "reconstruction", [](auto& c) -> auto& { return c.reconstruction; });
   reconstruction.flag("enabled", &ReconstructionConfig::enabled, "render, fuse and score the drones' images during the run")

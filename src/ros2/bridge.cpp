@@ -93,6 +93,11 @@ struct Bridge::Participant {
 
   void close() {
     if (participant == nullptr) return;
+    // The last poses reach the readers matched by now (bounded: a stalled reader cannot hold the
+    // program's end).
+    for (dds::DataWriter* writer : {average_writer, virtual_writer}) {
+      if (writer != nullptr) writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500'000'000));
+    }
     participant->delete_contained_entities();
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
     participant = nullptr;

@@ -13,3 +13,7 @@ add_library(stealthcov_run STATIC
 )
 target_include_directories(stealthcov_run PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(stealthcov_run PUBLIC stealthcov_io PRIVATE TBB::tbb)
+if(TARGET stealthcov_ros2)
+  target_link_libraries(stealthcov_run PRIVATE stealthcov_ros2)
+  target_compile_definitions(stealthcov_run PRIVATE STEALTHCOV_WITH_ROS2)
+endif()

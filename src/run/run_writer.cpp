@@ -4,6 +4,9 @@
 
 #include "stealthcov/core/grid.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
+#ifdef STEALTHCOV_WITH_ROS2
+#include "stealthcov/ros2/bridge.hpp"
+#endif
 
 namespace stealthcov::run {
 namespace {
@@ -11,6 +14,16 @@ namespace {
 std::filesystem::path created(std::filesystem::path dir) {
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+std::unique_ptr<ros2::Bridge> ros2_bridge(const io::ScenarioConfig& config) {
+  if (!config.ros2_bridge) return nullptr;
+#ifdef STEALTHCOV_WITH_ROS2
+  return std::make_unique<ros2::Bridge>(ros2::BridgeOptions{.domain_id = ros2::domain_id_from_environment()});
+#else
+  throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
+                           "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
+#endif
 }
 
 std::string csv_header(const std::vector<std::string>& columns) {
@@ -57,9 +70,12 @@ RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config
       config_(config),
       title_(std::move(title)),
       timeseries_(dir_ / "timeseries.csv",
-                  RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))) {
+                  RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))),
+      ros2_bridge_(ros2_bridge(config)) {
   write_summary(dir_, summary_header(config_), false);
 }
+
+RunWriter::~RunWriter() = default;
 
 std::filesystem::path RunWriter::run_dir(const std::string& name) const {
   return config_.variants.size() == 1 ? dir_ : dir_ / name;
@@ -78,6 +94,7 @@ void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
 void RunWriter::record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live) {
   if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
   recorder_->record(record, step_ms);
+  if (ros2_bridge_) ros2_bridge_->publish(record.time, record.average, record.virtual_drone);
   if (recording_) {
     const double step_s = 1e-3 * step_ms;
     recording_->record_step(record, live.value_or(io::LiveStatus{

@@ -28,4 +28,7 @@ target_include_directories(ros2_cyclone_peer PRIVATE ${cyclone_dir})
 target_link_libraries(ros2_cyclone_peer PUBLIC CycloneDDS::ddsc)
 add_executable(test_ros2_interop test_ros2_interop.cpp)
 target_link_libraries(test_ros2_interop PRIVATE stealthcov_ros2 ros2_cyclone_peer fastrtps GTest::gtest_main)
+target_compile_definitions(test_ros2_interop PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
+                                                     STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_ros2_interop stealthcov)
 gtest_discover_tests(test_ros2_interop DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 LABELS "ros2;network")

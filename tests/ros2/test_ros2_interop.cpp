@@ -1,11 +1,14 @@
 // The bridge against an independent DDS: a Cyclone DDS participant in this process
 // (cyclone_peer.hpp) subscribes to the bridge's topics over UDP on loopback, as a ROS 2 node on
-// rmw_cyclonedds would. Every wait is bounded.
+// rmw_cyclonedds would, from a bridge in this process and from `stealthcov run --ros2` as a child.
+// Every wait is bounded.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <string>
@@ -14,6 +17,8 @@
 
 #include <fastdds/rtps/common/SerializedPayload.h>
 
+#include "../support/csv_rows.hpp"
+#include "../support/run_program.hpp"
 #include "cyclone_peer.hpp"
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
 #include "stealthcov/core/geometry.hpp"
@@ -38,9 +43,8 @@ bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds tim
   return true;
 }
 
-long long stamp_ns(const PoseStamped& pose) {
-  return pose.header().stamp().sec() * 1'000'000'000LL + pose.header().stamp().nanosec();
-}
+long long stamp_ns(const Time& time) { return time.sec() * 1'000'000'000LL + time.nanosec(); }
+long long stamp_ns(const PoseStamped& pose) { return stamp_ns(pose.header().stamp()); }
 
 PeerPose peer_pose(const PoseStamped& message) {
   const auto& pose = message.pose();
@@ -150,6 +154,62 @@ TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
   EXPECT_EQ(fast_bytes[0], 0x00);
   EXPECT_EQ(fast_bytes[1], 0x01);
   EXPECT_EQ(fast_bytes, cyclone_bytes);
+}
+
+// The real program: `stealthcov run --ros2` hands every step's average pose to the bridge (a batch
+// run outpaces DDS, so latest wins skips many); each one the peer receives is that step's row of
+// timeseries.csv, and the last step's arrives.
+TEST(Ros2Interop, CycloneSeesTheAveragePoseOfEachStepOfARun) {
+  const int domain = test_domain();
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  ASSERT_GT(reader, 0);
+
+  const std::filesystem::path out_dir =
+      std::filesystem::temp_directory_path() / ("stealthcov_ros2_run_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out_dir);
+  ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
+  // 12000 steps of the circle (about a second of wall time), so that discovery matches early on.
+  const std::string arguments = std::string(STEALTHCOV_SOURCE_DIR) +
+                                "/configs/live_small.yaml --ros2 --out " + out_dir.string() +
+                                " --set scenario.duration=600 --set reconstruction.enabled=false"
+                                " --set operator.input.type=circle --set operator.input.omega=0.2"
+                                " --set output.plots=false --set recording.mcap=false";
+  std::string output;
+  ASSERT_EQ(test_support::run_program("run " + arguments, output), 0) << output;
+  // What arrived while the run went on waits in the reader (it keeps every sample).
+  std::map<long long, PeerPose> received;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
+        return !received.empty();
+      },
+      10s))
+      << "no average pose arrived";
+
+  const auto rows = test_support::csv_rows(out_dir / "timeseries.csv");
+  ASSERT_EQ(rows.size(), 12000u);
+  RecordProperty("poses_received", static_cast<int>(received.size()));
+  std::map<long long, const std::map<std::string, std::string>*> row_at;
+  for (const auto& row : rows) row_at[stamp_ns(ros_time(std::stod(row.at("t"))))] = &row;
+  EXPECT_TRUE(received.contains(row_at.rbegin()->first)) << "the last step's pose did not arrive";
+  for (const auto& [stamp, pose] : received) {
+    ASSERT_TRUE(row_at.contains(stamp)) << "a pose at " << stamp << " ns, a time no step of the run had";
+    const auto& row = *row_at.at(stamp);
+    const std::string what = "the average pose at t = " + row.at("t");
+    EXPECT_EQ(pose.frame_id, "map") << what;
+    EXPECT_EQ(pose.position, (std::array<double, 3>{std::stod(row.at("pbar_x")), std::stod(row.at("pbar_y")),
+                                                   std::stod(row.at("pbar_z"))}))
+        << what;
+    const Eigen::Quaterniond orientation(pose.orientation[3], pose.orientation[0], pose.orientation[1],
+                                         pose.orientation[2]);
+    const Vector3 axis(std::stod(row.at("obar_x")), std::stod(row.at("obar_y")), std::stod(row.at("obar_z")));
+    EXPECT_LT((orientation * Vector3::UnitX() - axis).norm(), 1e-12) << what;
+  }
+  // The circle moved the average: the poses received are not all one.
+  EXPECT_NE(received.begin()->second.position, received.rbegin()->second.position);
+  std::filesystem::remove_all(out_dir);
 }
 
 }  // namespace

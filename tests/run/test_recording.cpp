@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/csv_rows.hpp"
 #include "../support/run_program.hpp"
 
 #include "stealthcov/io/mcap.hpp"
@@ -27,27 +28,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+using stealthcov::test_support::csv_rows;
 using stealthcov::test_support::run_program;
 
 std::string config(const char* name) { return std::string(STEALTHCOV_SOURCE_DIR) + "/configs/" + name; }
-
-// The rows of a CSV as maps from column name to field.
-std::vector<std::map<std::string, std::string>> csv_rows(const fs::path& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  std::stringstream names(line);
-  for (std::string name; std::getline(names, name, ',');) header.push_back(name);
-  std::vector<std::map<std::string, std::string>> rows;
-  while (std::getline(in, line)) {
-    std::stringstream fields(line);
-    std::map<std::string, std::string>& row = rows.emplace_back();
-    std::string field;
-    for (std::size_t k = 0; k < header.size() && std::getline(fields, field, ','); ++k) row[header[k]] = field;
-  }
-  return rows;
-}
 
 json read_json(const fs::path& path) {
   std::ifstream in(path);

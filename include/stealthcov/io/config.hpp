@@ -66,6 +66,7 @@ struct ScenarioConfig {
   int record_every = 1;  // write every k-th step to the time series
   bool plots = true;
   bool mcap_recording = true;  // recording.mcap: write each run's recording.mcap
+  bool ros2_bridge = false;    // ros2.enabled: publish each step to ROS 2 (ros2/bridge.hpp)
   recon::ReconstructionConfig reconstruction;
   ExperimentConfig experiment;
 };

@@ -5,9 +5,11 @@
 // record_every steps of each run the directory holds; the figures of each run; the records its
 // operator keeps; and each run's recording.mcap (run/mcap_recording.hpp; `recording.mcap: false`
 // turns it off), in the directory when it holds one run, else in the run's own subdirectory, as
-// its operator's tables and its reconstruction are.
+// its operator's tables and its reconstruction are. With `ros2.enabled`, each step's poses also go
+// to ROS 2 (ros2/bridge.hpp) as they are recorded.
 #include <filesystem>
 #include <list>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,6 +21,10 @@
 #include "stealthcov/io/record_file.hpp"
 #include "stealthcov/run/mcap_recording.hpp"
 #include "stealthcov/run/mission.hpp"
+
+namespace stealthcov::ros2 {
+class Bridge;
+}
 
 namespace stealthcov::run {
 
@@ -40,8 +46,10 @@ class RunWriter {
   };
 
   // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
-  // plots.
+  // plots. Joins ROS 2's domain where the configuration enables the bridge (std::runtime_error
+  // where this build has none).
   RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
+  ~RunWriter();
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.
@@ -80,6 +88,7 @@ class RunWriter {
   std::optional<RunRecorder> recorder_;
   const sim::Simulation* simulation_ = nullptr;  // of the current run
   std::optional<McapRecording> recording_;       // of the current run, unless turned off
+  std::unique_ptr<ros2::Bridge> ros2_bridge_;    // where ros2.enabled
   std::vector<EndedRun> ended_;
 };
 
