@@ -16,10 +16,12 @@ std::filesystem::path created(std::filesystem::path dir) {
   return dir;
 }
 
-std::unique_ptr<ros2::Bridge> ros2_bridge(const io::ScenarioConfig& config) {
-  if (!config.ros2_bridge) return nullptr;
+// Hands a step's poses to a ROS 2 bridge of its own; none where the configuration has no bridge.
+std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config) {
+  if (!config.ros2_bridge) return {};
 #ifdef STEALTHCOV_WITH_ROS2
-  return std::make_unique<ros2::Bridge>(ros2::BridgeOptions{.domain_id = ros2::domain_id_from_environment()});
+  auto bridge = std::make_shared<ros2::Bridge>(ros2::BridgeOptions{.domain_id = ros2::domain_id_from_environment()});
+  return [bridge](const sim::StepRecord& record) { bridge->publish(record.time, record.average, record.virtual_drone); };
 #else
   throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
                            "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
@@ -71,11 +73,9 @@ RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config
       title_(std::move(title)),
       timeseries_(dir_ / "timeseries.csv",
                   RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))),
-      ros2_bridge_(ros2_bridge(config)) {
+      publish_to_ros2_(ros2_publisher(config)) {
   write_summary(dir_, summary_header(config_), false);
 }
-
-RunWriter::~RunWriter() = default;
 
 std::filesystem::path RunWriter::run_dir(const std::string& name) const {
   return config_.variants.size() == 1 ? dir_ : dir_ / name;
@@ -94,7 +94,7 @@ void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
 void RunWriter::record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live) {
   if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
   recorder_->record(record, step_ms);
-  if (ros2_bridge_) ros2_bridge_->publish(record.time, record.average, record.virtual_drone);
+  if (publish_to_ros2_) publish_to_ros2_(record);
   if (recording_) {
     const double step_s = 1e-3 * step_ms;
     recording_->record_step(record, live.value_or(io::LiveStatus{

@@ -8,8 +8,8 @@
 // its operator's tables and its reconstruction are. With `ros2.enabled`, each step's poses also go
 // to ROS 2 (ros2/bridge.hpp) as they are recorded.
 #include <filesystem>
+#include <functional>
 #include <list>
-#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,10 +21,6 @@
 #include "stealthcov/io/record_file.hpp"
 #include "stealthcov/run/mcap_recording.hpp"
 #include "stealthcov/run/mission.hpp"
-
-namespace stealthcov::ros2 {
-class Bridge;
-}
 
 namespace stealthcov::run {
 
@@ -49,7 +45,6 @@ class RunWriter {
   // plots. Joins ROS 2's domain where the configuration enables the bridge (std::runtime_error
   // where this build has none).
   RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
-  ~RunWriter();
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.
@@ -88,7 +83,7 @@ class RunWriter {
   std::optional<RunRecorder> recorder_;
   const sim::Simulation* simulation_ = nullptr;  // of the current run
   std::optional<McapRecording> recording_;       // of the current run, unless turned off
-  std::unique_ptr<ros2::Bridge> ros2_bridge_;    // where ros2.enabled
+  std::function<void(const sim::StepRecord&)> publish_to_ros2_;  // where ros2.enabled: owns the bridge
   std::vector<EndedRun> ended_;
 };
 
