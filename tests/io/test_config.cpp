@@ -267,6 +267,20 @@ TEST(Config, JsonIsReadByTheSameKeysAndMessages) {
   EXPECT_EQ(config.variants, std::vector<core::StealthMode>{core::StealthMode::Off});
 }
 
+// The ROS 2 bridge changes no figure: off by default and then absent from the parameters, so that
+// runs from before the key keep theirs.
+TEST(Config, Ros2BridgeIsOffUnlessEnabledAndEntersTheParametersOnlyWhenOn) {
+  const ScenarioConfig plain = parse(kMinimal);
+  EXPECT_FALSE(plain.ros2_bridge);
+  EXPECT_FALSE(to_json(plain).contains("ros2"));
+  const ScenarioConfig on = parse(kMinimal, {parse_override("ros2.enabled=true")});
+  EXPECT_TRUE(on.ros2_bridge);
+  EXPECT_EQ(to_json(on)["ros2"]["enabled"], true);
+  EXPECT_TRUE(parse_scenario_json(to_json(on), "parameters", ".").ros2_bridge);
+  expect_error(std::string(kMinimal) + "ros2:\n  enabled: 1\n", "ros2.enabled", "1");
+  expect_error(std::string(kMinimal) + "ros2:\n  domain: 3\n", "ros2.domain", "3");
+}
+
 // The README's "Configuration keys" table is `stealthcov keys`; this fails until it is pasted in
 // after a key changes.
 TEST(Config, ReadmeTableIsTheKeyTable) {

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <numbers>
 #include <random>
+#include <stdexcept>
 
 #include "stealthcov/core/geometry.hpp"
+#include "stealthcov/ros2/bridge.hpp"
 #include "stealthcov/ros2/messages.hpp"
 
 namespace stealthcov::ros2 {
@@ -104,6 +107,25 @@ TEST(Ros2Messages, CmdVelRatesTurnThePoseAsRosTurnsIt) {
   down.angular().y(0.3);
   EXPECT_GT(operator_command(down)[4], 0.0);
   EXPECT_LT(core::optical_axis(yaw, pitch + 0.01).z(), core::optical_axis(yaw, pitch).z());
+}
+
+TEST(Ros2Bridge, DomainIdComesFromRosDomainIdOrIsZero) {
+  ASSERT_EQ(unsetenv("ROS_DOMAIN_ID"), 0);
+  EXPECT_EQ(domain_id_from_environment(), 0);
+  for (const char* good : {"0", "42", "232"}) {
+    ASSERT_EQ(setenv("ROS_DOMAIN_ID", good, 1), 0);
+    EXPECT_EQ(domain_id_from_environment(), std::atoi(good));
+  }
+  for (const char* bad : {"233", "-1", "7x", "x", " 3", "99999999999"}) {
+    ASSERT_EQ(setenv("ROS_DOMAIN_ID", bad, 1), 0);
+    try {
+      domain_id_from_environment();
+      ADD_FAILURE() << "accepted ROS_DOMAIN_ID=" << bad;
+    } catch (const std::runtime_error& error) {
+      EXPECT_NE(std::string(error.what()).find(std::string("ROS_DOMAIN_ID=") + bad), std::string::npos) << error.what();
+    }
+  }
+  ASSERT_EQ(unsetenv("ROS_DOMAIN_ID"), 0);
 }
 
 }  // namespace
