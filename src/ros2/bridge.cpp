@@ -11,12 +11,18 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "geometry_msgs/msg/TwistPubSubTypes.h"
 
 namespace stealthcov::ros2 {
 namespace dds = eprosima::fastdds::dds;
@@ -56,6 +62,33 @@ dds::DataWriterQos ros2_default_writer_qos(const dds::Publisher& publisher) {
   return qos;
 }
 
+// The reader's side of the same profile.
+dds::DataReaderQos ros2_default_reader_qos(const dds::Subscriber& subscriber) {
+  dds::DataReaderQos qos = subscriber.get_default_datareader_qos();
+  qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = 10;
+  qos.type_consistency().representation.m_value = {dds::XCDR_DATA_REPRESENTATION};
+  return qos;
+}
+
+// Hands each /cmd_vel sample on as it arrives.
+class CmdVelListener final : public dds::DataReaderListener {
+ public:
+  explicit CmdVelListener(std::function<void(const Vector5&)> on_command) : on_command_(std::move(on_command)) {}
+  void on_data_available(dds::DataReader* reader) override {
+    Twist twist;
+    dds::SampleInfo info;
+    while (reader->take_next_sample(&twist, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) on_command_(operator_command(twist));
+    }
+  }
+
+ private:
+  std::function<void(const Vector5&)> on_command_;
+};
+
 }  // namespace
 
 struct Bridge::Participant {
@@ -65,8 +98,11 @@ struct Bridge::Participant {
   dds::Topic* virtual_topic = nullptr;
   dds::DataWriter* average_writer = nullptr;
   dds::DataWriter* virtual_writer = nullptr;
+  std::unique_ptr<CmdVelListener> cmd_vel_listener;  // outlives the reader (deleted in close())
+  dds::DataReader* cmd_vel_reader = nullptr;
 
-  explicit Participant(int domain_id) {
+  explicit Participant(const BridgeOptions& options) {
+    const int domain_id = options.domain_id;
     dds::DomainParticipantFactory& factory = *dds::DomainParticipantFactory::get_instance();
     participant = factory.create_participant(domain_id, loopback_participant_qos());
     if (participant == nullptr) {
@@ -87,6 +123,23 @@ struct Bridge::Participant {
     if (average_writer == nullptr || virtual_writer == nullptr) {
       close();
       throw std::runtime_error("ros2: Fast DDS could not create the pose writers");
+    }
+    if (options.on_cmd_vel) subscribe_cmd_vel(options.on_cmd_vel);
+  }
+
+  void subscribe_cmd_vel(const std::function<void(const Vector5&)>& on_command) {
+    dds::TypeSupport twist_type(new geometry_msgs::msg::dds_::Twist_PubSubType());
+    twist_type.register_type(participant);
+    dds::Subscriber* subscriber = participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+    dds::Topic* topic = participant->create_topic("rt/cmd_vel", twist_type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    if (subscriber != nullptr && topic != nullptr) {
+      cmd_vel_listener = std::make_unique<CmdVelListener>(on_command);
+      cmd_vel_reader = subscriber->create_datareader(topic, ros2_default_reader_qos(*subscriber), cmd_vel_listener.get(),
+                                                     dds::StatusMask::data_available());
+    }
+    if (cmd_vel_reader == nullptr) {
+      close();
+      throw std::runtime_error("ros2: Fast DDS could not subscribe /cmd_vel");
     }
   }
   ~Participant() { close(); }
@@ -118,7 +171,7 @@ int domain_id_from_environment() {
 }
 
 Bridge::Bridge(const BridgeOptions& options)
-    : participant_(std::make_unique<Participant>(options.domain_id)), writer_([this] { write_loop(); }) {}
+    : participant_(std::make_unique<Participant>(options)), writer_([this] { write_loop(); }) {}
 
 Bridge::~Bridge() {
   {
@@ -163,6 +216,18 @@ bool Bridge::wait_for_subscribers(int subscribers, std::chrono::milliseconds tim
     participant_->average_writer->get_publication_matched_status(average);
     participant_->virtual_writer->get_publication_matched_status(virtual_drone);
     if (average.current_count >= subscribers && virtual_drone.current_count >= subscribers) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+bool Bridge::wait_for_cmd_vel_publishers(int publishers, std::chrono::milliseconds timeout) const {
+  if (participant_->cmd_vel_reader == nullptr) return false;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    dds::SubscriptionMatchedStatus status;
+    participant_->cmd_vel_reader->get_subscription_matched_status(status);
+    if (status.current_count >= publishers) return true;
     if (std::chrono::steady_clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

@@ -9,6 +9,7 @@ add_library(stealthcov_serve STATIC
   operator_link.cpp
   protocol.cpp
   replay.cpp
+  ros2_control.cpp
   send_queue.cpp
   server.cpp
 )

@@ -47,7 +47,9 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       publish_(std::move(publish)),
       speed_(speed),
       out_dir_(out_dir),
-      writer_(out_dir_, config_, config_.name),
+      ros2_control_(link),
+      writer_(out_dir_, config_, config_.name,
+              [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); }),
       // Each command reaches the file at once: a crashed live mission still replays.
       commands_(writer_.open_record("commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero())),
       states_(out_dir_ / "state.jsonl", ""),
@@ -95,6 +97,7 @@ std::optional<io::LiveStatus> LiveMission::step_taken(long /*k*/, const sim::Ste
 
 void LiveMission::step_recorded(long /*k*/, const sim::StepRecord& record) {
   last_record_ = &record;
+  ros2_control_.release_if_silent(WallClock::now());
   log_command(record.time);
   // A new command is shown at once, so the operator sees the drones answer without waiting for
   // the next period.

@@ -7,6 +7,7 @@
 #include <dds/ddsi/ddsi_serdata.h>
 
 #include "geometry_msgs/msg/PoseStamped.h"  // idlc's
+#include "geometry_msgs/msg/Twist.h"
 
 namespace stealthcov::ros2::test {
 namespace {
@@ -83,6 +84,32 @@ std::vector<PeerPose> CyclonePeer::take(int reader) {
     dds_return_loan(reader, samples, count);
   }
   return taken;
+}
+
+int CyclonePeer::twist_writer(const std::string& topic_name) {
+  const dds_entity_t topic =
+      dds_create_topic(participant_, &geometry_msgs_msg_dds__Twist__desc, topic_name.c_str(), nullptr, nullptr);
+  if (topic < 0) return topic;
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 10);
+  const dds_entity_t writer = dds_create_writer(participant_, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  return writer;
+}
+
+int CyclonePeer::matched_readers(int writer) const {
+  dds_publication_matched_status_t status{};
+  dds_get_publication_matched_status(writer, &status);
+  return static_cast<int>(status.current_count);
+}
+
+bool CyclonePeer::write_twist(int writer, const std::array<double, 3>& linear, const std::array<double, 3>& angular) {
+  geometry_msgs_msg_dds__Twist_ twist{};
+  twist.linear = {linear[0], linear[1], linear[2]};
+  twist.angular = {angular[0], angular[1], angular[2]};
+  return dds_write(writer, &twist) == DDS_RETCODE_OK;
 }
 
 std::vector<unsigned char> CyclonePeer::serialized(const PeerPose& pose) {

@@ -38,6 +38,11 @@ class CyclonePeer {
   // Takes every sample the reader holds.
   std::vector<PeerPose> take(int reader);
 
+  // A geometry_msgs/Twist writer of `topic` with ROS 2's default QoS; its handle (≤ 0 on failure).
+  int twist_writer(const std::string& topic);
+  int matched_readers(int writer) const;
+  bool write_twist(int writer, const std::array<double, 3>& linear, const std::array<double, 3>& angular);
+
   // The CDR bytes (from the encapsulation header on) of `pose` as Cyclone serializes it.
   std::vector<unsigned char> serialized(const PeerPose& pose);
 

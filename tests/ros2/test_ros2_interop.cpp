@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -134,6 +135,41 @@ TEST(Ros2Interop, ReaderAskingForTransientLocalDoesNotMatch) {
   ASSERT_TRUE(wait_until([&] { return cyclone.incompatible_qos_count(latched_reader) >= 1; }, 10s))
       << "the transient-local reader was never told of an incompatible writer";
   EXPECT_EQ(cyclone.matched_writers(latched_reader), 0);
+}
+
+// /cmd_vel from Cyclone reaches the bridge's subscriber as the operator commands it maps to.
+TEST(Ros2Interop, CycloneCmdVelReachesTheBridgeAsOperatorCommands) {
+  const int domain = test_domain();
+  std::mutex mutex;
+  std::vector<Vector5> commands;
+  Bridge bridge(BridgeOptions{.domain_id = domain, .on_cmd_vel = [&](const Vector5& command) {
+                                std::lock_guard lock(mutex);
+                                commands.push_back(command);
+                              }});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int writer = cyclone.twist_writer("rt/cmd_vel");
+  ASSERT_GT(writer, 0);
+  ASSERT_TRUE(bridge.wait_for_cmd_vel_publishers(1, 10s)) << "the bridge's /cmd_vel reader found no Cyclone writer in 10 s";
+  ASSERT_TRUE(wait_until([&] { return cyclone.matched_readers(writer) >= 1; }, 10s))
+      << "Cyclone's /cmd_vel writer found no bridge reader in 10 s";
+  std::vector<Vector5> sent;
+  for (int k = 0; k < 5; ++k) {
+    const double a = 0.01 * (k + 1);
+    ASSERT_TRUE(cyclone.write_twist(writer, {a, -2 * a, 3 * a}, {7.0, a / 2, -a}));
+    Vector5 expected;
+    expected << a, -2 * a, 3 * a, -a, a / 2;  // angular.z → yaw rate, angular.y → pitch rate; roll dropped
+    sent.push_back(expected);
+  }
+  ASSERT_TRUE(wait_until(
+      [&] {
+        std::lock_guard lock(mutex);
+        return commands.size() >= sent.size();
+      },
+      10s))
+      << "not every /cmd_vel message arrived in 10 s";
+  std::lock_guard lock(mutex);
+  EXPECT_EQ(commands, sent);
 }
 
 // One message as Fast DDS serializes it and as Cyclone DDS does, two implementations written apart.

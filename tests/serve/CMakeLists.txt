@@ -10,3 +10,4 @@ stealthcov_add_test(test_serve_replay SOURCES test_replay.cpp LIBS stealthcov_se
 target_compile_definitions(test_serve_replay PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                      STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>")
 add_dependencies(test_serve_replay stealthcov)  # the command's errors run the program
+stealthcov_add_test(test_serve_ros2_control SOURCES test_ros2_control.cpp LIBS stealthcov_serve)

@@ -4,9 +4,11 @@
 // in the same domain see the swarm. It publishes `/stealthcov/average_pose` and
 // `/stealthcov/virtual_pose` (geometry_msgs/PoseStamped, frame `map`; reliable, volatile, keep
 // last 10). The caller hands poses over through a latest-wins slot that a thread of the bridge's
-// own writes out, so a slow or stalled peer never holds up the mission.
+// own writes out, so a slow or stalled peer never holds up the mission. Where asked, it subscribes
+// `/cmd_vel` (geometry_msgs/Twist, the same QoS) and hands each command on.
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -21,6 +23,9 @@ struct BridgeOptions {
   // Discovery on this machine only (UDPv4 on 127.0.0.1, no multicast, the initial peers on
   // loopback), as ROS 2 Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or Humble's
   // ROS_LOCALHOST_ONLY=1 does.
+  // Where set, `/cmd_vel` is subscribed and each message's operator_command handed to this, on a
+  // thread of Fast DDS's.
+  std::function<void(const Vector5& command)> on_cmd_vel;
 };
 
 // ROS_DOMAIN_ID from the environment (0 where unset); throws std::runtime_error naming the
@@ -47,6 +52,9 @@ class Bridge {
 
   // Waits up to `timeout` until each pose topic has at least `subscribers` matched readers.
   bool wait_for_subscribers(int subscribers, std::chrono::milliseconds timeout) const;
+  // Waits up to `timeout` until `/cmd_vel` has at least `publishers` matched writers (false
+  // without the subscription).
+  bool wait_for_cmd_vel_publishers(int publishers, std::chrono::milliseconds timeout) const;
 
   BridgeCounts counts() const;
 

@@ -43,8 +43,10 @@ class RunWriter {
 
   // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
   // plots. Joins ROS 2's domain where the configuration enables the bridge (std::runtime_error
-  // where this build has none).
-  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
+  // where this build has none); there, where on_ros2_command is set, it gets each /cmd_vel command
+  // (on a thread of the bridge's).
+  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title,
+            std::function<void(const Vector5&)> on_ros2_command = {});
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.

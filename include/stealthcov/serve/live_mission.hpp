@@ -20,6 +20,7 @@
 #include "stealthcov/serve/frame_source.hpp"
 #include "stealthcov/serve/operator_link.hpp"
 #include "stealthcov/serve/protocol.hpp"
+#include "stealthcov/serve/ros2_control.hpp"
 
 namespace stealthcov::serve {
 
@@ -63,6 +64,7 @@ class LiveMission : private run::MissionHooks {
   FramePublisher publish_;
   double speed_;
   std::filesystem::path out_dir_;
+  Ros2ControlSource ros2_control_;  // /cmd_vel where ros2.enabled; before the writer, whose bridge feeds it
   run::RunWriter writer_;
   io::RecordFile& commands_;
   io::RecordFile states_;  // written after the summary: its last line is the final state
