@@ -32,3 +32,9 @@ target_compile_definitions(test_ros2_interop PRIVATE STEALTHCOV_BINARY="$<TARGET
                                                      STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_ros2_interop stealthcov)
 gtest_discover_tests(test_ros2_interop DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 LABELS "ros2;network")
+
+# serve --ros2 with a Cyclone node driving it by /cmd_vel (about 10 s of wall time).
+add_executable(test_ros2_serve test_ros2_serve.cpp)
+target_link_libraries(test_ros2_serve PRIVATE stealthcov_serve ros2_cyclone_peer GTest::gtest_main)
+target_compile_definitions(test_ros2_serve PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(test_ros2_serve DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS "ros2;network")

@@ -1,0 +1,95 @@
+// `serve --ros2` against Cyclone DDS end to end: a Cyclone node publishes /cmd_vel to the live
+// mission and watches /stealthcov/average_pose move as commanded and stop after the deadman.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include "../support/csv_rows.hpp"
+#include "cyclone_peer.hpp"
+#include "stealthcov/io/config.hpp"
+#include "stealthcov/serve/server.hpp"
+
+namespace stealthcov::serve {
+namespace {
+
+using namespace std::chrono_literals;
+using ros2::test::CyclonePeer;
+using ros2::test::PeerPose;
+
+bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(10ms);
+  }
+  return true;
+}
+
+TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
+  const int domain = 100 + static_cast<int>(getpid() % 100);
+  ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int writer = cyclone.twist_writer("rt/cmd_vel");
+  ASSERT_GT(reader, 0);
+  ASSERT_GT(writer, 0);
+
+  // 8 s of mission at the wall clock's pace; /cmd_vel drives it during the first seconds only.
+  constexpr double kDuration = 8.0, kSpeed = 0.2;
+  const std::filesystem::path out_dir =
+      std::filesystem::temp_directory_path() / ("stealthcov_ros2_serve_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out_dir);
+  const io::ScenarioConfig config = io::load_scenario(
+      std::filesystem::path(STEALTHCOV_SOURCE_DIR) / "configs/live_small.yaml",
+      {{"reconstruction.enabled", "false"}, {"scenario.duration", std::to_string(kDuration)}, {"ros2.enabled", "true"}});
+  LiveServer server(config, ServeOptions{.listen = "127.0.0.1:0", .out_dir = out_dir, .web_root = default_web_root()});
+  server.start();
+  ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(reader) >= 1 && cyclone.matched_readers(writer) >= 1; }, 10s))
+      << "discovery did not match the mission's bridge in 10 s";
+  // 1.5 s of 20 Hz forward commands, then silence.
+  const auto sending_from = std::chrono::steady_clock::now();
+  for (int k = 0; k < 30; ++k) {
+    if (k > 0) std::this_thread::sleep_for(50ms);
+    ASSERT_TRUE(cyclone.write_twist(writer, {kSpeed, 0.0, 0.0}, {0.0, 0.0, 0.0}));
+  }
+  const double sending_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - sending_from).count();
+  ASSERT_TRUE(wait_until([&] { return server.mission_finished() || server.mission_failed(); }, 20s))
+      << "the mission did not end in 20 s";
+  server.stop();
+
+  std::map<long long, PeerPose> received;
+  for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
+  ASSERT_GE(received.size(), 2u);
+  const double first_x = received.begin()->second.position[0];
+  const double last_x = received.rbegin()->second.position[0];
+  RecordProperty("moved_m", std::to_string(last_x - first_x));
+  RecordProperty("sending_s", std::to_string(sending_s));
+  // The average moves at 0.2 m/s while the commands come and for at most the deadman timeout
+  // (0.3 s) after the last; nothing else moves it (margins for the steps' 0.05 s grid).
+  EXPECT_GT(last_x - first_x, kSpeed * (sending_s - 0.1)) << "the average did not move as /cmd_vel commanded";
+  EXPECT_LT(last_x - first_x, kSpeed * (sending_s + 0.3 + 0.1)) << "the deadman did not stop the average";
+  // Silence since about 3 s of mission time: over the last 3 s the average stands still.
+  const PeerPose& last = received.rbegin()->second;
+  for (const auto& [stamp, pose] : received) {
+    if (stamp < static_cast<long long>((kDuration - 3.0) * 1e9)) continue;
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(pose.position[k], last.position[k], 1e-9) << "the average moved at " << stamp << " ns, after the deadman";
+    }
+  }
+  // The commands went through the page's path: commands.csv holds them and the zero that ended them.
+  const auto rows = test_support::csv_rows(out_dir / "commands.csv");
+  ASSERT_GE(rows.size(), 2u);
+  EXPECT_EQ(std::stod(rows.front().at("vx")), kSpeed);
+  EXPECT_EQ(std::stod(rows.back().at("vx")), 0.0);
+  std::filesystem::remove_all(out_dir);
+}
+
+}  // namespace
+}  // namespace stealthcov::serve
