@@ -1,6 +1,7 @@
 #include "stealthcov/ros2/bridge.hpp"
 
 #include <charconv>
+#include <cstdint>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
@@ -29,6 +30,9 @@ namespace dds = eprosima::fastdds::dds;
 namespace {
 
 constexpr int kMaxDomainId = 232;  // the highest domain whose ports fit UDP (RTPS port mapping)
+// Participants of the domain on this host that discovery reaches by unicast: ROS 2 runs one per
+// process (each node's, the ros2 daemon's, RViz2's), more than Fast DDS's default 4.
+constexpr std::uint32_t kInitialPeers = 32;
 
 dds::DomainParticipantQos loopback_participant_qos() {
   dds::DomainParticipantQos qos;
@@ -36,10 +40,11 @@ dds::DomainParticipantQos loopback_participant_qos() {
   // UDPv4 on loopback only: no shared memory (a peer of another DDS could not use it), no
   // multicast; with unicast metatraffic locators given, Fast DDS adds no multicast ones. A locator
   // without a port gets this participant's well-known ports, an initial peer without one those of
-  // the first participants of the domain on this host.
+  // the first kInitialPeers participants of the domain on this host.
   qos.transport().use_builtin_transports = false;
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  udp->maxInitialPeersRange = kInitialPeers;
   qos.transport().user_transports.push_back(udp);
   eprosima::fastrtps::rtps::Locator_t loopback;
   eprosima::fastrtps::rtps::IPLocator::setIPv4(loopback, 127, 0, 0, 1);
