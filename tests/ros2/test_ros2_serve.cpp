@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include "../support/csv_rows.hpp"
@@ -53,19 +54,35 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   server.start();
   ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(reader) >= 1 && cyclone.matched_readers(writer) >= 1; }, 10s))
       << "discovery did not match the mission's bridge in 10 s";
-  // 1.5 s of 20 Hz forward commands, then silence.
+  std::map<long long, PeerPose> received;
+  const auto take_poses = [&] {
+    for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
+  };
+  ASSERT_TRUE(wait_until([&] { take_poses(); return !received.empty(); }, 10s)) << "no average pose in 10 s";
+  const double standing_x = received.rbegin()->second.position[0];
+  // 1.5 s of 20 Hz forward commands, then silence; meanwhile the wall time from the first
+  // command to the first pose that moved.
   const auto sending_from = std::chrono::steady_clock::now();
+  std::optional<double> response_ms;
   for (int k = 0; k < 30; ++k) {
-    if (k > 0) std::this_thread::sleep_for(50ms);
     ASSERT_TRUE(cyclone.write_twist(writer, {kSpeed, 0.0, 0.0}, {0.0, 0.0, 0.0}));
+    const auto next = sending_from + (k + 1) * 50ms;
+    while (std::chrono::steady_clock::now() < next) {
+      take_poses();
+      if (!response_ms && received.rbegin()->second.position[0] > standing_x + 1e-9) {
+        response_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sending_from).count();
+      }
+      std::this_thread::sleep_for(2ms);
+    }
   }
-  const double sending_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - sending_from).count();
+  const double sending_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - sending_from).count() - 0.05;
+  ASSERT_TRUE(response_ms) << "no pose moved while /cmd_vel was sent";
+  RecordProperty("cmd_vel_to_moved_pose_ms", std::to_string(*response_ms));
   ASSERT_TRUE(wait_until([&] { return server.mission_finished() || server.mission_failed(); }, 20s))
       << "the mission did not end in 20 s";
   server.stop();
+  take_poses();
 
-  std::map<long long, PeerPose> received;
-  for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
   ASSERT_GE(received.size(), 2u);
   const double first_x = received.begin()->second.position[0];
   const double last_x = received.rbegin()->second.position[0];
