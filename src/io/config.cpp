@@ -330,8 +330,8 @@ std::vector<Key> make_scenario_keys() {
       .custom(
           "enabled", "`true`, `false`",
           "publish each step's average pose and virtual drone to ROS 2 (`/stealthcov/average_pose`, "
-          "`/stealthcov/virtual_pose`; domain `ROS_DOMAIN_ID`, this machine only); needs a build with "
-          "`STEALTHCOV_WITH_ROS2`",
+          "`/stealthcov/virtual_pose`; domain `ROS_DOMAIN_ID`, this machine only); `serve` also takes "
+          "`/cmd_vel` as a control source (README \"Use with ROS 2\"); needs a build with `STEALTHCOV_WITH_ROS2`",
           [](ConfigSection& s, ScenarioConfig& c, const Context&) { c.ros2_bridge = s.boolean("enabled", c.ros2_bridge); },
           [](const ScenarioConfig& c) { return c.ros2_bridge ? nlohmann::json(true) : nlohmann::json(); })
       .default_is("false");
