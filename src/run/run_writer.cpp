@@ -4,6 +4,9 @@
 
 #include "stealthcov/core/grid.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
+#ifdef STEALTHCOV_WITH_ROS2
+#include "stealthcov/ros2/bridge.hpp"
+#endif
 
 namespace stealthcov::run {
 namespace {
@@ -11,6 +14,21 @@ namespace {
 std::filesystem::path created(std::filesystem::path dir) {
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+// Hands a step's poses to a ROS 2 bridge of its own (which hands /cmd_vel to on_command where set);
+// none where the configuration has no bridge.
+std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config,
+                                                           std::function<void(const Vector5&)> on_command) {
+  if (!config.ros2_bridge) return {};
+#ifdef STEALTHCOV_WITH_ROS2
+  auto bridge = std::make_shared<ros2::Bridge>(
+      ros2::BridgeOptions{.domain_id = ros2::domain_id_from_environment(), .on_cmd_vel = std::move(on_command)});
+  return [bridge](const sim::StepRecord& record) { bridge->publish(record.time, record.average, record.virtual_drone); };
+#else
+  throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
+                           "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
+#endif
 }
 
 std::string csv_header(const std::vector<std::string>& columns) {
@@ -52,12 +70,14 @@ nlohmann::json summary_header(const io::ScenarioConfig& config) {
           {"n", config.simulation.initial_poses.size()}};
 }
 
-RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title)
+RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title,
+                     std::function<void(const Vector5&)> on_ros2_command)
     : dir_(created(std::move(dir))),
       config_(config),
       title_(std::move(title)),
       timeseries_(dir_ / "timeseries.csv",
-                  RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))) {
+                  RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))),
+      publish_to_ros2_(ros2_publisher(config, std::move(on_ros2_command))) {
   write_summary(dir_, summary_header(config_), false);
 }
 
@@ -78,6 +98,7 @@ void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
 void RunWriter::record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live) {
   if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
   recorder_->record(record, step_ms);
+  if (publish_to_ros2_) publish_to_ros2_(record);
   if (recording_) {
     const double step_s = 1e-3 * step_ms;
     recording_->record_step(record, live.value_or(io::LiveStatus{

@@ -5,8 +5,10 @@
 // record_every steps of each run the directory holds; the figures of each run; the records its
 // operator keeps; and each run's recording.mcap (run/mcap_recording.hpp; `recording.mcap: false`
 // turns it off), in the directory when it holds one run, else in the run's own subdirectory, as
-// its operator's tables and its reconstruction are.
+// its operator's tables and its reconstruction are. With `ros2.enabled`, each step's poses also go
+// to ROS 2 (ros2/bridge.hpp) as they are recorded.
 #include <filesystem>
+#include <functional>
 #include <list>
 #include <optional>
 #include <string>
@@ -40,8 +42,11 @@ class RunWriter {
   };
 
   // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
-  // plots.
-  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title);
+  // plots. Joins ROS 2's domain where the configuration enables the bridge (std::runtime_error
+  // where this build has none); there, where on_ros2_command is set, it gets each /cmd_vel command
+  // (on a thread of the bridge's).
+  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title,
+            std::function<void(const Vector5&)> on_ros2_command = {});
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.
@@ -80,6 +85,7 @@ class RunWriter {
   std::optional<RunRecorder> recorder_;
   const sim::Simulation* simulation_ = nullptr;  // of the current run
   std::optional<McapRecording> recording_;       // of the current run, unless turned off
+  std::function<void(const sim::StepRecord&)> publish_to_ros2_;  // where ros2.enabled: owns the bridge
   std::vector<EndedRun> ended_;
 };
 
