@@ -110,10 +110,12 @@ LabelledMesh room_mesh() {
   return mesh;
 }
 
-// Steady state: every block the frame touches already exists.
+// Steady state: every block the frame touches already exists. Argument: reject_occluded (every
+// ray then searches the volume, though no sample of these exact frames is occluded).
 void BM_IntegrateFrame(benchmark::State& state) {
-  TsdfFusion fusion = [] {
-    TsdfFusion f;
+  const stealthcov::recon::FusionConfig config{.reject_occluded = state.range(0) != 0};
+  TsdfFusion fusion = [&config] {
+    TsdfFusion f(config);
     for (const RgbdFrame& frame : frames()) f.integrate(frame);
     return f;
   }();
@@ -121,7 +123,7 @@ void BM_IntegrateFrame(benchmark::State& state) {
   for (auto _ : state) fusion.integrate(frames()[i++ % frames().size()]);
   state.counters["blocks"] = double(fusion.allocated_blocks());
 }
-BENCHMARK(BM_IntegrateFrame)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly();
+BENCHMARK(BM_IntegrateFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly();
 
 // First pass over the room: frames also allocate the blocks they see first.
 void BM_IntegrateFrameFirstPass(benchmark::State& state) {

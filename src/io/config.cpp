@@ -378,7 +378,14 @@ std::vector<Key> make_scenario_keys() {
       .number("truncation", &FusionConfig::sdf_trunc, kPositive, "m, TSDF truncation; above `voxel`")
       .number("depth_max", &FusionConfig::depth_max, kPositive, "m, depth beyond this is ignored")
       .flag("carve_free_space", &FusionConfig::carve_free_space,
-            "a frame also updates the fused blocks its rays pass through, so views erase what they see through");
+            "a frame also updates the fused blocks its rays pass through, so views erase what they see through")
+      .flag("reject_occluded", &FusionConfig::reject_occluded,
+            "drop the depth samples that lie behind a surface the model already holds with confidence (the camera "
+            "cannot see through it), before they are fused")
+      .number("occlusion_min_weight", &FusionConfig::occlusion_min_weight, Range{1.0, kInf, false, true},
+              "frames: a surface blocks the view when the voxels on both sides of its crossing have this weight")
+      .number("occlusion_search", &FusionConfig::occlusion_search, kPositive,
+              "m along a sample's ray, before its truncation band, searched for a blocking surface");
   reconstruction
       .number("metrics_period", &ReconstructionConfig::metrics_period, kPositive,
               "s between scorings of the live model (and once at the end)")

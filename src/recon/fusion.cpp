@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 #include <unordered_map>
@@ -12,7 +13,9 @@
 #include <open3d/pipelines/integration/MarchingCubesConst.h>
 #include <open3d/pipelines/integration/ScalableTSDFVolume.h>
 #include <open3d/pipelines/integration/UniformTSDFVolume.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 namespace stealthcov::recon {
 namespace {
@@ -375,6 +378,11 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
     ray_scale_intrinsics_ = k;
   }
 
+  depth_samples_ += std::size_t(std::count_if(depth.begin(), depth.end(), [](float d) { return d > 0; }));
+  if (config_.reject_occluded && frames_integrated_ > 0) {
+    occluded_samples_ += reject_occluded_samples(k, frame.pose);
+  }
+
   // The blocks within sdf_trunc of every kAllocationStride-th depth sample.
   const double unit_length = config_.voxel_length * kRes;
   const double trunc = config_.sdf_trunc;
@@ -456,6 +464,49 @@ void TsdfFusion::integrate(const RgbdFrame& frame) {
   record_view(frame);
 }
 
+std::size_t TsdfFusion::reject_occluded_samples(const CameraIntrinsics& k, const CameraPose& pose) {
+  const Eigen::Matrix3d rotation = pose.world_from_camera.linear();
+  const Eigen::Vector3d origin = pose.world_from_camera.translation();
+  const double trunc = config_.sdf_trunc;
+  // Steps of half the truncation cannot jump the band behind a surface where its tsdf is negative.
+  const double step = 0.5 * trunc;
+  const auto min_weight = float(config_.occlusion_min_weight);
+  return tbb::parallel_reduce(
+      tbb::blocked_range<int>(0, k.height), std::size_t(0),
+      [&](const tbb::blocked_range<int>& rows, std::size_t rejected) {
+        Reader volume(*this);
+        for (int v = rows.begin(); v < rows.end(); ++v) {
+          for (int u = 0; u < k.width; ++u) {
+            const std::size_t i = std::size_t(v) * k.width + u;
+            if (depth_[i] <= 0) continue;
+            // Distances along the unit ray; the search ends where the sample's own band begins.
+            const double sample = depth_[i] * ray_scale_[i], end = sample - trunc;
+            if (end <= 0) continue;
+            const Eigen::Vector3d direction =
+                rotation * Eigen::Vector3d((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1).normalized();
+            // A sample on a surface the volume holds with confidence agrees with the model: it is
+            // kept without a search (most samples, once a place is mapped).
+            const VoxelObservation at_sample = volume.at(origin + sample * direction);
+            if (at_sample.weight >= min_weight && std::abs(at_sample.tsdf) < 1) continue;
+            const int steps = int(std::ceil(std::min(end, config_.occlusion_search) / step));
+            bool confirmed_in_front = false;
+            for (int s = steps; s >= 0; --s) {
+              const VoxelObservation voxel = volume.at(origin + std::max(0.0, end - s * step) * direction);
+              const bool confirmed = voxel.weight >= min_weight;
+              if (confirmed && voxel.tsdf < 0 && confirmed_in_front) {
+                depth_[i] = 0;
+                ++rejected;
+                break;
+              }
+              confirmed_in_front = confirmed && voxel.tsdf > 0;
+            }
+          }
+        }
+        return rejected;
+      },
+      std::plus<>());
+}
+
 void TsdfFusion::record_view(const RgbdFrame& frame) {
   constexpr int stride = FusedView::kStride;
   const CameraIntrinsics& k = frame.intrinsics;
@@ -476,6 +527,7 @@ LabelledMesh TsdfFusion::extract_mesh() const { return MarchingCubes(*volume_).r
 void TsdfFusion::reset() {
   volume_->Reset();
   frames_integrated_ = 0;
+  depth_samples_ = occluded_samples_ = 0;
   views_.clear();
 }
 
@@ -486,14 +538,18 @@ VoxelObservation TsdfFusion::voxel_at(const Eigen::Vector3d& p) const { return R
 VoxelObservation TsdfFusion::Reader::at(const Eigen::Vector3d& p) {
   const Eigen::Vector3i global = (p / fusion_.config_.voxel_length).array().floor().cast<int>();
   const Eigen::Vector3i unit = floor_div(global, kRes);
-  if (!has_block_ || unit != block_index_) {
+  // Neighbouring blocks land in different entries.
+  const unsigned slot = (unsigned(unit.x()) * 73856093u ^ unsigned(unit.y()) * 19349663u ^
+                         unsigned(unit.z()) * 83492791u) & (kCachedBlocks - 1);
+  CachedBlock& cached = cache_[slot];
+  if (!cached.valid || cached.index != unit) {
     const auto it = fusion_.volume_->volume_units_.find(unit);
-    block_ = it == fusion_.volume_->volume_units_.end() ? nullptr : it->second.volume_.get();
-    block_index_ = unit;
-    has_block_ = true;
+    cached = {.valid = true,
+              .index = unit,
+              .block = it == fusion_.volume_->volume_units_.end() ? nullptr : it->second.volume_.get()};
   }
-  if (!block_) return {};
-  const open3d::geometry::TSDFVoxel& voxel = block_->voxels_[block_->IndexOf(global - unit * kRes)];
+  if (!cached.block) return {};
+  const open3d::geometry::TSDFVoxel& voxel = cached.block->voxels_[cached.block->IndexOf(global - unit * kRes)];
   return {voxel.weight_, voxel.tsdf_};
 }
 

@@ -309,6 +309,7 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"per_object", metrics_json["objects"]},
           {"per_region", metrics_json["regions"]},
           {"frames", fusion_.frames_integrated()},
+          {"occluded_depth_fraction", fusion_.depth_samples() ? double(fusion_.occluded_samples()) / double(fusion_.depth_samples()) : 0.0},
           {"evaluations", history_.size()},
           {"observable_gt_points", observable_gt_.size()},
           {"render_ms_median", median(render_ms_)},

@@ -840,17 +840,22 @@ TEST(Fusion, AFrameOfOtherIntrinsicsDoesNotChangeHowTheNextIsFused) {
   EXPECT_GT(both.voxel_at(Vector3d(40, 0, 1.5)).weight, 0.0f);  // the first frame was fused too
 }
 
-// A camera at (x, y, 0) looking along +z at a wall z = 3; with `floater`, a wrong 40 cm square of
-// depth 1 m in the middle of the image, as a stereo mismatch makes.
-RgbdFrame wall_frame(double x, double y, bool floater) {
+// Pixels of the square patch in the middle of a wall_frame.
+constexpr int kPatchHalf = 46;
+constexpr std::size_t kPatchPixels = std::size_t(2 * kPatchHalf) * (2 * kPatchHalf);
+
+// A camera at (x, y, 0) looking along +z at a wall z = 3; with a patch depth, the square in the
+// middle of the image has that depth instead, as a stereo mismatch makes (at 1 m: a 40 cm square
+// floating in front of the wall).
+RgbdFrame wall_frame(double x, double y, float patch_depth = 0) {
   RgbdFrame frame;
   frame.intrinsics = {.width = 320, .height = 240, .fx = 230, .fy = 230, .cx = 160, .cy = 120};
   frame.pose.world_from_camera.translation() = Vector3d(x, y, 0);
   frame.depth.assign(320 * 240, 3.0f);
   frame.rgb.assign(3 * 320 * 240, 120);
-  if (floater) {
-    for (int v = 120 - 46; v < 120 + 46; ++v)
-      for (int u = 160 - 46; u < 160 + 46; ++u) frame.depth[std::size_t(v) * 320 + u] = 1.0f;
+  if (patch_depth > 0) {
+    for (int v = 120 - kPatchHalf; v < 120 + kPatchHalf; ++v)
+      for (int u = 160 - kPatchHalf; u < 160 + kPatchHalf; ++u) frame.depth[std::size_t(v) * 320 + u] = patch_depth;
   }
   return frame;
 }
@@ -865,8 +870,8 @@ std::size_t triangles_between(const LabelledMesh& mesh, double z_lo, double z_hi
 TEST(Fusion, ViewsThatSeeThroughAFloaterCarveItAway) {
   TsdfFusion carving, open3d_rule({.carve_free_space = false});
   for (TsdfFusion* fusion : {&carving, &open3d_rule}) {
-    fusion->integrate(wall_frame(0, 0, true));
-    for (int i = 0; i < 6; ++i) fusion->integrate(wall_frame(0.05 * (i % 3), 0.05 * (i / 3), false));
+    fusion->integrate(wall_frame(0, 0, 1.0f));
+    for (int i = 0; i < 6; ++i) fusion->integrate(wall_frame(0.05 * (i % 3), 0.05 * (i / 3)));
   }
   const LabelledMesh carved = carving.extract_mesh(), kept = open3d_rule.extract_mesh();
   // Without carving the square stays (0.16 m² at 2 cm voxels: hundreds of triangles).
@@ -884,6 +889,81 @@ TEST(Fusion, ViewsThatSeeThroughAFloaterCarveItAway) {
   // were updated by every frame; the Open3D rule updated them by the first only.
   EXPECT_EQ(carving.voxel_at(Vector3d(0, 0, 0.97)).weight, 7.0f);
   EXPECT_EQ(open3d_rule.voxel_at(Vector3d(0, 0, 0.97)).weight, 1.0f);
+}
+
+// Every voxel of the two volumes near the wall frames' rays (x, y within 2 m, z to 4 m) is the same.
+void expect_same_volume(const TsdfFusion& a, const TsdfFusion& b) {
+  std::size_t observed = 0;
+  for (double x = -2; x <= 2; x += 0.1) {
+    for (double y = -1.5; y <= 1.5; y += 0.1) {
+      for (double z = 0.01; z <= 4; z += 0.02) {
+        const VoxelObservation va = a.voxel_at(Vector3d(x, y, z)), vb = b.voxel_at(Vector3d(x, y, z));
+        ASSERT_EQ(va.weight, vb.weight) << x << ' ' << y << ' ' << z;
+        ASSERT_EQ(va.tsdf, vb.tsdf) << x << ' ' << y << ' ' << z;
+        observed += va.weight > 0;
+      }
+    }
+  }
+  EXPECT_GT(observed, 1000u);
+}
+
+// The wall z = 3 seen by ten frames from nearby cameras: every voxel at the wall has weight 10.
+void fuse_confirmed_wall(TsdfFusion& fusion, int frames = 10) {
+  for (int i = 0; i < frames; ++i) fusion.integrate(wall_frame(0.05 * (i % 5), 0.05 * (i / 5)));
+}
+
+TEST(Fusion, DepthBehindAConfirmedSurfaceIsRejected) {
+  TsdfFusion rejecting({.reject_occluded = true}), open({.reject_occluded = false});
+  for (TsdfFusion* fusion : {&rejecting, &open}) {
+    fuse_confirmed_wall(*fusion);
+    fusion->integrate(wall_frame(0.1, 0.05, 3.5f));  // a far outlier patch half a metre behind the wall
+  }
+  // Without the rule the patch writes a surface behind the wall, where no view from this side can
+  // reach it; with it, exactly the patch's samples are dropped and nothing lies behind the wall.
+  EXPECT_GT(triangles_between(open.extract_mesh(), 3.4, 3.6), 500u);
+  EXPECT_EQ(triangles_between(rejecting.extract_mesh(), 3.4, 3.6), 0u);
+  EXPECT_EQ(rejecting.occluded_samples(), kPatchPixels);
+  EXPECT_EQ(rejecting.depth_samples(), 11u * 320 * 240);
+  EXPECT_EQ(open.occluded_samples(), 0u);
+  EXPECT_EQ(rejecting.voxel_at(Vector3d(0.1, 0.05, 3.49)).weight, 0.0f);
+  // The rest of the frame, on the wall, was fused.
+  EXPECT_EQ(rejecting.voxel_at(Vector3d(1.5, 0.05, 3.01)).weight, 11.0f);
+}
+
+TEST(Fusion, DepthInFrontOfOrAwayFromConfirmedSurfacesIsKept) {
+  TsdfFusion rejecting({.reject_occluded = true}), open({.reject_occluded = false});
+  for (TsdfFusion* fusion : {&rejecting, &open}) {
+    fuse_confirmed_wall(*fusion);
+    fusion->integrate(wall_frame(0.1, 0.1, 3.03f));  // within the truncation behind the wall: noise
+    fusion->integrate(wall_frame(6, 0));  // the wall where no frame saw it before
+    fusion->integrate(wall_frame(0.1, 0.05, 2.0f));  // a new surface in front of the wall
+  }
+  EXPECT_EQ(rejecting.occluded_samples(), 0u);
+  EXPECT_GT(triangles_between(rejecting.extract_mesh(), 1.9, 2.1), 500u);
+  EXPECT_EQ(rejecting.voxel_at(Vector3d(6, 0, 3.01)).weight, 1.0f);
+  // Nothing was rejected, so the rule changed nothing.
+  expect_same_volume(rejecting, open);
+}
+
+TEST(Fusion, DepthBehindASurfaceSeenByTooFewFramesIsKept) {
+  TsdfFusion rejecting({.reject_occluded = true, .occlusion_min_weight = 8});
+  fuse_confirmed_wall(rejecting, 7);  // the wall's voxels have weight 7
+  rejecting.integrate(wall_frame(0.1, 0.05, 3.5f));
+  EXPECT_EQ(rejecting.occluded_samples(), 0u);
+  EXPECT_GT(triangles_between(rejecting.extract_mesh(), 3.4, 3.6), 500u);
+}
+
+TEST(Fusion, OcclusionSearchEndsItsLengthBeforeTheSample) {
+  // The patch lies 1 m behind the wall: a search of 0.8 m before its truncation band starts behind
+  // the wall and finds nothing; one of 1.2 m crosses the wall.
+  TsdfFusion short_search({.reject_occluded = true, .occlusion_search = 0.8}),
+      long_search({.reject_occluded = true, .occlusion_search = 1.2});
+  for (TsdfFusion* fusion : {&short_search, &long_search}) {
+    fuse_confirmed_wall(*fusion);
+    fusion->integrate(wall_frame(0.1, 0.05, 4.0f));
+  }
+  EXPECT_EQ(short_search.occluded_samples(), 0u);
+  EXPECT_EQ(long_search.occluded_samples(), kPatchPixels);
 }
 
 TEST(Fusion, RejectsMismatchedFrames) {

@@ -15,6 +15,16 @@
 // carving, a frame also updates the allocated blocks its rays cross in front of their depth, by
 // the same projective rule (free space there takes tsdf +1), as a full-frustum TSDF does
 // (KinectFusion); nothing is allocated for it, since carving empty space changes no surface.
+//
+// reject_occluded is the visibility rule of multi-view depth fusion (Merrell et al. 2007,
+// "Real-time visibility-based fusion of depth maps"): a depth sample that lies behind a surface the
+// volume already holds with confidence is one the camera cannot have seen, since that surface is
+// in the way, so it is dropped before the frame is fused (it neither writes a surface nor carves).
+// The projective TSDF needs it for depths that are too far (a wrong stereo match): such a sample
+// writes a surface below the floor or inside furniture, where no later view can erase it, because
+// every later view sees the true surface first and stops there. Carving only erases what lies in
+// front of a surface.
+#include <array>
 #include <cstddef>
 #include <deque>
 #include <memory>
@@ -37,6 +47,12 @@ struct FusionConfig {
   double sdf_trunc = 0.06;     // truncation distance of the signed distance, metres
   double depth_max = 4.0;      // depth beyond this (metres) is ignored
   bool carve_free_space = true;  // also update the allocated blocks in front of the depth (above)
+  // Drop the depth samples behind a confirmed surface (above): one that the sample's ray crosses
+  // (voxels from in front, tsdf > 0, to behind it, tsdf < 0, both of weight at least
+  // occlusion_min_weight) within occlusion_search metres before the sample's own truncation band.
+  bool reject_occluded = false;
+  double occlusion_min_weight = 8;  // frames
+  double occlusion_search = 1.0;    // metres along the ray
 };
 
 // One voxel as the volume holds it. weight is the number of frames that updated the voxel (a frame
@@ -95,6 +111,9 @@ class TsdfFusion {
   void reset();
 
   std::size_t frames_integrated() const { return frames_integrated_; }
+  // Depth samples fused, and those of them dropped by reject_occluded, over all frames.
+  std::size_t depth_samples() const { return depth_samples_; }
+  std::size_t occluded_samples() const { return occluded_samples_; }
   // The last kViewHistory frames integrated (oldest first), for statistics over viewpoints.
   static constexpr std::size_t kViewHistory = 8192;
   const std::deque<FusedView>& views() const { return views_; }
@@ -104,19 +123,25 @@ class TsdfFusion {
   // The voxel whose cell contains p (cells are voxel_length cubes aligned with the world origin).
   VoxelObservation voxel_at(const Eigen::Vector3d& p) const;
 
-  // voxel_at for a run of nearby points, such as the steps along a ray: it remembers the block of
-  // its last query, so that the points that fall in the same block skip the volume's hash
-  // lookup. Valid until the volume is next integrated into or reset.
+  // voxel_at for a run of nearby points, such as the steps along a ray or along neighbouring
+  // rays: it remembers the blocks it looked up last (a small cache indexed by block), so that
+  // points in a block it has seen skip the volume's hash lookup. Valid until the volume is next
+  // integrated into or reset.
   class Reader {
    public:
     explicit Reader(const TsdfFusion& fusion) : fusion_(fusion) {}
     VoxelObservation at(const Eigen::Vector3d& p);
 
    private:
+    struct CachedBlock {
+      bool valid = false;
+      Eigen::Vector3i index = Eigen::Vector3i::Zero();
+      const open3d::pipelines::integration::UniformTSDFVolume* block = nullptr;  // null: unallocated
+    };
+    static constexpr unsigned kCachedBlocks = 64;  // a power of two
+
     const TsdfFusion& fusion_;
-    bool has_block_ = false;
-    Eigen::Vector3i block_index_ = Eigen::Vector3i::Zero();
-    const open3d::pipelines::integration::UniformTSDFVolume* block_ = nullptr;  // null: unallocated
+    std::array<CachedBlock, kCachedBlocks> cache_{};
   };
   // The voxel of each point, counted once per point.
   RegionConfidence confidence(const std::vector<Eigen::Vector3d>& points) const;
@@ -125,10 +150,13 @@ class TsdfFusion {
 
  private:
   void record_view(const RgbdFrame& frame);
+  // Sets the samples of depth_ that reject_occluded drops to 0 and returns how many they were.
+  std::size_t reject_occluded_samples(const CameraIntrinsics& intrinsics, const CameraPose& pose);
 
   FusionConfig config_;
   std::unique_ptr<open3d::pipelines::integration::ScalableTSDFVolume> volume_;
   std::size_t frames_integrated_ = 0;
+  std::size_t depth_samples_ = 0, occluded_samples_ = 0;
   // Per pixel of the last frame's intrinsics: distance along its ray per metre of depth.
   CameraIntrinsics ray_scale_intrinsics_{.width = 0, .height = 0};
   std::vector<float> ray_scale_;
