@@ -380,8 +380,8 @@ std::vector<Key> make_scenario_keys() {
       .flag("carve_free_space", &FusionConfig::carve_free_space,
             "a frame also updates the fused blocks its rays pass through, so views erase what they see through")
       .flag("reject_occluded", &FusionConfig::reject_occluded,
-            "drop the depth samples that lie behind a surface the model already holds with confidence (the camera "
-            "cannot see through it), before they are fused")
+            "`rgb_stereo` only: drop the depth samples that lie behind a surface the model already holds with "
+            "confidence (the camera cannot see through it), before they are fused")
       .number("occlusion_min_weight", &FusionConfig::occlusion_min_weight, Range{1.0, kInf, false, true},
               "frames: a surface blocks the view when the voxels on both sides of its crossing have this weight")
       .number("occlusion_search", &FusionConfig::occlusion_search, kPositive,

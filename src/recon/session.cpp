@@ -48,6 +48,15 @@ StereoConfig stereo_config(const ReconstructionConfig& config) {
   return stereo;
 }
 
+// The fusion settings of the mode. A depth sensor's samples are not far behind the surfaces, so
+// the occlusion rule applies to stereo depth only: with depth (600 s room, seed 1) it dropped 0.1%
+// of the samples, true ones, and lowered F@2cm with the oracle operator from 0.991 to 0.982.
+FusionConfig fusion_config(const ReconstructionConfig& config) {
+  FusionConfig fusion = config.fusion;
+  fusion.reject_occluded = fusion.reject_occluded && config.mode == ReconstructionMode::rgb_stereo;
+  return fusion;
+}
+
 CameraIntrinsics intrinsics_of(const ReconstructionConfig& config) {
   return CameraIntrinsics::from_horizontal_fov(config.width, config.height,
                                                config.hfov_deg * std::numbers::pi / 180.0);
@@ -146,7 +155,7 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
       tracer_(scene_),
       renderer_(tracer_, intrinsics_of(config)),
       noise_(DepthNoiseParams{.mode = config.noise, .seed = config.noise_seed}),
-      fusion_(config.fusion),
+      fusion_(fusion_config(config)),
       image_formation_(stereo_config(config).image),
       stereo_(stereo_config(config)),
       depth_prior_(stereo_config(config).depth_range, &fusion_) {

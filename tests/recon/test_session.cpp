@@ -132,6 +132,17 @@ void expect_rejected(const std::string& key, const std::string& value) {
   }
 }
 
+TEST(ReconstructionSession, OcclusionRuleAppliesToStereoDepthOnly) {
+  for (const char* mode : {"depth", "rgb_stereo"}) {
+    const io::ScenarioConfig config =
+        parse(kScenario, {io::parse_override(std::string("reconstruction.mode=") + mode),
+                          io::parse_override("reconstruction.fusion.reject_occluded=true")});
+    const recon::ReconstructionSession session(config.reconstruction, config.simulation.controller.safety,
+                                        config.simulation.grid);
+    EXPECT_EQ(session.fusion().config().reject_occluded, std::string(mode) == "rgb_stereo") << mode;
+  }
+}
+
 TEST(ReconstructionConfig, BadKeysAndValuesAreRejectedNamingTheKey) {
   const io::ScenarioConfig config = parse(kScenario);
   EXPECT_TRUE(config.reconstruction.enabled);
