@@ -20,6 +20,8 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[
   -DSTEALTHCOV_BUILD_BENCHMARKS=OFF -DSTEALTHCOV_WITH_PYTHON=OFF -DSTEALTHCOV_SANITIZE=address,undefined >/dev/null
 cmake --build build-asan --parallel "$(nproc)"
 
+# tests/ros2/CMakeLists.txt repeats these options for the tests that run a Fast DDS participant,
+# with new_delete_type_mismatch off (a defect of Debian's Fast DDS 2.9.1; see there).
 export ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 ctest --test-dir build-asan --output-on-failure --parallel "$(nproc)" --timeout 1800 \

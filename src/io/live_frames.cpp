@@ -61,7 +61,9 @@ std::vector<std::uint8_t> little_endian_bytes(std::span<const Number> values) {
   static_assert(sizeof(Number) == 4 && std::endian::native == std::endian::little,
                 "the channels' typed arrays are little-endian 4-byte numbers, copied as they lie in memory");
   std::vector<std::uint8_t> bytes(values.size_bytes());
-  std::memcpy(bytes.data(), values.data(), bytes.size());
+  // An empty model (a run stopped before its first capture) has no data to copy, and memcpy must
+  // not be given its null pointer.
+  if (!bytes.empty()) std::memcpy(bytes.data(), values.data(), bytes.size());
   return bytes;
 }
 

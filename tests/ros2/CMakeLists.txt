@@ -31,10 +31,21 @@ target_link_libraries(test_ros2_interop PRIVATE stealthcov_ros2 ros2_cyclone_pee
 target_compile_definitions(test_ros2_interop PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                      STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_ros2_interop stealthcov)
-gtest_discover_tests(test_ros2_interop DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 LABELS "ros2;network")
+# Debian's Fast DDS 2.9.1 frees a member of its RTPSWriter with a mismatched sized delete (88 bytes
+# allocated, 56 freed, in ~RTPSWriter when a DataWriter is deleted): its own defect, which ASan
+# reports in every test that closes a participant. Under the sanitizers these tests run with the
+# options of scripts/sanitize.sh and that one check off.
+set(ros2_participant_environment)
+if(STEALTHCOV_SANITIZE)
+  set(ros2_participant_environment ENVIRONMENT
+      "ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1:new_delete_type_mismatch=0")
+endif()
+gtest_discover_tests(test_ros2_interop DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 60 LABELS ros2 ${ros2_participant_environment})
 
 # serve --ros2 with a Cyclone node driving it by /cmd_vel (about 10 s of wall time).
 add_executable(test_ros2_serve test_ros2_serve.cpp)
 target_link_libraries(test_ros2_serve PRIVATE stealthcov_serve ros2_cyclone_peer GTest::gtest_main)
 target_compile_definitions(test_ros2_serve PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(test_ros2_serve DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS "ros2;network")
+gtest_discover_tests(test_ros2_serve DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 120 LABELS ros2 ${ros2_participant_environment})
