@@ -31,18 +31,8 @@ namespace {
 using namespace std::chrono_literals;
 using test::CyclonePeer;
 using test::PeerPose;
-
-// A domain of this process's own, so that no other DDS program on the machine joins in.
-int test_domain() { return 100 + static_cast<int>(getpid() % 100); }
-
-bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(10ms);
-  }
-  return true;
-}
+using test::test_domain;
+using test::wait_until;
 
 long long stamp_ns(const Time& time) { return time.sec() * 1'000'000'000LL + time.nanosec(); }
 long long stamp_ns(const PoseStamped& pose) { return stamp_ns(pose.header().stamp()); }

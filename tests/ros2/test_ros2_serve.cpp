@@ -22,18 +22,11 @@ namespace {
 using namespace std::chrono_literals;
 using ros2::test::CyclonePeer;
 using ros2::test::PeerPose;
-
-bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(10ms);
-  }
-  return true;
-}
+using ros2::test::test_domain;
+using ros2::test::wait_until;
 
 TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
-  const int domain = 100 + static_cast<int>(getpid() % 100);
+  const int domain = test_domain();
   ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
   CyclonePeer cyclone(domain);
   ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
