@@ -63,7 +63,7 @@ PatchScorer oracle_scorer(const recon::ReconstructionSession& session, const Ora
   const recon::SurfaceSamples& samples = session.observable_ground_truth();
   auto split = std::make_shared<const GroundTruthPatches>(
       split_ground_truth(samples, scoring.patch_size, session.config().sample_density));
-  auto ground_truth = std::make_shared<const recon::TriangleBvh>(session.scene().mesh());
+  auto ground_truth = std::make_shared<const recon::TriangleBvh>(session.observable_surface());
   return [&session, &samples, split, ground_truth, scoring](double) {
     std::vector<ScoredPatch> patches = split->patches;
     const recon::LabelledMesh model = session.fusion().extract_mesh();

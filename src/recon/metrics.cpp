@@ -542,6 +542,32 @@ SurfaceSamples SurfaceSamples::subset(const std::vector<char>& keep) const {
   return kept;
 }
 
+LabelledMesh observable_surface(const LabelledMesh& mesh, const SurfaceSamples& all_samples,
+                                const SurfaceSamples& observable) {
+  const auto count_on_triangles = [&](const SurfaceSamples& samples) {
+    std::vector<int> count(mesh.triangles.size(), 0);
+    for (int t : samples.triangle) {
+      if (t < 0 || std::size_t(t) >= count.size()) {
+        throw std::invalid_argument("observable_surface: a sample's triangle is not in the mesh");
+      }
+      ++count[t];
+    }
+    return count;
+  };
+  const std::vector<int> sampled = count_on_triangles(all_samples);
+  const std::vector<int> seen = count_on_triangles(observable);
+  LabelledMesh surface;
+  surface.vertices = mesh.vertices;
+  surface.vertex_colors = mesh.vertex_colors;
+  surface.object_names = mesh.object_names;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (sampled[t] > 0 && seen[t] == 0) continue;
+    surface.triangles.push_back(mesh.triangles[t]);
+    if (!mesh.triangle_object.empty()) surface.triangle_object.push_back(mesh.triangle_object[t]);
+  }
+  return surface;
+}
+
 Eigen::Vector3f heat_color(double fraction) {
   const double f = std::isnan(fraction) ? 1.0 : std::clamp(fraction, 0.0, 1.0);
   const auto channel = [f](double centre) { return float(std::clamp(1.5 - std::abs(4.0 * f - centre), 0.0, 1.0)); };

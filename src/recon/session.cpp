@@ -171,12 +171,13 @@ ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
   const ObservabilityConfig observability{.max_range = config.observable_max_range,
                                           .min_elevation_deg = -(pitch_max_deg + half_vfov_deg),
                                           .max_elevation_deg = half_vfov_deg - pitch_min_deg};
-  const SurfaceSamples samples =
-      on_scored_objects(sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed), scene_);
-  observable_gt_ = observable_samples(
+  const SurfaceSamples samples = sample_surface(scene_.mesh(), config.sample_density, metrics_config_.seed);
+  const SurfaceSamples observable = observable_samples(
       samples,
       lattice_viewpoints(Eigen::AlignedBox3d(flight.flight_lo, flight.flight_hi), config.observable_spacing),
       ray_cast_visibility(tracer_), observability);
+  observable_surface_ = recon::observable_surface(scene_.mesh(), samples, observable);
+  observable_gt_ = on_scored_objects(observable, scene_);
   picture_poses_ = picture_poses(flight, region);
 }
 
@@ -250,7 +251,7 @@ void ReconstructionSession::evaluate(double t) {
 
   history_.push_back({.time = t,
                       .frames = fusion_.frames_integrated(),
-                      .metrics = evaluate_reconstruction(model_, scene_.mesh(), observable_gt_, metrics_config_)});
+                      .metrics = evaluate_reconstruction(model_, observable_surface_, observable_gt_, metrics_config_)});
 }
 
 const LabelledMesh& ReconstructionSession::refresh_model() {
@@ -294,7 +295,7 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
   write_mesh_pictures(out_dir, "model", model_, picture_poses_);
   // The model coloured by its distance to the truth (floaters red), and the truth by its distance
   // to the model (what was missed red).
-  write_mesh_pictures(out_dir, "model_error", coloured_by_distance(model_, scene_.mesh(), kErrorFullScale),
+  write_mesh_pictures(out_dir, "model_error", coloured_by_distance(model_, observable_surface_, kErrorFullScale),
                       picture_poses_);
   write_mesh_pictures(out_dir, "scene_error", coloured_by_distance(textured_scene, model_, kErrorFullScale),
                       picture_poses_);

@@ -521,6 +521,58 @@ TEST(ObservableGt, BoxOnFloorSeenFromAbove) {
   EXPECT_EQ(std::size_t(in.tellg() - body_start), kept.size() * 28);
 }
 
+// A 10 cm floor slab seen from above: only its top is observable. A model surface written 2 cm
+// under the slab's underside is within 5 cm of the whole mesh but 12 cm from what a camera can see.
+TEST(ObservableGt, SurfaceLeavesOutTheFacesNoViewpointSeesAndScoresWhatIsWrittenBehindThem) {
+  LabelledMesh gt;
+  append_box(gt, Vector3d(-2, -2, -0.1), Vector3d(2, 2, 0), "floor");
+  // A downward triangle of 1e-6 m², below one sample at the density used: too small to judge.
+  append(gt, {{0, 0, -0.5}, {0, 1e-3, -0.5}, {2e-3, 0, -0.5}}, {{0, 1, 2}}, "speck");
+  const SurfaceSamples samples = sample_surface(gt, 2000, 9);
+  const VisibilityOracle nothing_blocks = [](const Vector3d&, std::span<const Vector3d>,
+                                             std::span<char> seen) {
+    std::fill(seen.begin(), seen.end(), 1);
+  };
+  const SurfaceSamples observable = observable_samples(
+      samples, lattice_viewpoints(Eigen::AlignedBox3d(Vector3d(-1.5, -1.5, 2), Vector3d(1.5, 1.5, 2.5)), 0.5),
+      nothing_blocks);
+  const LabelledMesh surface = observable_surface(gt, samples, observable);
+
+  ASSERT_EQ(surface.triangles.size(), 3u);  // the top's two and the speck
+  EXPECT_EQ(surface.object_names, gt.object_names);
+  EXPECT_EQ(surface.vertices.size(), gt.vertices.size());
+  ASSERT_EQ(surface.triangle_object.size(), 3u);
+  int tops = 0, specks = 0;
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t) {
+    const Vector3i& tri = surface.triangles[t];
+    const Vector3f normal =
+        (surface.vertices[tri[1]] - surface.vertices[tri[0]]).cross(surface.vertices[tri[2]] - surface.vertices[tri[0]]);
+    if (surface.triangle_object[t] == 0) {
+      EXPECT_GT(normal.normalized().z(), 0.999f);
+      ++tops;
+    } else {
+      ++specks;
+    }
+  }
+  EXPECT_EQ(tops, 2);
+  EXPECT_EQ(specks, 1);
+
+  LabelledMesh below, on_top;
+  append_plane(below, -0.5, 0.5, -0.5, 0.5, -0.12, 4, "model");
+  append_plane(on_top, -0.5, 0.5, -0.5, 0.5, 0.01, 4, "model");
+  const MetricsConfig config{.points_per_m2 = 2000};
+  EXPECT_EQ(evaluate_reconstruction(below, gt, observable, config).at_5cm.precision, 1.0);
+  const ReconMetrics below_seen = evaluate_reconstruction(below, surface, observable, config);
+  EXPECT_EQ(below_seen.at_5cm.precision, 0.0);
+  EXPECT_EQ(below_seen.floaters.floater_fraction, 1.0);
+  EXPECT_NEAR(below_seen.accuracy, 0.12, 1e-6);
+  EXPECT_EQ(evaluate_reconstruction(on_top, surface, observable, config).at_5cm.precision, 1.0);
+
+  SurfaceSamples stray = observable;
+  stray.triangle.front() = int(gt.triangles.size());
+  EXPECT_THROW(observable_surface(gt, samples, stray), std::invalid_argument);
+}
+
 // A 4 m high wall strip in the plane x = 0 facing +x, seen from one viewpoint 2 m in front of it at
 // 2 m height: the ray to height z rises atan((z − 2) / 2), so an elevation band [atan(−1/2), 30°]
 // keeps exactly the heights [1, 2 + 2 tan 30°].

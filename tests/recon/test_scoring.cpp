@@ -191,6 +191,41 @@ TEST(WardrobeTop, IsObservableAndAModelWithoutItLosesRecallThere) {
   EXPECT_EQ(cut.floaters.floater_area_m2, 0.0);
 }
 
+// What accuracy and floaters are measured against: every face a camera in P can see. Left out: the
+// floor slab's underside and edges, the walls' outer faces, the tops hidden under other boxes (the
+// wardrobe's body under its cornice); kept: the walls' inner faces and the wardrobe's top.
+TEST(ObservableSurface, PaperRoomLeavesOutTheFacesNoCameraInPSees) {
+  const ReconstructionConfig config{.enabled = true, .scene = kRoom};
+  const ReconstructionSession session(config, core::SafetyParams{}, core::GridSpec{});
+  const Scene& scene = session.scene();
+  const LabelledMesh& surface = session.observable_surface();
+  const int floor = scene.object_id("floor"), walls = scene.object_id("walls"), wardrobe = scene.object_id("wardrobe");
+  int floor_tops = 0, inner_wall_faces = 0, wardrobe_tops_at_1_86 = 0;
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = surface.triangles[t];
+    const Eigen::Vector3f a = surface.vertices[tri[0]], b = surface.vertices[tri[1]], c = surface.vertices[tri[2]];
+    const Eigen::Vector3f normal = (b - a).cross(c - a).normalized();
+    const Eigen::Vector3f centroid = (a + b + c) / 3;
+    const int object = surface.triangle_object[t];
+    if (object == floor) {
+      EXPECT_GT(normal.z(), 0.999f) << "a floor face that is not its top";
+      ++floor_tops;
+    } else if (object == walls && std::abs(normal.z()) < 0.5f) {
+      EXPECT_LT(normal.head<2>().dot(centroid.head<2>()), 0.0f) << "a wall's outer face";
+      ++inner_wall_faces;
+    } else if (object == wardrobe && normal.z() > 0.999f) {
+      // The body's top (1.82 m) lies against the cornice (1.82–1.86 m); the doors' tops (1.80 m)
+      // show through the 2 cm gap below the cornice's edge.
+      EXPECT_FALSE(centroid.z() > 1.81f && centroid.z() < 1.85f) << "the wardrobe body's top, under the cornice";
+      wardrobe_tops_at_1_86 += centroid.z() > 1.85f;
+    }
+  }
+  EXPECT_EQ(floor_tops, 2);
+  EXPECT_EQ(inner_wall_faces, 4 * 2);
+  EXPECT_EQ(wardrobe_tops_at_1_86, 2);
+  EXPECT_LT(surface.triangles.size(), scene.mesh().triangles.size());
+}
+
 // Median over an object's pixels of the grey-level variance in the 3×3 window around each pixel,
 // counting only windows that lie wholly on that object.
 double median_local_variance(const RenderOutput& view, int object) {

@@ -187,6 +187,14 @@ SurfaceSamples observable_samples(const SurfaceSamples& samples,
                                   const VisibilityOracle& visible,
                                   const ObservabilityConfig& config = {});
 
+// The true surface a camera in P can see, the reference that accuracy and floaters are measured
+// against: the triangles of mesh that hold an observable sample, and those too small to hold any of
+// all_samples (the samples observable was chosen from, drawn from mesh). Faces no viewpoint sees (a
+// slab's underside, a wall's outer face) are left out, so that a model surface written behind them
+// counts as the error it is. Vertices, colours, labels and object names are kept.
+LabelledMesh observable_surface(const LabelledMesh& mesh, const SurfaceSamples& all_samples,
+                                const SurfaceSamples& observable);
+
 // Blue (0) → cyan → green → yellow → red (1 and above; NaN too), the colormap of the figures.
 Eigen::Vector3f heat_color(double fraction);
 

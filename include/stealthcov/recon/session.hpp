@@ -63,7 +63,8 @@ class ReconstructionSession {
   // flight.flight_lo/hi is P, the box of the observability viewpoints, and flight.pitch_min/max
   // the gimbal limits that bound what a camera there can look at; the pictures aim at the centre
   // of region (Q). Loads the scene and computes the observable ground truth: every surface sample
-  // some viewpoint sees, whatever its height or object.
+  // some viewpoint sees, whatever its height, on the scored objects; and the observable surface,
+  // every object's triangles that hold such a sample.
   ReconstructionSession(const ReconstructionConfig& config, const core::SafetyParams& flight,
                         const core::GridSpec& region);
   ReconstructionSession(const ReconstructionSession&) = delete;
@@ -93,6 +94,8 @@ class ReconstructionSession {
   const TsdfFusion& fusion() const { return fusion_; }
   const Scene& scene() const { return scene_; }
   const SurfaceSamples& observable_ground_truth() const { return observable_gt_; }
+  // The scene's triangles some viewpoint in P sees: what a model surface is measured against.
+  const LabelledMesh& observable_surface() const { return observable_surface_; }
   const ReconstructionConfig& config() const { return config_; }
 
  private:
@@ -107,7 +110,8 @@ class ReconstructionSession {
   Renderer renderer_;
   DepthNoise noise_;
   TsdfFusion fusion_;
-  SurfaceSamples observable_gt_;
+  SurfaceSamples observable_gt_;     // on the scored objects: the reference of recall
+  LabelledMesh observable_surface_;  // on every object: the reference of accuracy and floaters
   RgbdFrame noisy_frame_;  // reused by every noised capture
   ImageFormation image_formation_;
   StereoPipeline stereo_;
