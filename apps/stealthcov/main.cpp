@@ -1,5 +1,5 @@
 // stealthcov: the command-line program (run a scenario or an experiment's cells, rebuild an
-// experiment's report, serve it live or replay its recording, rebuild a run's summary, evaluate one step, benchmark the step).
+// experiment's report, serve it live or replay its recording, rebuild a run's summary, score a mesh, evaluate one step, benchmark the step).
 #include <signal.h>
 #include <unistd.h>
 
@@ -15,6 +15,8 @@
 #include "stealthcov/run/scenario_runner.hpp"
 #include "stealthcov/run/step_benchmark.hpp"
 #include "stealthcov/io/step_io.hpp"
+#include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/session.hpp"
 #include "stealthcov/run/summarize.hpp"
 #include "stealthcov/serve/server.hpp"
 
@@ -186,6 +188,21 @@ int replay_command(const std::filesystem::path& recording, const serve::ServeOpt
   return 0;
 }
 
+// Scores a mesh against the scenario's scene as a run's evaluations score its model.
+int score_command(const std::string& config_path, const std::filesystem::path& mesh_path,
+                  const std::vector<std::string>& settings) {
+  std::vector<io::Override> overrides;
+  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
+  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  if (!config.reconstruction.enabled) {
+    throw io::ConfigError(config_path + ": reconstruction.enabled is false: the scenario has no scene to score against");
+  }
+  const recon::ReconstructionSession session(config.reconstruction, config.simulation.controller.safety,
+                                             config.simulation.grid);
+  std::cout << recon::metrics_summary(session.score(recon::read_mesh(mesh_path))).dump(2) << '\n';
+  return 0;
+}
+
 int summarize_command(const std::filesystem::path& run_dir) {
   const run::RebuiltSummary rebuilt = run::rebuild_summary(run_dir);
   io::write_json(run_dir / "summary.json", rebuilt.summary);
@@ -336,6 +353,12 @@ int main(int argc, char** argv) {
   CLI::App* summarize = app.add_subcommand("summarize", "rebuild a run directory's summary.json from its files (a killed run's too) and repair a cut recording.mcap");
   summarize->add_option("dir", summarize_dir, "run directory (holds timeseries.csv)")->required();
 
+  std::string mesh_path;
+  CLI::App* score = app.add_subcommand("score", "score a mesh against a scenario's scene as a run scores its model; print JSON");
+  score->add_option("config", config_path, "scenario YAML file (its reconstruction section)")->required()->check(CLI::ExistingFile);
+  score->add_option("mesh", mesh_path, "the mesh (PLY, OBJ, STL, OFF, glTF)")->required()->check(CLI::ExistingFile);
+  score->add_option("--set", settings, "override a config key: key.path=value (repeatable)");
+
   CLI::App* step = app.add_subcommand("step", "evaluate one controller step from a JSON state and print JSON");
   step->add_option("state", state_path, "STATE.json")->required()->check(CLI::ExistingFile);
 
@@ -373,6 +396,7 @@ int main(int argc, char** argv) {
     }
     if (*replay) return replay_command(recording_path, replay_options);
     if (*summarize) return summarize_command(summarize_dir);
+    if (*score) return score_command(config_path, mesh_path, settings);
     if (*step) return step_command(state_path);
     if (*keys) {
       std::cout << io::configuration_keys_markdown();

@@ -39,14 +39,16 @@ LabelledMesh from_open3d(const open3d::geometry::TriangleMesh& o3d_mesh, std::ve
 
 }  // namespace
 
-Scene Scene::from_mesh_file(const std::filesystem::path& path) {
+LabelledMesh read_mesh(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path.string() + ": no such mesh file");
   open3d::geometry::TriangleMesh o3d_mesh;
   if (!open3d::io::ReadTriangleMesh(path.string(), o3d_mesh) || o3d_mesh.triangles_.empty()) {
     throw std::runtime_error(path.string() + ": cannot read a triangle mesh from this file");
   }
-  return from_mesh(from_open3d(o3d_mesh, {path.stem().string()}));
+  return from_open3d(o3d_mesh, {path.stem().string()});
 }
+
+Scene Scene::from_mesh_file(const std::filesystem::path& path) { return from_mesh(read_mesh(path)); }
 
 void write_ply(const LabelledMesh& mesh, const std::filesystem::path& path) {
   // Open3D refuses to write a mesh without vertices (a stereo model before its first depth frame).

@@ -146,6 +146,25 @@ std::string csv_number(double value) { return std::isfinite(value) ? std::to_str
 
 }  // namespace
 
+nlohmann::json metrics_summary(const ReconMetrics& m) {
+  // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.
+  const nlohmann::json metrics_json = to_json(m);
+  return {{"f_score_5cm", m.at_5cm.fscore},
+          {"f_score_2cm", m.at_2cm.fscore},
+          {"precision_5cm", m.at_5cm.precision},
+          {"recall_5cm", m.at_5cm.recall},
+          {"precision_2cm", m.at_2cm.precision},
+          {"recall_2cm", m.at_2cm.recall},
+          {"accuracy_m", m.accuracy},
+          {"completeness_m", m.completeness},
+          {"chamfer_m", m.chamfer},
+          {"model_area_m2", m.floaters.model_area_m2},
+          {"floater_area_m2", m.floaters.floater_area_m2},
+          {"floater_fraction", m.floaters.floater_fraction},
+          {"per_object", metrics_json["objects"]},
+          {"per_region", metrics_json["regions"]}};
+}
+
 ReconstructionSession::ReconstructionSession(const ReconstructionConfig& config,
                                              const core::SafetyParams& flight,
                                              const core::GridSpec& region)
@@ -251,7 +270,11 @@ void ReconstructionSession::evaluate(double t) {
 
   history_.push_back({.time = t,
                       .frames = fusion_.frames_integrated(),
-                      .metrics = evaluate_reconstruction(model_, observable_surface_, observable_gt_, metrics_config_)});
+                      .metrics = score(model_)});
+}
+
+ReconMetrics ReconstructionSession::score(const LabelledMesh& mesh) const {
+  return evaluate_reconstruction(mesh, observable_surface_, observable_gt_, metrics_config_);
 }
 
 const LabelledMesh& ReconstructionSession::refresh_model() {
@@ -300,24 +323,8 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
   write_mesh_pictures(out_dir, "scene_error", coloured_by_distance(textured_scene, model_, kErrorFullScale),
                       picture_poses_);
 
-  // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.
-  const ReconMetrics& m = history_.back().metrics;
-  const nlohmann::json metrics_json = to_json(m);
-  nlohmann::json summary = {{"mode", stereo() ? "rgb_stereo" : "depth"},
-          {"f_score_5cm", m.at_5cm.fscore},
-          {"f_score_2cm", m.at_2cm.fscore},
-          {"precision_5cm", m.at_5cm.precision},
-          {"recall_5cm", m.at_5cm.recall},
-          {"precision_2cm", m.at_2cm.precision},
-          {"recall_2cm", m.at_2cm.recall},
-          {"accuracy_m", m.accuracy},
-          {"completeness_m", m.completeness},
-          {"chamfer_m", m.chamfer},
-          {"model_area_m2", m.floaters.model_area_m2},
-          {"floater_area_m2", m.floaters.floater_area_m2},
-          {"floater_fraction", m.floaters.floater_fraction},
-          {"per_object", metrics_json["objects"]},
-          {"per_region", metrics_json["regions"]},
+  nlohmann::json summary = metrics_summary(history_.back().metrics);
+  summary.update({{"mode", stereo() ? "rgb_stereo" : "depth"},
           {"frames", fusion_.frames_integrated()},
           {"occluded_depth_fraction", fusion_.depth_samples() ? double(fusion_.occluded_samples()) / double(fusion_.depth_samples()) : 0.0},
           {"evaluations", history_.size()},
@@ -325,7 +332,7 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"render_ms_median", median(render_ms_)},
           {"noise_ms_median", median(noise_ms_)},
           {"integrate_ms_median", median(integrate_ms_)},
-          {"extract_ms_median", median(extract_ms_)}};
+          {"extract_ms_median", median(extract_ms_)}});
   if (stereo()) {
     const StereoStatistics& st = stereo_.statistics();
     const double pixels = double(config_.width) * double(config_.height);

@@ -215,6 +215,47 @@ TEST(Cli, BenchSweepWritesTheScalingStudy) {
   EXPECT_FALSE(fs::exists(dir / "unknown"));
 }
 
+// `score` on a run's mesh.ply gives the figures of the run's final evaluation, to the bit: the same
+// model (PLY keeps float32 vertices and the triangle order), scored by the same code.
+TEST(Cli, ScoreOfARunsMeshIsItsFinalEvaluation) {
+  const fs::path dir = scratch();
+  std::ofstream(dir / "room.yaml") << R"(
+scenario: {name: score_room, duration: 3}
+grid: {cell_size: 0.4, yaw_bins: 7, pitch_bins: 3}
+drones:
+  initial:
+    - [2.5, 0.0, 2.2, 0.0, 1.2]
+    - [-1.25, 2.17, 2.2, 2.09, 1.2]
+    - [-1.25, -2.17, 2.2, -2.09, 1.2]
+output: {plots: false}
+reconstruction:
+  enabled: true
+  scene: )" << STEALTHCOV_SOURCE_DIR << R"(/configs/scenes/paper_room.yaml
+  capture_period: 1
+  noise: {model: none}
+  metrics_period: 2
+)";
+  const std::string config = (dir / "room.yaml").string();
+  const Result ran = run("run " + config + " --out " + (dir / "out").string());
+  ASSERT_EQ(ran.status, 0) << ran.output;
+  const nlohmann::json summary = nlohmann::json::parse(read(dir / "out/summary.json"))["reconstruction"];
+
+  const Result scored = run("score " + config + " " + (dir / "out/mesh.ply").string());
+  ASSERT_EQ(scored.status, 0) << scored.output;
+  const nlohmann::json figures = nlohmann::json::parse(scored.output);
+  ASSERT_GT(figures["f_score_5cm"].get<double>(), 0.0);
+  for (const auto& [key, value] : figures.items()) EXPECT_EQ(value, summary[key]) << key;
+  EXPECT_EQ(figures.size(), 14u);
+
+  const Result off = run("score " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_circle.yaml " +
+                         (dir / "out/mesh.ply").string());
+  EXPECT_EQ(off.status, 2);
+  EXPECT_NE(off.output.find("reconstruction.enabled"), std::string::npos) << off.output;
+  const Result not_a_mesh = run("score " + config + " " + config);
+  EXPECT_EQ(not_a_mesh.status, 2);
+  EXPECT_NE(not_a_mesh.output.find(config + ": cannot read a triangle mesh"), std::string::npos) << not_a_mesh.output;
+}
+
 TEST(Cli, SummarizeRefusesADirectoryThatIsNotARun) {
   const fs::path dir = scratch();
   const Result empty = run("summarize " + dir.string());

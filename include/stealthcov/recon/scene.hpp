@@ -130,5 +130,9 @@ class Scene {
 // Binary PLY with vertex colours (when the mesh has them), written through Open3D. Object labels
 // are not stored. Throws std::runtime_error when the file cannot be written.
 void write_ply(const LabelledMesh& mesh, const std::filesystem::path& path);
+// A triangle mesh file in any format Open3D reads (PLY, OBJ, STL, OFF, glTF), every triangle in
+// object 0 named after the file's stem. Throws std::runtime_error naming the file when it is
+// missing, unreadable or holds no triangles.
+LabelledMesh read_mesh(const std::filesystem::path& path);
 
 }  // namespace stealthcov::recon

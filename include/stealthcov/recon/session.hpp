@@ -57,6 +57,10 @@ struct ReconstructionSample {
   ReconMetrics metrics;
 };
 
+// The figures of one evaluation as summary.json's `reconstruction` holds them: F-scores, precision,
+// recall, accuracy, completeness, Chamfer, floaters, per object and per region (NaN as null).
+nlohmann::json metrics_summary(const ReconMetrics& metrics);
+
 // Not copyable or movable: the tracer and renderer keep the scene's address.
 class ReconstructionSession {
  public:
@@ -96,6 +100,9 @@ class ReconstructionSession {
   const SurfaceSamples& observable_ground_truth() const { return observable_gt_; }
   // The scene's triangles some viewpoint in P sees: what a model surface is measured against.
   const LabelledMesh& observable_surface() const { return observable_surface_; }
+  // Scores a mesh as every evaluation scores the model: recall against the observable ground
+  // truth, accuracy and floaters against the observable surface.
+  ReconMetrics score(const LabelledMesh& mesh) const;
   const ReconstructionConfig& config() const { return config_; }
 
  private:
