@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include <tbb/enumerable_thread_specific.h>
@@ -167,24 +169,51 @@ void find_owners(const StepInputs& in, Scratch& s, int nd) {
   for (ViewerAtPosition& v : s.viewers) v.owned = owned_bins(owner, padded_nd, static_cast<int>(v.drone));
 }
 
+// kLanes doubles (or 64-bit masks, or 32-bit ints and floats) as one value: the accumulators of a
+// sum over bins stay in registers (a zmm each under AVX-512) where arrays of lanes were spilled to
+// the stack, and each lane adds its bins in the same order as a scalar loop over that lane would.
+using Lanes = double __attribute__((vector_size(kLanes * sizeof(double))));
+using LaneMask = std::int64_t __attribute__((vector_size(kLanes * sizeof(std::int64_t))));
+using IntLanes = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
+using FloatLanes = float __attribute__((vector_size(kLanes * sizeof(float))));
+
+// Vectors pass by reference here: by value they would change the ABI between the clones.
+template <class Vector, class Element>
+[[gnu::always_inline]] inline void load_lanes(Vector& v, const Element* p) {
+  std::memcpy(&v, p, sizeof v);
+}
+
+// Lane l is the owner test of bin b0 + l.
+[[gnu::always_inline]] inline void owned_lanes(LaneMask& mine, const int* owner, int b0, int drone) {
+  IntLanes owners;
+  load_lanes(owners, owner + b0);
+  mine = __builtin_convertvector(owners == drone, LaneMask);
+}
+
+// Σ over lanes in lane order.
+[[gnu::always_inline]] inline double lane_sum(const Lanes& v) {
+  double sum = 0.0;
+  for (int l = 0; l < kLanes; ++l) sum += v[l];
+  return sum;
+}
+
 // Bins and Σφ of the bins one drone owns (positions where only the partition matters).
 STEALTHCOV_CLONES
 void owner_cells(const int* __restrict owner, const float* __restrict phi, int nd, int drone,
                  double& cells, double& phi_sum) {
-  double lanes_cells[kLanes] = {}, lanes_phi[kLanes] = {};
+  const Lanes zero{}, one = zero + 1.0;
+  Lanes lanes_cells{}, lanes_phi{};
   const int full = nd / kLanes * kLanes;
   for (int b0 = 0; b0 < full; b0 += kLanes) {
-    for (int l = 0; l < kLanes; ++l) {
-      const bool mine = owner[b0 + l] == drone;
-      lanes_cells[l] += mine ? 1.0 : 0.0;
-      lanes_phi[l] += mine ? static_cast<double>(phi[b0 + l]) : 0.0;
-    }
+    LaneMask mine;
+    owned_lanes(mine, owner, b0, drone);
+    FloatLanes phi_lanes;
+    load_lanes(phi_lanes, phi + b0);
+    lanes_cells += mine ? one : zero;
+    lanes_phi += mine ? __builtin_convertvector(phi_lanes, Lanes) : zero;
   }
-  cells = phi_sum = 0.0;
-  for (int l = 0; l < kLanes; ++l) {
-    cells += lanes_cells[l];
-    phi_sum += lanes_phi[l];
-  }
+  cells = lane_sum(lanes_cells);
+  phi_sum = lane_sum(lanes_phi);
   for (int b = full; b < nd; ++b) {
     if (owner[b] == drone) {
       cells += 1.0;
@@ -242,8 +271,7 @@ void cell_pass(const double* __restrict dx, const double* __restrict dy, const d
   }
 }
 
-// Sums over the direction bins one drone owns, one accumulator per lane so that they vectorise
-// without reassociation. terms: φ, φ̇, k²φ̇, S0 = Σ w f1, S1 = Σ w f1 (1−c2)/σ2² d.
+// Sums over the direction bins one drone owns, one accumulator per lane. terms: φ, φ̇, k²φ̇, S0 = Σ w f1, S1 = Σ w f1 (1−c2)/σ2² d.
 enum { kPhi, kRate, kK2Rate, kS0, kS1x, kS1y, kS1z, kTerms };
 
 STEALTHCOV_CLONES
@@ -252,26 +280,37 @@ void owner_sums(const double* __restrict dx, const double* __restrict dy, const 
                 const double* __restrict gap, const double* __restrict old_phi,
                 const double* __restrict rate, const double* __restrict k2_rate,
                 const double* __restrict weighted_f1, double inv_s2, double* __restrict total) {
-  double lanes[kTerms][kLanes] = {};
+  const Lanes zero{};
+  Lanes phi{}, rate_sum{}, k2_rate_sum{}, s0{}, s1x{}, s1y{}, s1z{};
   for (int b0 = 0; b0 < padded_nd; b0 += kLanes) {
-    for (int l = 0; l < kLanes; ++l) {
-      const int b = b0 + l;
-      const bool mine = owner[b] == drone;
-      lanes[kPhi][l] += mine ? old_phi[b] : 0.0;
-      lanes[kRate][l] += mine ? rate[b] : 0.0;
-      lanes[kK2Rate][l] += mine ? k2_rate[b] : 0.0;
-      const double w = mine ? weighted_f1[b] : 0.0;
-      lanes[kS0][l] += w;
-      const double moment = w * gap[b] * inv_s2;
-      lanes[kS1x][l] += moment * dx[b];
-      lanes[kS1y][l] += moment * dy[b];
-      lanes[kS1z][l] += moment * dz[b];
-    }
+    LaneMask mine;
+    owned_lanes(mine, owner, b0, drone);
+    Lanes phi_b, rate_b, k2_rate_b, weighted_f1_b, gap_b, dx_b, dy_b, dz_b;
+    load_lanes(phi_b, old_phi + b0);
+    load_lanes(rate_b, rate + b0);
+    load_lanes(k2_rate_b, k2_rate + b0);
+    load_lanes(weighted_f1_b, weighted_f1 + b0);
+    load_lanes(gap_b, gap + b0);
+    load_lanes(dx_b, dx + b0);
+    load_lanes(dy_b, dy + b0);
+    load_lanes(dz_b, dz + b0);
+    phi += mine ? phi_b : zero;
+    rate_sum += mine ? rate_b : zero;
+    k2_rate_sum += mine ? k2_rate_b : zero;
+    const Lanes w = mine ? weighted_f1_b : zero;
+    s0 += w;
+    const Lanes moment = w * gap_b * inv_s2;
+    s1x += moment * dx_b;
+    s1y += moment * dy_b;
+    s1z += moment * dz_b;
   }
-  for (int t = 0; t < kTerms; ++t) {
-    total[t] = 0.0;
-    for (int l = 0; l < kLanes; ++l) total[t] += lanes[t][l];
-  }
+  total[kPhi] = lane_sum(phi);
+  total[kRate] = lane_sum(rate_sum);
+  total[kK2Rate] = lane_sum(k2_rate_sum);
+  total[kS0] = lane_sum(s0);
+  total[kS1x] = lane_sum(s1x);
+  total[kS1y] = lane_sum(s1y);
+  total[kS1z] = lane_sum(s1z);
 }
 
 // One tile of positions: all of its per-direction work and its per-drone sums.
