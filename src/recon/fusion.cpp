@@ -512,10 +512,13 @@ void TsdfFusion::record_view(const RgbdFrame& frame) {
   const CameraIntrinsics& k = frame.intrinsics;
   FusedView view{.intrinsics = k, .pose = frame.pose, .columns = k.width / stride, .rows = k.height / stride};
   view.depth.resize(std::size_t(view.columns) * view.rows);
+  const auto max_depth = float(config_.depth_max);
   for (int j = 0; j < view.rows; ++j) {
     for (int i = 0; i < view.columns; ++i) {
-      const float d = frame.depth[std::size_t(stride * j + stride / 2) * k.width + stride * i + stride / 2];
-      view.depth[std::size_t(j) * view.columns + i] = std::isfinite(d) && d > 0 ? d : 0.0f;
+      const std::size_t pixel = std::size_t(stride * j + stride / 2) * k.width + stride * i + stride / 2;
+      // A depth beyond depth_max is not fused, but the view saw through everything before it.
+      const float raw = frame.depth[pixel];
+      view.depth[std::size_t(j) * view.columns + i] = std::isfinite(raw) && raw > max_depth ? raw : depth_[pixel];
     }
   }
   if (views_.size() == kViewHistory) views_.pop_front();

@@ -980,6 +980,15 @@ TEST(Fusion, DepthBehindAConfirmedSurfaceIsRejected) {
   EXPECT_EQ(rejecting.voxel_at(Vector3d(0.1, 0.05, 3.49)).weight, 0.0f);
   // The rest of the frame, on the wall, was fused.
   EXPECT_EQ(rejecting.voxel_at(Vector3d(1.5, 0.05, 3.01)).weight, 11.0f);
+  // The views an operator judges hold the depth that was fused: the patch is gone from the last.
+  const auto samples_at = [](const TsdfFusion& fusion, float depth) {
+    const std::vector<float>& samples = fusion.views().back().depth;
+    return std::count(samples.begin(), samples.end(), depth);
+  };
+  EXPECT_GT(samples_at(open, 3.5f), 0);
+  EXPECT_EQ(samples_at(rejecting, 3.5f), 0);
+  EXPECT_EQ(samples_at(rejecting, 0.0f), samples_at(open, 3.5f));
+  EXPECT_EQ(samples_at(open, 0.0f), 0);
 }
 
 TEST(Fusion, DepthInFrontOfOrAwayFromConfirmedSurfacesIsKept) {

@@ -114,7 +114,9 @@ class TsdfFusion {
   // Depth samples fused, and those of them dropped by reject_occluded, over all frames.
   std::size_t depth_samples() const { return depth_samples_; }
   std::size_t occluded_samples() const { return occluded_samples_; }
-  // The last kViewHistory frames integrated (oldest first), for statistics over viewpoints.
+  // The last kViewHistory frames integrated (oldest first), for statistics over viewpoints, with
+  // the depth as given except the samples the occlusion rule dropped (a wrong depth behind a
+  // confirmed surface would say the view looked through that surface).
   static constexpr std::size_t kViewHistory = 8192;
   const std::deque<FusedView>& views() const { return views_; }
   std::size_t allocated_blocks() const;
@@ -149,7 +151,7 @@ class TsdfFusion {
   RegionConfidence confidence(const Eigen::AlignedBox3d& box) const;
 
  private:
-  void record_view(const RgbdFrame& frame);
+  void record_view(const RgbdFrame& frame);  // after depth_ holds what was fused
   // Sets the samples of depth_ that reject_occluded drops to 0 and returns how many they were.
   std::size_t reject_occluded_samples(const CameraIntrinsics& intrinsics, const CameraPose& pose);
 
