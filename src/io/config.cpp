@@ -1,5 +1,6 @@
 #include "stealthcov/io/config.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -283,6 +284,26 @@ std::vector<Key> make_scenario_keys() {
             return names;
           })
       .custom(
+          "conditions", "list of `depth`, `rgb_stereo`, each at most once",
+          "reconstruction modes compared: every operator and seed runs once per condition, with "
+          "`reconstruction.mode` set to it, into `DIR/<condition>/`; none: the one condition "
+          "`reconstruction.mode`, into `DIR`",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.experiment.conditions = s.choices("conditions", kReconstructionModes);
+            const auto& conditions = c.experiment.conditions;
+            for (std::size_t k = 0; k < conditions.size(); ++k) {
+              if (std::find(conditions.begin(), conditions.begin() + k, conditions[k]) != conditions.begin() + k) {
+                s.fail_at(s.key_path("conditions") + "[" + std::to_string(k) + "]", "names a condition twice",
+                          s.get("conditions")[k]);
+              }
+            }
+          },
+          [](const ScenarioConfig& c) {
+            nlohmann::json names;  // null (left out) without conditions, as before the key
+            for (recon::ReconstructionMode mode : c.experiment.conditions) names.push_back(to_string(mode));
+            return names;
+          })
+      .custom(
           "seeds", "list of integers in [0, 2147483647]",
           "each sets the depth-noise seed and the start jitter",
           [](ConfigSection& s, ScenarioConfig& c, const Context&) {
@@ -558,6 +579,10 @@ void check_and_complete(ScenarioConfig& config, Sections& sections, const Contex
   ExperimentConfig& ex = config.experiment;
   if (ex.enabled && ex.seeds.empty()) ex.seeds = {static_cast<int>(rc.noise_seed)};
   if (!ex.enabled && context.given("experiment.seeds")) sections.fail("experiment.seeds", "needs experiment.operators");
+  if (!ex.enabled && !ex.conditions.empty()) sections.fail("experiment.conditions", "needs experiment.operators");
+  if (!ex.conditions.empty() && !rc.enabled) {
+    sections.fail("experiment.conditions", "compares reconstructions, so it needs reconstruction.enabled: true");
+  }
   for (InputKind kind : ex.operators) {
     if (looks_at_the_model(kind) && !rc.enabled) {
       sections.fail("experiment.operators",

@@ -148,6 +148,35 @@ TEST(Config, OperatorModelsAndTheExperimentAreValidated) {
   expect_error(base + "grid: {[1]: 2}\n", "grid.?", "[1]");
 }
 
+TEST(Config, ExperimentConditionsAreReconstructionModesEachOnce) {
+  const std::string with_scene = std::string(kMinimal) + "reconstruction:\n  enabled: true\n  scene: " +
+                                 std::string(STEALTHCOV_SOURCE_DIR) + "/configs/scenes/paper_room.yaml\n";
+  const ScenarioConfig one = parse(with_scene + "experiment:\n  operators: [none]\n");
+  EXPECT_TRUE(one.experiment.conditions.empty());
+  EXPECT_FALSE(to_json(one)["experiment"].contains("conditions")) << "parameters as before the key";
+
+  const ScenarioConfig two = parse(with_scene + "experiment:\n  operators: [none]\n  conditions: [rgb_stereo, depth]\n");
+  EXPECT_EQ(two.experiment.conditions, (std::vector<recon::ReconstructionMode>{recon::ReconstructionMode::rgb_stereo,
+                                                                                recon::ReconstructionMode::depth}));
+  EXPECT_EQ(to_json(two)["experiment"]["conditions"], nlohmann::json::array({"rgb_stereo", "depth"}));
+
+  try {
+    parse(with_scene + "experiment:\n  operators: [none]\n  conditions: [depth, stereo]\n");
+    ADD_FAILURE() << "accepted the condition 'stereo'";
+  } catch (const ConfigError& error) {
+    const std::string message = error.what();
+    for (const char* part : {"test.yaml", "'experiment.conditions[1]'", "stereo", "depth, rgb_stereo"}) {
+      EXPECT_NE(message.find(part), std::string::npos) << message;
+    }
+  }
+  expect_error(with_scene + "experiment:\n  operators: [none]\n  conditions: [depth, depth]\n",
+               "experiment.conditions[1]", "twice");
+  expect_error(with_scene + "experiment:\n  operators: [none]\n  conditions: []\n", "experiment.conditions", "[]");
+  expect_error(with_scene + "experiment:\n  conditions: [depth]\n", "experiment.conditions", "needs experiment.operators");
+  expect_error(std::string(kMinimal) + "experiment:\n  operators: [none]\n  conditions: [depth]\n",
+               "experiment.conditions", "reconstruction.enabled");
+}
+
 // stealth.mode is the one mode of a run, short for scenario.variants: [mode]; a file that gave
 // both would run variants and report a mode that never ran.
 TEST(Config, TheStealthModeIsTheModeThatRuns) {

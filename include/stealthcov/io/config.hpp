@@ -46,9 +46,13 @@ struct OperatorInputSpec {
   GuidanceSpec guidance;                     // oracle, confidence
 };
 
-// The human-in-the-loop experiment: the same mission once per operator model and seed.
+// The human-in-the-loop experiment: the same mission once per reconstruction condition, operator
+// model and seed.
 struct ExperimentConfig {
   bool enabled = false;
+  // Reconstruction modes compared, each a condition in DIR/<condition>/; empty: one condition, the
+  // scenario's own reconstruction.mode, in DIR itself.
+  std::vector<recon::ReconstructionMode> conditions;
   std::vector<InputKind> operators;  // none, oracle, confidence, replay (operator.input's file)
   std::vector<int> seeds;            // each sets the depth noise seed and the start jitter
   double initial_jitter = 0.0;       // m: each drone starts uniformly within ± this in x and y
