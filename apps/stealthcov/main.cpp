@@ -44,12 +44,12 @@ struct RunRequest {
 };
 
 void print_experiment_runs(const std::vector<run::ExperimentRun>& runs) {
-  std::printf("%-22s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
+  std::printf("%-30s %9s %9s %9s %10s %8s\n", "run", "F@5cm", "F@2cm", "final_J", "wall_s", "visits");
   for (const run::ExperimentRun& run : runs) {
     const auto& history = run.reconstruction_history;
     const double f5 = history.empty() ? 0.0 : history.back().metrics.at_5cm.fscore;
     const double f2 = history.empty() ? 0.0 : history.back().metrics.at_2cm.fscore;
-    std::printf("%-22s %9.4f %9.4f %9.6f %10.1f %8zu\n", run.name.c_str(), f5, f2,
+    std::printf("%-30s %9.4f %9.4f %9.6f %10.1f %8zu\n", run.name.c_str(), f5, f2,
                 run.entry.at("final_J").get<double>(), run.entry.at("wall_s").get<double>(),
                 run.entry.at("operator_visits").get<std::size_t>());
   }
@@ -313,7 +313,7 @@ int main(int argc, char** argv) {
   run->add_flag("--ros2", ros2, "publish each step to ROS 2 (the key ros2.enabled)");
   RunRequest run_request{.program = argv[0]};
   run->add_flag("--plan", run_request.plan, "print the experiment's cells, one command line each, and run nothing");
-  run->add_option("--only", run_request.only, "run only the experiment's cells matching key=value,... (keys: operator, seed)");
+  run->add_option("--only", run_request.only, "run only the experiment's cells matching key=value,... (keys: condition, operator, seed)");
   run->add_flag("--force", run_request.force, "rerun the experiment's cells that finished before");
 
   std::string report_dir;

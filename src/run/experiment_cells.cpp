@@ -158,19 +158,30 @@ RunTrace trace_of(const fs::path& csv_path) {
   return trace;
 }
 
+// Without conditions exactly what it was before experiment.conditions, so that such directories
+// keep working.
 nlohmann::json description_json(const io::ScenarioConfig& config) {
   const core::SafetyParams& flight = config.simulation.controller.safety;
+  const bool has_conditions = !config.experiment.conditions.empty();
   nlohmann::json cells = nlohmann::json::array();
   for (const ExperimentCell& cell : experiment_cells(config)) {
-    cells.push_back({{"name", cell.name}, {"operator", io::to_string(cell.operator_kind)}, {"seed", cell.seed}});
+    nlohmann::json entry{{"name", cell.name}, {"operator", io::to_string(cell.operator_kind)}, {"seed", cell.seed}};
+    if (cell.condition) entry["condition"] = io::to_string(*cell.condition);
+    cells.push_back(std::move(entry));
   }
   nlohmann::json operators = nlohmann::json::array();
   for (io::InputKind kind : config.experiment.operators) operators.push_back(io::to_string(kind));
-  return {{"header", summary_header(config)},
-          {"operators", operators},
-          {"seeds", config.experiment.seeds},
-          {"flight_field", {{"lo", vector_json(flight.flight_lo)}, {"hi", vector_json(flight.flight_hi)}}},
-          {"cells", cells}};
+  nlohmann::json description{{"header", summary_header(config)},
+                             {"operators", operators},
+                             {"seeds", config.experiment.seeds},
+                             {"flight_field", {{"lo", vector_json(flight.flight_lo)}, {"hi", vector_json(flight.flight_hi)}}},
+                             {"cells", cells}};
+  if (has_conditions) {
+    nlohmann::json conditions = nlohmann::json::array();
+    for (recon::ReconstructionMode mode : config.experiment.conditions) conditions.push_back(io::to_string(mode));
+    description["conditions"] = conditions;
+  }
+  return description;
 }
 
 }  // namespace
@@ -180,16 +191,21 @@ void write_experiment_description(const io::ScenarioConfig& config, const fs::pa
   const nlohmann::json description = description_json(config);
   if (fs::exists(path)) {
     if (read_json_file(path) != description) {
-      throw io::ConfigError(path.string() + " describes another experiment (other parameters, operators or seeds); "
-                            "give this one another --out");
+      throw io::ConfigError(path.string() + " describes another experiment (other parameters, conditions, operators "
+                            "or seeds); give this one another --out");
     }
-    return;
+  } else {
+    // Each job its own temporary name, so that concurrent jobs never write into one file.
+    fs::path temporary = path;
+    temporary += "." + std::to_string(getpid());
+    io::write_json(temporary, description);
+    fs::rename(temporary, path);
   }
-  // Each job its own temporary name, so that concurrent jobs never write into one file.
-  fs::path temporary = path;
-  temporary += "." + std::to_string(getpid());
-  io::write_json(temporary, description);
-  fs::rename(temporary, path);
+  for (recon::ReconstructionMode condition : config.experiment.conditions) {
+    const fs::path condition_dir = out_dir / io::to_string(condition);
+    fs::create_directories(condition_dir);
+    write_experiment_description(condition_config(config, condition), condition_dir);
+  }
 }
 
 ExperimentDescription read_experiment_description(const fs::path& out_dir) {
@@ -207,8 +223,10 @@ ExperimentDescription read_experiment_description(const fs::path& out_dir) {
                                       .seeds = json.at("seeds"),
                                       .flight_lo = vector_of<3>(json.at("flight_field").at("lo")),
                                       .flight_hi = vector_of<3>(json.at("flight_field").at("hi"))};
+    description.conditions = json.value("conditions", std::vector<std::string>{});
     for (const nlohmann::json& cell : json.at("cells")) {
-      description.cells.push_back({.name = cell.at("name"), .operator_name = cell.at("operator"), .seed = cell.at("seed")});
+      description.cells.push_back({.condition = cell.value("condition", ""), .name = cell.at("name"),
+                                   .operator_name = cell.at("operator"), .seed = cell.at("seed")});
     }
     return description;
   } catch (const nlohmann::json::exception& error) {

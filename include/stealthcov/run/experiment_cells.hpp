@@ -19,18 +19,21 @@ struct ExperimentDescription {
   nlohmann::json header;  // summary_header of the experiment's config
   std::string name;
   double duration = 0.0;
+  std::vector<std::string> conditions;  // empty: one condition, the cells in DIR itself
   std::vector<std::string> operators;
   std::vector<int> seeds;
   Vector3 flight_lo = Vector3::Zero(), flight_hi = Vector3::Zero();
   struct Cell {
+    std::string condition;  // empty without conditions
     std::string name, operator_name;
     int seed = 0;
   };
   std::vector<Cell> cells;  // in run order
 };
 
-// Writes out_dir/experiment.json; when it is already there (another cell's job wrote it) it must
-// describe the same experiment, else io::ConfigError. Safe against concurrent jobs.
+// Writes out_dir/experiment.json, and with conditions each condition's out_dir/<condition>/experiment.json
+// (of condition_config); when one is already there (another cell's job wrote it) it must describe
+// the same experiment, else io::ConfigError. Safe against concurrent jobs.
 void write_experiment_description(const io::ScenarioConfig& config, const std::filesystem::path& out_dir);
 ExperimentDescription read_experiment_description(const std::filesystem::path& out_dir);
 
