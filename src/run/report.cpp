@@ -1,5 +1,7 @@
 // The experiment's report: summary.json with every run and the mean ± sd per operator model, and
-// report.html with its tables and figures.
+// report.html with its tables and figures; with conditions, one such report per condition and the
+// comparison of their final models.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -68,17 +70,20 @@ const RegionMetric kRegionMetrics[] = {
      [](const recon::RegionMetrics& r) { return r.floaters.model_area_m2 > 0 ? r.floaters.floater_fraction : NAN; }},
 };
 
-struct MeanSd {
-  double mean = NAN, sd = NAN;
+// A metric over the seeds of one operator: the finite values' mean, sample sd and range.
+struct SeedStats {
+  double mean = NAN, sd = NAN, min = NAN, max = NAN;
   std::size_t n = 0;
 };
 
-MeanSd mean_sd(const std::vector<double>& values) {
-  MeanSd stats;
+SeedStats seed_stats(const std::vector<double>& values) {
+  SeedStats stats;
   double sum = 0;
   for (double v : values) {
     if (std::isfinite(v)) {
       sum += v;
+      stats.min = stats.n ? std::min(stats.min, v) : v;
+      stats.max = stats.n ? std::max(stats.max, v) : v;
       ++stats.n;
     }
   }
@@ -92,15 +97,24 @@ MeanSd mean_sd(const std::vector<double>& values) {
   return stats;
 }
 
-nlohmann::json to_json(const MeanSd& s) {
-  return {{"mean", s.mean}, {"sd", s.sd}, {"n", s.n}};  // NaN becomes null
+nlohmann::json to_json(const SeedStats& s) {
+  return {{"mean", s.mean}, {"sd", s.sd}, {"min", s.min}, {"max", s.max}, {"n", s.n}};  // NaN becomes null
 }
 
-std::string format(const MeanSd& s, int precision) {
+std::string format(const SeedStats& s, int precision) {
   if (s.n == 0) return "–";
   std::ostringstream out;
   out << std::fixed << std::setprecision(precision) << s.mean;
   if (s.n > 1) out << " ± " << std::setprecision(precision) << s.sd;
+  return out.str();
+}
+
+// The mean, and below it the range where there are several seeds.
+std::string format_range(const SeedStats& s, int precision) {
+  if (s.n == 0) return "–";
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(precision) << s.mean;
+  if (s.n > 1) out << "<br><small>" << s.min << " – " << s.max << "</small>";
   return out.str();
 }
 
@@ -208,11 +222,34 @@ std::string time_label(double t) {
   return out.str();
 }
 
-}  // namespace
+// The opening of a report page, up to its body.
+std::string page_head(const std::string& title) {
+  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + escape(title) +
+         "</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}"
+         "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
+         "th:first-child,td:first-child{text-align:left}.row{display:flex;flex-wrap:wrap;gap:8px}"
+         ".row img{max-width:32%}</style></head><body>\n";
+}
 
-ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
-  const ExperimentDescription experiment = read_experiment_description(out_dir);
+std::string missing_paragraph(const std::vector<std::string>& missing) {
+  if (missing.empty()) return "";
+  std::string text = "<p id=\"missing\">Not finished, so left out: ";
+  for (std::size_t k = 0; k < missing.size(); ++k) text += (k ? ", " : "") + escape(missing[k]);
+  return text + ".</p>\n";
+}
+
+// Operator → metric key → its statistics over seeds.
+using OperatorStats = std::map<std::string, std::map<std::string, SeedStats>>;
+
+struct ConditionReport {
   ExperimentReport report;
+  OperatorStats overall;  // of the final models, every metric of kMetrics
+};
+
+// The report of one condition (of the whole experiment where it has no conditions) in out_dir.
+ConditionReport write_condition_report(const std::filesystem::path& out_dir, const ExperimentDescription& experiment) {
+  ConditionReport result;
+  ExperimentReport& report = result.report;
   for (const ExperimentDescription::Cell& cell : experiment.cells) {
     if (std::optional<ExperimentRun> run = read_finished_cell(out_dir, cell)) {
       report.runs.push_back(std::move(*run));
@@ -231,15 +268,15 @@ ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
   }
 
   // Mean ± sd over seeds, per operator: overall and per object.
-  std::map<std::string, std::map<std::string, MeanSd>> overall;
-  std::map<std::string, std::map<std::string, std::map<std::string, MeanSd>>> per_object, per_region;
+  OperatorStats& overall = result.overall;
+  std::map<std::string, std::map<std::string, std::map<std::string, SeedStats>>> per_object, per_region;
   for (const std::string& op : operator_names) {
     for (const Metric& metric : kMetrics) {
       std::vector<double> values;
       for (const ExperimentRun& run : runs) {
         if (const recon::ReconMetrics* m = final_metrics(run); run.operator_name == op && m) values.push_back(metric.of(*m));
       }
-      overall[op][metric.key] = mean_sd(values);
+      overall[op][metric.key] = seed_stats(values);
     }
     for (std::size_t o = 0; o < object_names.size(); ++o) {
       for (const ObjectMetric& metric : kObjectMetrics) {
@@ -248,7 +285,7 @@ ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
           const recon::ReconMetrics* m = final_metrics(run);
           if (run.operator_name == op && m && o < m->objects.size()) values.push_back(metric.of(m->objects[o]));
         }
-        per_object[op][object_names[o]][metric.key] = mean_sd(values);
+        per_object[op][object_names[o]][metric.key] = seed_stats(values);
       }
     }
     for (std::size_t r = 0; r < region_names.size(); ++r) {
@@ -258,7 +295,7 @@ ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
           const recon::ReconMetrics* m = final_metrics(run);
           if (run.operator_name == op && m && r < m->regions.size()) values.push_back(metric.of(m->regions[r]));
         }
-        per_region[op][region_names[r]][metric.key] = mean_sd(values);
+        per_region[op][region_names[r]][metric.key] = seed_stats(values);
       }
     }
   }
@@ -349,22 +386,14 @@ ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
   io::write_svg(out_dir / "virtual_path.svg", path_figure);
 
   std::ostringstream html;
-  html << "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" << escape(experiment.name)
-       << " report</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}"
-          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
-          "th:first-child,td:first-child{text-align:left}.row{display:flex;flex-wrap:wrap;gap:8px}"
-          ".row img{max-width:32%}</style></head><body>\n";
+  html << page_head(experiment.name + " report");
   html << "<h1>" << escape(experiment.name) << ": operator models</h1>\n<p>" << runs.size() << " runs: operators ";
   for (std::size_t k = 0; k < operator_names.size(); ++k) html << (k ? ", " : "") << escape(operator_names[k]);
   html << "; seeds";
   for (int seed : experiment.seeds) html << ' ' << seed;
   html << "; " << experiment.duration << " s each. Metrics are of the final model against the observable ground truth; "
           "mean ± sample sd over seeds.</p>\n";
-  if (!report.missing.empty()) {
-    html << "<p id=\"missing\">Not finished, so left out: ";
-    for (std::size_t k = 0; k < report.missing.size(); ++k) html << (k ? ", " : "") << escape(report.missing[k]);
-    html << ".</p>\n";
-  }
+  html << missing_paragraph(report.missing);
 
   html << "<h2>Final model</h2>\n<table id=\"overall\"><tr><th>operator</th>";
   for (const Metric& metric : kMetrics) html << "<th>" << metric.label << "</th>";
@@ -446,7 +475,95 @@ ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
   }
   html << "</body></html>\n";
   write_text(out_dir / "report.html", html.str());
-  return report;
+  return result;
+}
+
+// out_dir's summary.json and report.html of an experiment with conditions: the final models of
+// every condition and operator side by side, in the statistics of the conditions' own reports.
+void write_comparison(const std::filesystem::path& out_dir, const ExperimentDescription& experiment,
+                      const std::vector<ConditionReport>& conditions, const std::vector<std::string>& missing) {
+  std::vector<const Metric*> compared;
+  for (const char* key : {"f_score_5cm", "accuracy_mm", "completeness_mm"}) {
+    for (const Metric& metric : kMetrics) {
+      if (std::string(metric.key) == key) compared.push_back(&metric);
+    }
+  }
+  const auto runs_of = [](const ConditionReport& condition, const std::string& op) {
+    return std::count_if(condition.report.runs.begin(), condition.report.runs.end(),
+                         [&op](const ExperimentRun& run) { return run.operator_name == op; });
+  };
+  const auto stats_of = [](const OperatorStats& overall, const std::string& op, const std::string& key) {
+    const auto of_operator = overall.find(op);
+    if (of_operator == overall.end()) return SeedStats{};
+    const auto found = of_operator->second.find(key);
+    return found == of_operator->second.end() ? SeedStats{} : found->second;
+  };
+
+  nlohmann::json summary = experiment.header;
+  summary["conditions"] = experiment.conditions;
+  summary["operators"] = experiment.operators;
+  summary["seeds"] = experiment.seeds;
+  summary["missing_runs"] = missing;
+  summary["comparison"] = nlohmann::json::object();
+  for (std::size_t c = 0; c < experiment.conditions.size(); ++c) {
+    for (const std::string& op : experiment.operators) {
+      nlohmann::json& entry = summary["comparison"][experiment.conditions[c]][op];
+      entry["runs"] = runs_of(conditions[c], op);
+      for (const Metric* metric : compared) entry[metric->key] = to_json(stats_of(conditions[c].overall, op, metric->key));
+    }
+  }
+  io::write_json(out_dir / "summary.json", summary);
+
+  std::ostringstream html;
+  html << page_head(experiment.name + " conditions");
+  html << "<h1>" << escape(experiment.name) << ": reconstruction conditions</h1>\n<p>Conditions ";
+  for (std::size_t c = 0; c < experiment.conditions.size(); ++c) {
+    html << (c ? ", " : "") << "<a href=\"" << escape(experiment.conditions[c]) << "/report.html\">"
+         << escape(experiment.conditions[c]) << "</a>";
+  }
+  html << " (each its own report); operators ";
+  for (std::size_t k = 0; k < experiment.operators.size(); ++k) html << (k ? ", " : "") << escape(experiment.operators[k]);
+  html << "; seeds";
+  for (int seed : experiment.seeds) html << ' ' << seed;
+  html << "; " << experiment.duration << " s each. Metrics are of the final model against the observable ground "
+          "truth: the mean over seeds, below it their range (least – greatest).</p>\n";
+  html << missing_paragraph(missing);
+  html << "<table id=\"comparison\"><tr><th>condition</th><th>operator</th><th>runs</th>";
+  for (const Metric* metric : compared) html << "<th>" << metric->label << "</th>";
+  html << "</tr>\n";
+  for (std::size_t c = 0; c < experiment.conditions.size(); ++c) {
+    for (const std::string& op : experiment.operators) {
+      html << "<tr><td>" << escape(experiment.conditions[c]) << "</td><td>" << escape(op) << "</td><td>"
+           << runs_of(conditions[c], op) << "</td>";
+      for (const Metric* metric : compared) {
+        html << "<td>" << format_range(stats_of(conditions[c].overall, op, metric->key), precision_of(metric->key))
+             << "</td>";
+      }
+      html << "</tr>\n";
+    }
+  }
+  html << "</table>\n</body></html>\n";
+  write_text(out_dir / "report.html", html.str());
+}
+
+}  // namespace
+
+ExperimentReport write_experiment_report(const std::filesystem::path& out_dir) {
+  const ExperimentDescription experiment = read_experiment_description(out_dir);
+  if (experiment.conditions.empty()) return write_condition_report(out_dir, experiment).report;
+  std::vector<ConditionReport> conditions;
+  ExperimentReport merged;
+  for (const std::string& condition : experiment.conditions) {
+    const std::filesystem::path condition_dir = out_dir / condition;
+    conditions.push_back(write_condition_report(condition_dir, read_experiment_description(condition_dir)));
+    for (ExperimentRun run : conditions.back().report.runs) {
+      run.name = condition + "/" + run.name;
+      merged.runs.push_back(std::move(run));
+    }
+    for (const std::string& name : conditions.back().report.missing) merged.missing.push_back(condition + "/" + name);
+  }
+  write_comparison(out_dir, experiment, conditions, merged.missing);
+  return merged;
 }
 
 }  // namespace stealthcov::run
