@@ -284,11 +284,13 @@ std::vector<Key> make_scenario_keys() {
             return names;
           })
       .custom(
-          "conditions", "list of `depth`, `rgb_stereo`, each at most once",
+          "conditions", "list of `depth`, `rgb_stereo`, each at most once, or `[]`",
           "reconstruction modes compared: every operator and seed runs once per condition, with "
-          "`reconstruction.mode` set to it, into `DIR/<condition>/`; none: the one condition "
+          "`reconstruction.mode` set to it, into `DIR/<condition>/`; none or `[]`: the one condition "
           "`reconstruction.mode`, into `DIR`",
           [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            const ConfigValue given = s.get("conditions");
+            if (given.is_sequence() && given.size() == 0) return;  // `--set experiment.conditions=[]` turns them off
             c.experiment.conditions = s.choices("conditions", kReconstructionModes);
             const auto& conditions = c.experiment.conditions;
             for (std::size_t k = 0; k < conditions.size(); ++k) {

@@ -171,7 +171,11 @@ TEST(Config, ExperimentConditionsAreReconstructionModesEachOnce) {
   }
   expect_error(with_scene + "experiment:\n  operators: [none]\n  conditions: [depth, depth]\n",
                "experiment.conditions[1]", "twice");
-  expect_error(with_scene + "experiment:\n  operators: [none]\n  conditions: []\n", "experiment.conditions", "[]");
+  EXPECT_TRUE(parse(with_scene + "experiment:\n  operators: [none]\n  conditions: []\n").experiment.conditions.empty());
+  EXPECT_TRUE(parse(with_scene + "experiment:\n  operators: [none]\n  conditions: [depth]\n", {{"experiment.conditions", "[]"}})
+                  .experiment.conditions.empty())
+      << "--set experiment.conditions=[] turns a file's conditions off";
+  expect_error(with_scene + "experiment:\n  operators: [none]\n  conditions: depth\n", "experiment.conditions", "depth");
   expect_error(with_scene + "experiment:\n  conditions: [depth]\n", "experiment.conditions", "needs experiment.operators");
   expect_error(std::string(kMinimal) + "experiment:\n  operators: [none]\n  conditions: [depth]\n",
                "experiment.conditions", "reconstruction.enabled");
