@@ -1,7 +1,8 @@
 # The paper's second experiment (SPEC section 10; its Figs. 8–9): three drones cover the paper's
 # room for 2100 s while their camera views are fused into a mesh; from 600 s an operator model
 # steers the drones' average pose to the parts of the model that look worst. The experiment runs
-# the same mission once per operator model and seed and writes report.html.
+# the same mission once per reconstruction condition, operator model and seed, and writes each
+# condition's report.html and the comparison of the two.
 scenario:
   name: paper_room
   duration: 2100       # s
@@ -30,8 +31,9 @@ operator:
 
 reconstruction:
   enabled: true
-  # The model is built from the drones' images by stereo matching; `--set reconstruction.mode=depth`
-  # fuses the rendered depth with depth-sensor noise instead (the control condition).
+  # The model is built from the drones' images by stereo matching (rgb_stereo), and in the control
+  # condition from the rendered depth with depth-sensor noise (depth): experiment.conditions. With
+  # `--set experiment.conditions=[]` only this mode runs.
   mode: rgb_stereo
   scene: scenes/paper_room.yaml
   capture_period: 1.0  # s
@@ -52,6 +54,7 @@ reconstruction:
   sample_density: 2500 # samples per m² (2 cm spacing)
 
 experiment:
+  conditions: [rgb_stereo, depth]  # the experiment and its control, in DIR/rgb_stereo/ and DIR/depth/
   operators: [none, oracle, confidence]
   seeds: [1, 2, 3]
   initial_jitter: 0.3              # m, in x and y

@@ -73,18 +73,25 @@ nlohmann::json without_timings(nlohmann::json json) {
 
 nlohmann::json read_json(const fs::path& path) { return nlohmann::json::parse(read(path)); }
 
-// What the report reads of an experiment's directory, without its report: experiment.json, and
-// each cell's files as hard links (a rerun removes a cell's directory first, the report writes
-// only at the top, so the original is never written through a link).
-void link_cells(const fs::path& from, const fs::path& to, const std::string& left_out = "") {
+// What the report reads of an experiment's directory, without its report: experiment.json (each
+// condition's too), and each cell's files as hard links (a rerun removes a cell's directory first,
+// the report writes only beside experiment.json, so the original is never written through a
+// link). left_out is a cell's directory relative to from: `none-seed2`, `depth/oracle`.
+void link_cells(const fs::path& from, const fs::path& to, const fs::path& left_out = {}) {
   fs::remove_all(to);
   fs::create_directories(to);
   fs::copy_file(from / "experiment.json", to / "experiment.json");
   for (const fs::directory_entry& cell : fs::directory_iterator(from)) {
-    if (!cell.is_directory() || cell.path().filename() == left_out) continue;
-    fs::create_directory(to / cell.path().filename());
+    const fs::path name = cell.path().filename();
+    if (!cell.is_directory() || name == left_out) continue;
+    if (fs::exists(cell.path() / "experiment.json")) {  // a condition
+      const bool inside = !left_out.empty() && *left_out.begin() == name;
+      link_cells(cell.path(), to / name, inside ? left_out.lexically_relative(name) : fs::path());
+      continue;
+    }
+    fs::create_directory(to / name);
     for (const fs::directory_entry& file : fs::directory_iterator(cell.path())) {
-      fs::create_hard_link(file.path(), to / cell.path().filename() / file.path().filename());
+      fs::create_hard_link(file.path(), to / name / file.path().filename());
     }
   }
 }
@@ -108,8 +115,9 @@ class ReducedPaperRoom : public ::testing::Test {
            " --set reconstruction.fusion.voxel=0.05 --set reconstruction.fusion.truncation=0.15"
            " --set reconstruction.metrics_period=10 --set reconstruction.observable.spacing=1.0"
            " --set reconstruction.sample_density=200 --set experiment.seeds=[1,2]"
-           // The experiment machinery on the depth pipeline; rgb_stereo has its own tests (test_recon_stereo).
-           " --set reconstruction.mode=depth"
+           // The experiment machinery on the depth pipeline alone, as an experiment without conditions;
+           // rgb_stereo has its own tests (test_recon_stereo), the conditions ReducedConditions.
+           " --set reconstruction.mode=depth --set experiment.conditions=[]"
            " --set experiment.snapshots=[0,10,40] --set output.record_every=1";
   }
 
@@ -412,6 +420,7 @@ TEST_F(ReducedPaperRoom, BadCellSelectionsAndOtherExperimentsAreRefusedNamingWhy
       {"seed=9", {"seed '9'", "allowed: 1, 2"}},
       {"operator=replay", {"operator 'replay'", "allowed: none, oracle, confidence"}},
       {"colour=red", {"unknown key 'colour'", "allowed: operator, seed"}},
+      {"condition=depth", {"unknown key 'condition'", "allowed: operator, seed"}},
       {"operator", {"'operator' is not key=value"}},
       {"seed=1,seed=2", {"seed given twice"}}};
   for (const auto& [selection, messages] : cases) {
@@ -429,6 +438,235 @@ TEST_F(ReducedPaperRoom, BadCellSelectionsAndOtherExperimentsAreRefusedNamingWhy
   output.clear();
   EXPECT_EQ(run_program("report " + (fs::temp_directory_path() / "stealthcov_no_experiment").string(), output), 2);
   EXPECT_NE(output.find("experiment.json: not found"), std::string::npos) << output;
+}
+
+}  // namespace
+
+namespace {
+
+// The experiment with its two reconstruction conditions (experiment.conditions) at a still smaller
+// scale: 2 conditions × 2 operators × 1 seed of 20 s, as one run, as cells apart, and the depth
+// condition as an experiment of its own.
+class ReducedConditions : public ::testing::Test {
+ protected:
+  static std::string arguments(const fs::path& out) {
+    return "run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_room.yaml --out " + out.string() +
+           " --set scenario.duration=20 --set grid.lo=[-2,-2,0.4] --set grid.hi=[2,2,1.2]"
+           " --set grid.cell_size=0.4 --set grid.yaw_bins=6 --set grid.pitch_bins=2"
+           " --set operator.guidance.start=5 --set operator.guidance.rescore_period=5"
+           " --set reconstruction.camera.width=80 --set reconstruction.camera.height=60"
+           " --set reconstruction.fusion.voxel=0.05 --set reconstruction.fusion.truncation=0.15"
+           " --set reconstruction.metrics_period=10 --set reconstruction.observable.spacing=1.0"
+           " --set reconstruction.sample_density=200 --set experiment.seeds=[1]"
+           " --set experiment.operators=[none,oracle] --set experiment.snapshots=[0,20]"
+           " --set experiment.conditions=[rgb_stereo,depth]";
+  }
+
+  static void SetUpTestSuite() {
+    const fs::path tmp = fs::temp_directory_path();
+    out_ = tmp / "stealthcov_conditions";
+    fs::remove_all(out_);
+    status_ = run_program(arguments(out_), output_);
+
+    cells_out_ = tmp / "stealthcov_conditions_cells";
+    fs::remove_all(cells_out_);
+    plan_status_ = run_program(arguments(cells_out_) + " --plan", plan_);
+    const fs::path plan_file = tmp / "stealthcov_conditions_plan.txt";
+    std::ofstream(plan_file) << plan_;
+    cells_log_ = tmp / "stealthcov_conditions_cells.log";
+    cells_status_ = std::system(
+        ("xargs -d '\\n' -n 1 -P 2 sh -c < " + plan_file.string() + " > " + cells_log_.string() + " 2>&1").c_str());
+    cells_report_status_ = run_program("report " + cells_out_.string(), cells_report_output_);
+
+    depth_alone_ = tmp / "stealthcov_conditions_depth_alone";
+    fs::remove_all(depth_alone_);
+    depth_alone_status_ = run_program(
+        arguments(depth_alone_) + " --set experiment.conditions=[] --set reconstruction.mode=depth", depth_alone_output_);
+  }
+
+  static inline fs::path out_, cells_out_, cells_log_, depth_alone_;
+  static inline int status_ = -1, plan_status_ = -1, cells_status_ = -1, cells_report_status_ = -1,
+                    depth_alone_status_ = -1;
+  static inline std::string output_, plan_, cells_report_output_, depth_alone_output_;
+  static constexpr const char* kConditions[] = {"rgb_stereo", "depth"};
+  static constexpr const char* kOperators[] = {"none", "oracle"};
+};
+
+TEST_F(ReducedConditions, PlanListsEachCellOnceWithItsCondition) {
+  ASSERT_EQ(plan_status_, 0) << plan_;
+  std::vector<std::string> selections;
+  for (const std::string& line : lines_of(plan_)) {
+    EXPECT_NE(line.find(" --out " + cells_out_.string() + " "), std::string::npos) << line;
+    const std::size_t only = line.rfind(" --only ");
+    ASSERT_NE(only, std::string::npos) << line;
+    selections.push_back(line.substr(only + 8));
+  }
+  // By seed, then condition in the file's order, then operator.
+  EXPECT_EQ(selections, (std::vector<std::string>{"condition=rgb_stereo,operator=none,seed=1",
+                                                  "condition=rgb_stereo,operator=oracle,seed=1",
+                                                  "condition=depth,operator=none,seed=1",
+                                                  "condition=depth,operator=oracle,seed=1"}));
+  std::string depth_plan;
+  ASSERT_EQ(run_program(arguments(cells_out_) + " --plan --only condition=depth", depth_plan), 0) << depth_plan;
+  const std::vector<std::string> lines = lines_of(plan_);
+  EXPECT_EQ(lines_of(depth_plan), (std::vector<std::string>{lines[2], lines[3]}));
+}
+
+TEST_F(ReducedConditions, OneRunWritesEachConditionAndTheirComparison) {
+  ASSERT_EQ(status_, 0) << output_;
+  EXPECT_NE(output_.find("depth/oracle"), std::string::npos) << output_;
+  const nlohmann::json summary = read_json(out_ / "summary.json");
+  EXPECT_EQ(summary["conditions"], nlohmann::json::array({"rgb_stereo", "depth"}));
+  EXPECT_EQ(summary["missing_runs"], nlohmann::json::array());
+  for (const char* condition : kConditions) {
+    const nlohmann::json condition_summary = read_json(out_ / condition / "summary.json");
+    EXPECT_EQ(condition_summary["runs"].size(), 2u) << condition;
+    EXPECT_EQ(condition_summary["parameters"]["reconstruction"]["mode"], condition);
+    EXPECT_FALSE(condition_summary["parameters"]["experiment"].contains("conditions")) << condition;
+    EXPECT_TRUE(fs::is_regular_file(out_ / condition / "report.html")) << condition;
+    for (const char* op : kOperators) {
+      const nlohmann::json cell = read_json(out_ / condition / op / "summary.json");
+      EXPECT_EQ(cell["finished"], true) << condition << "/" << op;
+      EXPECT_EQ(cell["parameters"]["reconstruction"]["mode"], condition) << condition << "/" << op;
+      // The comparison is the condition's own statistics, read from the same numbers.
+      const nlohmann::json& compared = summary["comparison"][condition][op];
+      EXPECT_EQ(compared["runs"], 1) << condition << "/" << op;
+      for (const char* metric : {"f_score_5cm", "accuracy_mm", "completeness_mm"}) {
+        EXPECT_EQ(compared[metric], condition_summary["aggregate"][op][metric]) << condition << "/" << op << " " << metric;
+        EXPECT_TRUE(compared[metric].contains("min") && compared[metric].contains("max")) << metric;
+      }
+      const nlohmann::json& f = compared["f_score_5cm"];
+      EXPECT_EQ(f["mean"], condition_summary["runs"][op]["reconstruction"]["f_score_5cm"]) << condition << "/" << op;
+      EXPECT_EQ(f["min"], f["mean"]) << "one seed";
+      EXPECT_EQ(f["max"], f["mean"]) << "one seed";
+    }
+  }
+  // The two conditions built different models from the same flights.
+  EXPECT_NE(summary["comparison"]["rgb_stereo"]["none"]["f_score_5cm"]["mean"],
+            summary["comparison"]["depth"]["none"]["f_score_5cm"]["mean"]);
+  EXPECT_EQ(read_json(out_ / "rgb_stereo" / "none" / "summary.json")["final_J"],
+            read_json(out_ / "depth" / "none" / "summary.json")["final_J"]);
+
+  const std::string html = read(out_ / "report.html");
+  EXPECT_NE(html.find("id=\"comparison\""), std::string::npos);
+  EXPECT_EQ(html.find("id=\"missing\""), std::string::npos);
+  for (const char* condition : kConditions) {
+    EXPECT_NE(html.find("href=\"" + std::string(condition) + "/report.html\""), std::string::npos) << condition;
+    for (const char* op : kOperators) {
+      EXPECT_NE(html.find("<tr><td>" + std::string(condition) + "</td><td>" + op + "</td>"), std::string::npos)
+          << condition << "/" << op;
+    }
+  }
+  EXPECT_EQ(html.find("nan"), std::string::npos);
+}
+
+TEST_F(ReducedConditions, CellsRunApartGiveTheSummariesOfOneRun) {
+  ASSERT_EQ(status_, 0) << output_;
+  ASSERT_EQ(cells_status_, 0) << read(cells_log_);
+  ASSERT_EQ(cells_report_status_, 0) << cells_report_output_;
+  EXPECT_EQ(without_timings(read_json(cells_out_ / "summary.json")), without_timings(read_json(out_ / "summary.json")));
+  EXPECT_EQ(read(cells_out_ / "report.html"), read(out_ / "report.html"));
+  for (const char* condition : kConditions) {
+    EXPECT_EQ(without_timings(read_json(cells_out_ / condition / "summary.json")),
+              without_timings(read_json(out_ / condition / "summary.json")))
+        << condition;
+    for (const char* op : kOperators) {
+      EXPECT_EQ(read(cells_out_ / condition / op / "recon_metrics.csv"), read(out_ / condition / op / "recon_metrics.csv"))
+          << condition << "/" << op;
+    }
+  }
+}
+
+TEST_F(ReducedConditions, AConditionIsTheExperimentOfItsModeAlone) {
+  ASSERT_EQ(status_, 0) << output_;
+  ASSERT_EQ(depth_alone_status_, 0) << depth_alone_output_;
+  EXPECT_EQ(read(out_ / "depth" / "experiment.json"), read(depth_alone_ / "experiment.json"));
+  EXPECT_EQ(without_timings(read_json(out_ / "depth" / "summary.json")),
+            without_timings(read_json(depth_alone_ / "summary.json")));
+  for (const char* op : kOperators) {
+    EXPECT_EQ(read(out_ / "depth" / op / "timeseries.csv"), read(depth_alone_ / op / "timeseries.csv")) << op;
+  }
+  // So `report DIR/<condition>` rebuilds that condition's report by itself.
+  const fs::path rebuilt = fs::temp_directory_path() / "stealthcov_conditions_depth_rebuilt";
+  link_cells(out_ / "depth", rebuilt);
+  std::string output;
+  ASSERT_EQ(run_program("report " + rebuilt.string(), output), 0) << output;
+  EXPECT_EQ(read(rebuilt / "summary.json"), read(out_ / "depth" / "summary.json"));
+  fs::remove_all(rebuilt);
+}
+
+TEST_F(ReducedConditions, AMissingCellOfOneConditionIsNamed) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path partial = fs::temp_directory_path() / "stealthcov_conditions_partial";
+  link_cells(out_, partial, "depth/oracle");
+  ASSERT_FALSE(fs::exists(partial / "depth" / "oracle"));
+  std::string output;
+  EXPECT_EQ(run_program("report " + partial.string(), output), 3) << output;
+  EXPECT_NE(output.find("not finished, left out: depth/oracle"), std::string::npos) << output;
+
+  const nlohmann::json summary = read_json(partial / "summary.json");
+  const nlohmann::json whole = read_json(out_ / "summary.json");
+  EXPECT_EQ(summary["missing_runs"], nlohmann::json::array({"depth/oracle"}));
+  EXPECT_EQ(summary["comparison"]["depth"]["oracle"]["runs"], 0);
+  EXPECT_EQ(summary["comparison"]["depth"]["oracle"]["f_score_5cm"]["n"], 0);
+  EXPECT_TRUE(summary["comparison"]["depth"]["oracle"]["f_score_5cm"]["mean"].is_null());
+  EXPECT_EQ(summary["comparison"]["depth"]["none"], whole["comparison"]["depth"]["none"]);
+  EXPECT_EQ(summary["comparison"]["rgb_stereo"], whole["comparison"]["rgb_stereo"]);
+  EXPECT_EQ(read_json(partial / "depth" / "summary.json")["missing_runs"], nlohmann::json::array({"oracle"}));
+  EXPECT_EQ(read_json(partial / "rgb_stereo" / "summary.json")["missing_runs"], nlohmann::json::array());
+  const std::string html = read(partial / "report.html");
+  const std::size_t missing = html.find("id=\"missing\"");
+  ASSERT_NE(missing, std::string::npos);
+  EXPECT_NE(html.find("depth/oracle", missing), std::string::npos);
+  fs::remove_all(partial);
+}
+
+TEST_F(ReducedConditions, FinishedCellsAreSkippedAndHalfWrittenOrForcedOnesRedonePerCondition) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path resume = fs::temp_directory_path() / "stealthcov_conditions_resume";
+  link_cells(out_, resume);
+  // depth/none as a killed run leaves it: its summary.json there, unfinished (a new file, not
+  // written through the link).
+  nlohmann::json cut = read_json(out_ / "depth" / "none" / "summary.json");
+  cut["finished"] = false;
+  fs::remove(resume / "depth" / "none" / "summary.json");
+  std::ofstream(resume / "depth" / "none" / "summary.json") << cut.dump();
+
+  std::string output;
+  ASSERT_EQ(run_program(arguments(resume) + " --only condition=depth", output), 0) << output;
+  EXPECT_NE(output.find("depth/oracle: finished before, skipped"), std::string::npos) << output;
+  EXPECT_EQ(output.find("depth/none: finished before"), std::string::npos) << output;
+  EXPECT_EQ(read_json(resume / "depth" / "none" / "summary.json")["finished"], true);
+  EXPECT_EQ(read(resume / "depth" / "none" / "timeseries.csv"), read(out_ / "depth" / "none" / "timeseries.csv"));
+  EXPECT_TRUE(fs::equivalent(resume / "depth" / "oracle" / "summary.json", out_ / "depth" / "oracle" / "summary.json"));
+  EXPECT_TRUE(fs::equivalent(resume / "rgb_stereo" / "none" / "summary.json", out_ / "rgb_stereo" / "none" / "summary.json"))
+      << "another condition's cell of the same operator untouched";
+
+  output.clear();
+  ASSERT_EQ(run_program(arguments(resume) + " --only condition=rgb_stereo,operator=none --force", output), 0) << output;
+  EXPECT_FALSE(fs::equivalent(resume / "rgb_stereo" / "none" / "summary.json", out_ / "rgb_stereo" / "none" / "summary.json"));
+  EXPECT_EQ(read(resume / "rgb_stereo" / "none" / "recon_metrics.csv"), read(out_ / "rgb_stereo" / "none" / "recon_metrics.csv"));
+
+  output.clear();
+  ASSERT_EQ(run_program("report " + resume.string(), output), 0) << output;
+  EXPECT_EQ(without_timings(read_json(resume / "summary.json")), without_timings(read_json(out_ / "summary.json")));
+  fs::remove_all(resume);
+}
+
+TEST_F(ReducedConditions, BadConditionsAreRefusedNamingWhy) {
+  ASSERT_EQ(status_, 0) << output_;
+  const std::pair<std::string, std::vector<const char*>> cases[] = {
+      {" --only condition=stereo", {"condition 'stereo'", "allowed: rgb_stereo, depth"}},
+      {" --only condition=depth,condition=depth", {"condition given twice"}},
+      {" --only colour=red", {"unknown key 'colour'", "allowed: condition, operator, seed"}},
+      {" --set experiment.conditions=[depth,sonar]", {"'experiment.conditions[1]'", "sonar", "depth, rgb_stereo"}},
+      {" --set experiment.conditions=[depth,depth]", {"'experiment.conditions[1]'", "twice"}},
+      {" --set experiment.conditions=[depth] --only operator=none", {"describes another experiment"}}};
+  for (const auto& [extra, messages] : cases) {
+    std::string output;
+    EXPECT_EQ(run_program(arguments(out_) + extra, output), 2) << extra;
+    for (const char* message : messages) EXPECT_NE(output.find(message), std::string::npos) << extra << ": " << output;
+  }
 }
 
 }  // namespace
