@@ -40,8 +40,7 @@ io::ScenarioConfig condition_config(const io::ScenarioConfig& config, recon::Rec
 }
 
 io::ScenarioConfig experiment_run_config(const io::ScenarioConfig& config, const ExperimentCell& cell) {
-  io::ScenarioConfig run = config;
-  if (cell.condition) run.reconstruction.mode = *cell.condition;
+  io::ScenarioConfig run = cell.condition ? condition_config(config, *cell.condition) : config;
   run.input.kind = cell.operator_kind;
   run.reconstruction.noise_seed = static_cast<std::uint64_t>(cell.seed);
   run.experiment = {};

@@ -450,8 +450,10 @@ namespace {
 class ReducedConditions : public ::testing::Test {
  protected:
   static std::string arguments(const fs::path& out) {
-    return "run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_room.yaml --out " + out.string() +
-           " --set scenario.duration=20 --set grid.lo=[-2,-2,0.4] --set grid.hi=[2,2,1.2]"
+    return "run " + std::string(STEALTHCOV_SOURCE_DIR) + "/configs/paper_room.yaml --out " + out.string() + settings();
+  }
+  static std::string settings() {
+    return " --set scenario.duration=20 --set grid.lo=[-2,-2,0.4] --set grid.hi=[2,2,1.2]"
            " --set grid.cell_size=0.4 --set grid.yaw_bins=6 --set grid.pitch_bins=2"
            " --set operator.guidance.start=5 --set operator.guidance.rescore_period=5"
            " --set reconstruction.camera.width=80 --set reconstruction.camera.height=60"
@@ -651,6 +653,47 @@ TEST_F(ReducedConditions, FinishedCellsAreSkippedAndHalfWrittenOrForcedOnesRedon
   ASSERT_EQ(run_program("report " + resume.string(), output), 0) << output;
   EXPECT_EQ(without_timings(read_json(resume / "summary.json")), without_timings(read_json(out_ / "summary.json")));
   fs::remove_all(resume);
+}
+
+// scripts/slurm_experiment.sh against a stand-in sbatch that runs each job at once, an array's
+// tasks one after another, as resubmitted after a cell did not finish.
+TEST_F(ReducedConditions, TheSlurmScriptRunsTheCellsNotFinishedAndThenTheReport) {
+  ASSERT_EQ(status_, 0) << output_;
+  const fs::path dir = fs::temp_directory_path() / "stealthcov_conditions_slurm";
+  link_cells(out_, dir / "out", "depth/oracle");
+  fs::create_directories(dir / "bin");
+  std::ofstream(dir / "bin" / "sbatch") << R"(#!/bin/bash
+array= stage=
+while [[ $1 == --* ]]; do
+  case $1 in --array=*) array=${1#--array=} ;; --export=ALL,*) stage=${1#--export=ALL,} ;; esac
+  shift
+done
+if [ -n "$array" ]; then
+  for ((k = ${array%-*}; k <= ${array#*-}; ++k)); do
+    SLURM_ARRAY_TASK_ID=$k bash "$@" >> "$STANDIN_LOG" 2>&1 || echo "task $k failed" >> "$STANDIN_LOG"
+  done
+else
+  env $stage bash "$@" >> "$STANDIN_LOG" 2>&1 || echo "job failed" >> "$STANDIN_LOG"
+fi
+echo 4242
+)";
+  fs::permissions(dir / "bin" / "sbatch", fs::perms::owner_all);
+  const fs::path log = dir / "jobs.log";
+  const std::string command = "cd " + std::string(STEALTHCOV_SOURCE_DIR) + " && PATH=" + (dir / "bin").string() +
+                              ":$PATH STEALTHCOV=" + STEALTHCOV_BINARY + " STANDIN_LOG=" + log.string() +
+                              " bash scripts/slurm_experiment.sh " + STEALTHCOV_SOURCE_DIR + "/configs/paper_room.yaml " + (dir / "out").string() +
+                              settings() + " > " + (dir / "submit.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << read(dir / "submit.log") << read(log);
+  EXPECT_NE(read(dir / "submit.log").find("submitted 4 cells"), std::string::npos) << read(dir / "submit.log");
+  const std::string jobs = read(log);
+  EXPECT_EQ(jobs.find("failed"), std::string::npos) << jobs;
+  for (const char* cell : {"rgb_stereo/none", "rgb_stereo/oracle", "depth/none"}) {
+    EXPECT_NE(jobs.find(std::string(cell) + ": finished before, skipped"), std::string::npos) << cell << "\n" << jobs;
+  }
+  EXPECT_EQ(jobs.find("depth/oracle: finished before"), std::string::npos) << jobs;
+  EXPECT_EQ(read(dir / "out" / "depth" / "oracle" / "timeseries.csv"), read(out_ / "depth" / "oracle" / "timeseries.csv"));
+  EXPECT_EQ(without_timings(read_json(dir / "out" / "summary.json")), without_timings(read_json(out_ / "summary.json")));
+  fs::remove_all(dir);
 }
 
 TEST_F(ReducedConditions, BadConditionsAreRefusedNamingWhy) {
