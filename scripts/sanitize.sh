@@ -2,8 +2,9 @@
 # scripts/sanitize.sh: the C++ test suite built with gcc's AddressSanitizer and
 # UndefinedBehaviorSanitizer into build-asan/ and run under CTest; any report ends its test with a
 # failure. Left out: the browser tests (web.*: a software-rendered Chromium against a sanitized
-# server is minutes per test and checks the page, not the C++) and ReducedPaperRoom (the
-# end-to-end experiment, 9 reconstruction runs; its C++ is covered by the recon and io tests), and
+# server is minutes per test and checks the page, not the C++), ReducedPaperRoom and
+# ReducedConditions (the end-to-end experiment, its reconstruction runs cell by cell; their C++ is
+# covered by the recon and io tests), and
 # ServerSecurity.AcceptsAgainAfterRunningOutOfDescriptors: the sanitizer runtime cannot check a
 # process that is out of file descriptors. Its vptr check reads the vtable through
 # IsAccessibleMemoryRange, which probes memory by writing it into a fresh pipe and returns false
@@ -25,4 +26,4 @@ cmake --build build-asan --parallel "$(nproc)"
 export ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 ctest --test-dir build-asan --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-  --exclude-regex '^(web\.|ReducedPaperRoom$|ServerSecurity\.AcceptsAgainAfterRunningOutOfDescriptors$)'
+  --exclude-regex '^(web\.|ReducedPaperRoom$|ReducedConditions$|ServerSecurity\.AcceptsAgainAfterRunningOutOfDescriptors$)'

@@ -1,9 +1,10 @@
-# One process for the whole suite: its tests share the one reduced experiment it runs first, once in
-# one process and once cell by cell.
+# One process per fixture: its tests share the one reduced experiment it runs first, once in one
+# process and once cell by cell (ReducedConditions: the same with two reconstruction conditions).
 add_executable(test_experiment test_experiment.cpp)
 target_link_libraries(test_experiment PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
-add_test(NAME ReducedPaperRoom COMMAND test_experiment)
-set_tests_properties(ReducedPaperRoom PROPERTIES TIMEOUT 900)
+add_test(NAME ReducedPaperRoom COMMAND test_experiment --gtest_filter=ReducedPaperRoom.*)
+add_test(NAME ReducedConditions COMMAND test_experiment --gtest_filter=ReducedConditions.*)
+set_tests_properties(ReducedPaperRoom ReducedConditions PROPERTIES TIMEOUT 900)
 target_compile_definitions(test_experiment PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                    STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_experiment stealthcov)
