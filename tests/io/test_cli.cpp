@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/run_program.hpp"
+#include "../support/short_room.hpp"
 
 namespace {
 
@@ -219,22 +220,8 @@ TEST(Cli, BenchSweepWritesTheScalingStudy) {
 // model (PLY keeps float32 vertices and the triangle order), scored by the same code.
 TEST(Cli, ScoreOfARunsMeshIsItsFinalEvaluation) {
   const fs::path dir = scratch();
-  std::ofstream(dir / "room.yaml") << R"(
-scenario: {name: score_room, duration: 3}
-grid: {cell_size: 0.4, yaw_bins: 7, pitch_bins: 3}
-drones:
-  initial:
-    - [2.5, 0.0, 2.2, 0.0, 1.2]
-    - [-1.25, 2.17, 2.2, 2.09, 1.2]
-    - [-1.25, -2.17, 2.2, -2.09, 1.2]
-output: {plots: false}
-reconstruction:
-  enabled: true
-  scene: )" << STEALTHCOV_SOURCE_DIR << R"(/configs/scenes/paper_room.yaml
-  capture_period: 1
-  noise: {model: none}
-  metrics_period: 2
-)";
+  std::ofstream(dir / "room.yaml")
+      << stealthcov::test_support::short_room_scenario(std::string(STEALTHCOV_SOURCE_DIR) + "/configs/scenes/paper_room.yaml", 3);
   const std::string config = (dir / "room.yaml").string();
   const Result ran = run("run " + config + " --out " + (dir / "out").string());
   ASSERT_EQ(ran.status, 0) << ran.output;

@@ -13,28 +13,14 @@
 #include "stealthcov/io/config.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
 #include "stealthcov/recon/session.hpp"
+#include "../support/short_room.hpp"
 
 namespace stealthcov {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kScenario = R"(
-scenario: {name: recon_short, duration: 5}
-grid: {cell_size: 0.4, yaw_bins: 7, pitch_bins: 3}
-drones:
-  initial:
-    - [2.5, 0.0, 2.2, 0.0, 1.2]
-    - [-1.25, 2.17, 2.2, 2.09, 1.2]
-    - [-1.25, -2.17, 2.2, -2.09, 1.2]
-output: {plots: false}
-reconstruction:
-  enabled: true
-  scene: paper_room.yaml
-  capture_period: 1
-  noise: {model: none}
-  metrics_period: 2
-)";
+const std::string kScenario = test_support::short_room_scenario("paper_room.yaml");
 
 io::ScenarioConfig parse(const std::string& text, const std::vector<io::Override>& overrides = {}) {
   return io::parse_scenario(YAML::Load(text), "test.yaml", STEALTHCOV_SCENE_DIR, overrides);
