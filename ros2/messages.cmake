@@ -10,6 +10,11 @@ set(ros2_messages
   geometry_msgs/msg/PoseStamped
   geometry_msgs/msg/Vector3
   geometry_msgs/msg/Twist
+  geometry_msgs/msg/Transform
+  geometry_msgs/msg/TransformStamped
+  geometry_msgs/msg/PoseArray
+  tf2_msgs/msg/TFMessage
+  rosgraph_msgs/msg/Clock
 )
 list(TRANSFORM ros2_messages APPEND .idl OUTPUT_VARIABLE ros2_idl_files)
 list(TRANSFORM ros2_idl_files PREPEND ${ros2_idl_dir}/)

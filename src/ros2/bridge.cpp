@@ -1,5 +1,6 @@
 #include "stealthcov/ros2/bridge.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdint>
 #include <cstdlib>
@@ -22,8 +23,11 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
+#include "geometry_msgs/msg/PoseArrayPubSubTypes.h"
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
 #include "geometry_msgs/msg/TwistPubSubTypes.h"
+#include "rosgraph_msgs/msg/ClockPubSubTypes.h"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 
 namespace stealthcov::ros2 {
 namespace dds = eprosima::fastdds::dds;
@@ -54,13 +58,15 @@ dds::DomainParticipantQos loopback_participant_qos() {
   return qos;
 }
 
-// ROS 2's default QoS (rmw_qos_profile_default) in plain CDR, as every ROS 2 middleware reads it.
-dds::DataWriterQos ros2_default_writer_qos(const dds::Publisher& publisher) {
+// A writer of ROS 2's QoS profiles in plain CDR, as every ROS 2 middleware reads it: reliable
+// (the default profile, /tf) or best effort (/clock), volatile, keep last `depth`.
+dds::DataWriterQos ros2_writer_qos(const dds::Publisher& publisher, dds::ReliabilityQosPolicyKind reliability,
+                                   std::int32_t depth) {
   dds::DataWriterQos qos = publisher.get_default_datawriter_qos();
-  qos.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  qos.reliability().kind = reliability;
   qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = 10;
+  qos.history().depth = depth;
   qos.representation().m_value = {dds::XCDR_DATA_REPRESENTATION};
   // The write never waits for a slow reader's acknowledgement: keep-last drops the oldest sample.
   qos.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 0);
@@ -96,13 +102,24 @@ class CmdVelListener final : public dds::DataReaderListener {
 
 }  // namespace
 
+// One topic the bridge writes: its ROS 2 name, type and QoS.
+struct WrittenTopic {
+  const char* name;  // the ROS 2 name; the DDS topic is rt<name>
+  dds::TopicDataType* type;
+  dds::ReliabilityQosPolicyKind reliability;
+  std::int32_t depth;
+};
+
 struct Bridge::Participant {
   dds::DomainParticipant* participant = nullptr;
   dds::Publisher* publisher = nullptr;
-  dds::Topic* average_topic = nullptr;
-  dds::Topic* virtual_topic = nullptr;
+  // Created in this order, so that a reader that matched the poses has matched /clock before them.
+  dds::DataWriter* clock_writer = nullptr;  // where the stamps are mission time
+  dds::DataWriter* tf_writer = nullptr;
+  dds::DataWriter* drones_writer = nullptr;
   dds::DataWriter* average_writer = nullptr;
   dds::DataWriter* virtual_writer = nullptr;
+  std::vector<std::pair<std::string_view, dds::DataWriter*>> writers;  // by ROS 2 topic name
   std::unique_ptr<CmdVelListener> cmd_vel_listener;  // outlives the reader (deleted in close())
   dds::DataReader* cmd_vel_reader = nullptr;
 
@@ -113,23 +130,42 @@ struct Bridge::Participant {
     if (participant == nullptr) {
       throw std::runtime_error("ros2: Fast DDS could not create a participant in domain " + std::to_string(domain_id));
     }
-    dds::TypeSupport pose_type(new geometry_msgs::msg::dds_::PoseStamped_PubSubType());
-    pose_type.register_type(participant);
     publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
-    average_topic = participant->create_topic("rt/stealthcov/average_pose", pose_type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
-    virtual_topic = participant->create_topic("rt/stealthcov/virtual_pose", pose_type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
-    if (publisher == nullptr || average_topic == nullptr || virtual_topic == nullptr) {
+    if (publisher == nullptr) {
       close();
-      throw std::runtime_error("ros2: Fast DDS could not create the publisher or the pose topics");
+      throw std::runtime_error("ros2: Fast DDS could not create the publisher");
     }
-    const dds::DataWriterQos writer_qos = ros2_default_writer_qos(*publisher);
-    average_writer = publisher->create_datawriter(average_topic, writer_qos);
-    virtual_writer = publisher->create_datawriter(virtual_topic, writer_qos);
-    if (average_writer == nullptr || virtual_writer == nullptr) {
-      close();
-      throw std::runtime_error("ros2: Fast DDS could not create the pose writers");
+    if (options.stamps == StampClock::Mission) {
+      clock_writer = writer({"/clock", new rosgraph_msgs::msg::dds_::Clock_PubSubType(),
+                             dds::BEST_EFFORT_RELIABILITY_QOS, 1});
     }
+    tf_writer = writer({"/tf", new tf2_msgs::msg::dds_::TFMessage_PubSubType(), dds::RELIABLE_RELIABILITY_QOS, 100});
+    drones_writer = writer({"/stealthcov/drones", new geometry_msgs::msg::dds_::PoseArray_PubSubType(),
+                            dds::RELIABLE_RELIABILITY_QOS, 10});
+    average_writer = writer({"/stealthcov/average_pose", new geometry_msgs::msg::dds_::PoseStamped_PubSubType(),
+                             dds::RELIABLE_RELIABILITY_QOS, 10});
+    virtual_writer = writer({"/stealthcov/virtual_pose", new geometry_msgs::msg::dds_::PoseStamped_PubSubType(),
+                             dds::RELIABLE_RELIABILITY_QOS, 10});
     if (options.on_cmd_vel) subscribe_cmd_vel(options.on_cmd_vel);
+  }
+
+  // The writer of `topic` (its type registered once: a second registration of a name is refused
+  // and the first kept); throws where Fast DDS cannot make it.
+  dds::DataWriter* writer(const WrittenTopic& topic) {
+    dds::TypeSupport type(topic.type);
+    type.register_type(participant);
+    dds::Topic* dds_topic =
+        participant->create_topic(std::string("rt") + topic.name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    dds::DataWriter* created = dds_topic == nullptr
+                                   ? nullptr
+                                   : publisher->create_datawriter(
+                                         dds_topic, ros2_writer_qos(*publisher, topic.reliability, topic.depth));
+    if (created == nullptr) {
+      close();
+      throw std::runtime_error(std::string("ros2: Fast DDS could not create the writer of ") + topic.name);
+    }
+    writers.emplace_back(topic.name, created);
+    return created;
   }
 
   void subscribe_cmd_vel(const std::function<void(const Vector5&)>& on_command) {
@@ -151,11 +187,9 @@ struct Bridge::Participant {
 
   void close() {
     if (participant == nullptr) return;
-    // The last poses reach the readers matched by now (bounded: a stalled reader cannot hold the
+    // The last step reaches the readers matched by now (bounded: a stalled reader cannot hold the
     // program's end).
-    for (dds::DataWriter* writer : {average_writer, virtual_writer}) {
-      if (writer != nullptr) writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500'000'000));
-    }
+    if (publisher != nullptr) publisher->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500'000'000));
     participant->delete_contained_entities();
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
     participant = nullptr;
@@ -176,7 +210,7 @@ int domain_id_from_environment() {
 }
 
 Bridge::Bridge(const BridgeOptions& options)
-    : participant_(std::make_unique<Participant>(options)), writer_([this] { write_loop(); }) {}
+    : stamps_(options.stamps), participant_(std::make_unique<Participant>(options)), writer_([this] { write_loop(); }) {}
 
 Bridge::~Bridge() {
   {
@@ -187,40 +221,60 @@ Bridge::~Bridge() {
   writer_.join();
 }
 
-void Bridge::publish(double time, const core::AveragePose& average, const core::VirtualDrone& virtual_drone) {
-  Poses poses{.average = pose_message(time, average), .virtual_drone = pose_message(time, virtual_drone)};
+void Bridge::publish(double time, const Vector& state, const core::AveragePose& average,
+                     const core::VirtualDrone& virtual_drone) {
+  const Time stamp = stamps_ == StampClock::Mission ? ros_time(time) : ros_time(std::chrono::system_clock::now());
   {
     std::lock_guard lock(mutex_);
     ++counts_.handed;
-    if (!poses.average) ++counts_.no_average;
-    if (pending_) ++counts_.superseded;
-    pending_ = std::move(poses);
+    if (average.degenerate) ++counts_.no_average;
+    if (has_pending_) ++counts_.superseded;
+    pending_.stamp = stamp;
+    pending_.state = state;
+    pending_.average = average;
+    pending_.virtual_drone = virtual_drone;
+    has_pending_ = true;
   }
   handed_over_.notify_one();
 }
 
 void Bridge::write_loop() {
+  Step step;
   std::unique_lock lock(mutex_);
   while (true) {
-    handed_over_.wait(lock, [this] { return pending_ || stopping_; });
-    if (!pending_) return;  // stopping with nothing left to write
-    Poses poses = std::move(*pending_);
-    pending_.reset();
+    handed_over_.wait(lock, [this] { return has_pending_ || stopping_; });
+    if (!has_pending_) return;  // stopping with nothing left to write
+    std::swap(step, pending_);
+    has_pending_ = false;
     lock.unlock();
-    if (poses.average) participant_->average_writer->write(&*poses.average);
-    participant_->virtual_writer->write(&poses.virtual_drone);
+    // /clock first, so that a node on simulated time has reached the stamps of what follows.
+    if (participant_->clock_writer != nullptr) {
+      Clock clock = clock_message(step.stamp);
+      participant_->clock_writer->write(&clock);
+    }
+    const core::Swarm swarm(step.state);
+    TFMessage tf = tf_message(step.stamp, swarm, step.average, step.virtual_drone);
+    participant_->tf_writer->write(&tf);
+    PoseArray drones = drones_message(step.stamp, swarm);
+    participant_->drones_writer->write(&drones);
+    if (std::optional<PoseStamped> average = pose_message(step.stamp, step.average)) {
+      participant_->average_writer->write(&*average);
+    }
+    PoseStamped virtual_drone = pose_message(step.stamp, step.virtual_drone);
+    participant_->virtual_writer->write(&virtual_drone);
     lock.lock();
     ++counts_.published;
   }
 }
 
-bool Bridge::wait_for_subscribers(int subscribers, std::chrono::milliseconds timeout) const {
+bool Bridge::wait_for_subscribers(std::string_view topic, int subscribers, std::chrono::milliseconds timeout) const {
+  const auto found = std::ranges::find(participant_->writers, topic, [](const auto& entry) { return entry.first; });
+  if (found == participant_->writers.end()) return false;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (true) {
-    dds::PublicationMatchedStatus average, virtual_drone;
-    participant_->average_writer->get_publication_matched_status(average);
-    participant_->virtual_writer->get_publication_matched_status(virtual_drone);
-    if (average.current_count >= subscribers && virtual_drone.current_count >= subscribers) return true;
+    dds::PublicationMatchedStatus status;
+    found->second->get_publication_matched_status(status);
+    if (status.current_count >= subscribers) return true;
     if (std::chrono::steady_clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

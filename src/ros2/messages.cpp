@@ -7,46 +7,153 @@
 namespace stealthcov::ros2 {
 namespace {
 
-PoseStamped stamped_pose(double time, const Vector3& position, double yaw, double pitch) {
-  PoseStamped message;
-  message.header().stamp(ros_time(time));
-  message.header().frame_id(kWorldFrame);
-  message.pose().position().x(position.x());
-  message.pose().position().y(position.y());
-  message.pose().position().z(position.z());
-  const Eigen::Quaterniond orientation = camera_orientation(yaw, pitch);
-  message.pose().orientation().x(orientation.x());
-  message.pose().orientation().y(orientation.y());
-  message.pose().orientation().z(orientation.z());
-  message.pose().orientation().w(orientation.w());
-  return message;
+template <class PointMessage>
+void set_point(PointMessage& message, const Vector3& point) {
+  message.x(point.x());
+  message.y(point.y());
+  message.z(point.z());
 }
 
-}  // namespace
-
-Eigen::Quaterniond camera_orientation(double yaw, double pitch) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                            Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+void set_quaternion(geometry_msgs::msg::dds_::Quaternion_& message, const Eigen::Quaterniond& rotation) {
+  message.x(rotation.x());
+  message.y(rotation.y());
+  message.z(rotation.z());
+  message.w(rotation.w());
 }
 
-Time ros_time(double seconds) {
-  const auto nanoseconds = static_cast<long long>(std::llround(seconds * 1e9));
+using Pose = geometry_msgs::msg::dds_::Pose_;
+
+Time ros_time_ns(long long nanoseconds) {
   Time time;
   time.sec(static_cast<std::int32_t>(nanoseconds / 1'000'000'000));
   time.nanosec(static_cast<std::uint32_t>(nanoseconds % 1'000'000'000));
   return time;
 }
 
-double seconds(const Time& time) { return time.sec() + 1e-9 * time.nanosec(); }
-
-std::optional<PoseStamped> pose_message(double time, const core::AveragePose& average) {
-  if (average.degenerate) return std::nullopt;
-  const Vector2 angles = core::axis_angles(average.axis);
-  return stamped_pose(time, average.position, angles[0], angles[1]);
+Pose camera_pose(const Vector3& position, double yaw, double pitch) {
+  Pose pose;
+  set_point(pose.position(), position);
+  set_quaternion(pose.orientation(), camera_orientation(yaw, pitch));
+  return pose;
 }
 
-PoseStamped pose_message(double time, const core::VirtualDrone& virtual_drone) {
-  return stamped_pose(time, virtual_drone.position, virtual_drone.yaw, virtual_drone.pitch);
+// The average's camera pose; none where the cameras cancel out (no axis).
+std::optional<Pose> camera_pose(const core::AveragePose& average) {
+  if (average.degenerate) return std::nullopt;
+  const Vector2 angles = core::axis_angles(average.axis);
+  return camera_pose(average.position, angles[0], angles[1]);
+}
+
+Pose camera_pose(const core::VirtualDrone& virtual_drone) {
+  return camera_pose(virtual_drone.position, virtual_drone.yaw, virtual_drone.pitch);
+}
+
+std_msgs::msg::dds_::Header_ header(const Time& stamp, const std::string& frame) {
+  std_msgs::msg::dds_::Header_ header;
+  header.stamp(stamp);
+  header.frame_id(frame);
+  return header;
+}
+
+PoseStamped stamped_pose(const Time& stamp, const Pose& pose) {
+  PoseStamped message;
+  message.header(header(stamp, kWorldFrame));
+  message.pose(pose);
+  return message;
+}
+
+TransformStamped transform(const Time& stamp, const std::string& parent, const std::string& child,
+                           const Vector3& translation, const Eigen::Quaterniond& rotation) {
+  TransformStamped message;
+  message.header(header(stamp, parent));
+  message.child_frame_id(child);
+  set_point(message.transform().translation(), translation);
+  set_quaternion(message.transform().rotation(), rotation);
+  return message;
+}
+
+// The transform from `map` to a frame at `pose`.
+TransformStamped transform(const Time& stamp, const std::string& child, const Pose& pose) {
+  TransformStamped message;
+  message.header(header(stamp, kWorldFrame));
+  message.child_frame_id(child);
+  message.transform().translation().x(pose.position().x());
+  message.transform().translation().y(pose.position().y());
+  message.transform().translation().z(pose.position().z());
+  message.transform().rotation(pose.orientation());
+  return message;
+}
+
+}  // namespace
+
+std::string drone_frame(Index drone) { return "drone" + std::to_string(drone); }
+std::string camera_optical_frame(Index drone) { return drone_frame(drone) + "/camera_optical"; }
+
+Eigen::Quaterniond camera_orientation(double yaw, double pitch) {
+  return drone_orientation(yaw) * Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+}
+
+Eigen::Quaterniond drone_orientation(double yaw) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+}
+
+Eigen::Quaterniond camera_optical_orientation(double pitch) {
+  // The optical axes in a camera frame that looks along x (y left, z up): x right = −y,
+  // y down = −z, z forward = x.
+  Eigen::Matrix3d optical_in_camera;
+  optical_in_camera << 0, 0, 1,
+                       -1, 0, 0,
+                       0, -1, 0;
+  return Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) * optical_in_camera);
+}
+
+Time ros_time(double seconds) { return ros_time_ns(std::llround(seconds * 1e9)); }
+
+Time ros_time(std::chrono::system_clock::time_point time) {
+  return ros_time_ns(std::chrono::duration_cast<std::chrono::nanoseconds>(time.time_since_epoch()).count());
+}
+
+double seconds(const Time& time) { return time.sec() + 1e-9 * time.nanosec(); }
+
+std::optional<PoseStamped> pose_message(const Time& stamp, const core::AveragePose& average) {
+  const std::optional<Pose> pose = camera_pose(average);
+  if (!pose) return std::nullopt;
+  return stamped_pose(stamp, *pose);
+}
+
+PoseStamped pose_message(const Time& stamp, const core::VirtualDrone& virtual_drone) {
+  return stamped_pose(stamp, camera_pose(virtual_drone));
+}
+
+PoseArray drones_message(const Time& stamp, const core::Swarm& swarm) {
+  PoseArray message;
+  message.header(header(stamp, kWorldFrame));
+  message.poses().reserve(static_cast<std::size_t>(swarm.size()));
+  for (Index i = 0; i < swarm.size(); ++i) {
+    message.poses().push_back(camera_pose(swarm.position(i), swarm.yaw(i), swarm.pitch(i)));
+  }
+  return message;
+}
+
+TFMessage tf_message(const Time& stamp, const core::Swarm& swarm, const core::AveragePose& average,
+                     const core::VirtualDrone& virtual_drone) {
+  TFMessage message;
+  std::vector<TransformStamped>& transforms = message.transforms();
+  transforms.reserve(static_cast<std::size_t>(2 * swarm.size() + 2));
+  for (Index i = 0; i < swarm.size(); ++i) {
+    transforms.push_back(transform(stamp, kWorldFrame, drone_frame(i), swarm.position(i), drone_orientation(swarm.yaw(i))));
+    transforms.push_back(transform(stamp, drone_frame(i), camera_optical_frame(i), Vector3::Zero(),
+                                   camera_optical_orientation(swarm.pitch(i))));
+  }
+  if (const std::optional<Pose> pose = camera_pose(average)) transforms.push_back(transform(stamp, kAverageFrame, *pose));
+  transforms.push_back(transform(stamp, kVirtualFrame, camera_pose(virtual_drone)));
+  return message;
+}
+
+Clock clock_message(const Time& now) {
+  Clock message;
+  message.clock(now);
+  return message;
 }
 
 Vector5 operator_command(const Twist& twist) {

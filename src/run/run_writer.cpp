@@ -16,15 +16,18 @@ std::filesystem::path created(std::filesystem::path dir) {
   return dir;
 }
 
-// Hands a step's poses to a ROS 2 bridge of its own (which hands /cmd_vel to on_command where set);
-// none where the configuration has no bridge.
-std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config,
-                                                           std::function<void(const Vector5&)> on_command) {
+// Hands a step to a ROS 2 bridge of its own, joined as `hookup` says; none where the configuration
+// has no bridge.
+std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config, Ros2Hookup hookup) {
   if (!config.ros2_bridge) return {};
 #ifdef STEALTHCOV_WITH_ROS2
-  auto bridge = std::make_shared<ros2::Bridge>(
-      ros2::BridgeOptions{.domain_id = ros2::domain_id_from_environment(), .on_cmd_vel = std::move(on_command)});
-  return [bridge](const sim::StepRecord& record) { bridge->publish(record.time, record.average, record.virtual_drone); };
+  auto bridge = std::make_shared<ros2::Bridge>(ros2::BridgeOptions{
+      .domain_id = ros2::domain_id_from_environment(),
+      .stamps = hookup.system_clock_stamps ? ros2::StampClock::System : ros2::StampClock::Mission,
+      .on_cmd_vel = std::move(hookup.on_command)});
+  return [bridge](const sim::StepRecord& record) {
+    bridge->publish(record.time, record.state, record.average, record.virtual_drone);
+  };
 #else
   throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
                            "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
@@ -71,13 +74,13 @@ nlohmann::json summary_header(const io::ScenarioConfig& config) {
 }
 
 RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title,
-                     std::function<void(const Vector5&)> on_ros2_command)
+                     Ros2Hookup ros2)
     : dir_(created(std::move(dir))),
       config_(config),
       title_(std::move(title)),
       timeseries_(dir_ / "timeseries.csv",
                   RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))),
-      publish_to_ros2_(ros2_publisher(config, std::move(on_ros2_command))) {
+      publish_to_ros2_(ros2_publisher(config, std::move(ros2))) {
   write_summary(dir_, summary_header(config_), false);
 }
 

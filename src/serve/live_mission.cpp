@@ -49,7 +49,8 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       out_dir_(out_dir),
       ros2_control_(link),
       writer_(out_dir_, config_, config_.name,
-              [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); }),
+              run::Ros2Hookup{.on_command = [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); },
+                              .system_clock_stamps = speed == 1.0}),
       // Each command reaches the file at once: a crashed live mission still replays.
       commands_(writer_.open_record("commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero())),
       states_(out_dir_ / "state.jsonl", ""),

@@ -63,7 +63,9 @@ TEST(Ros2Interop, CycloneReceivesTheBridgesPosesAsHanded) {
   ASSERT_GT(average_reader, 0);
   ASSERT_GT(virtual_reader, 0);
   // A volatile writer drops what it writes before the match: wait for it on both sides.
-  ASSERT_TRUE(bridge.wait_for_subscribers(1, 10s)) << "the bridge's writers found no Cyclone reader in 10 s";
+  for (const char* topic : {"/stealthcov/average_pose", "/stealthcov/virtual_pose"}) {
+    ASSERT_TRUE(bridge.wait_for_subscribers(topic, 1, 10s)) << "the bridge's writer of " << topic << " found no Cyclone reader in 10 s";
+  }
   ASSERT_TRUE(wait_until(
       [&] { return cyclone.matched_writers(average_reader) >= 1 && cyclone.matched_writers(virtual_reader) >= 1; }, 10s))
       << "Cyclone's readers found no bridge writer in 10 s";
@@ -76,9 +78,10 @@ TEST(Ros2Interop, CycloneReceivesTheBridgesPosesAsHanded) {
     const core::AveragePose average{.position = Vector3(0.1 * k, -0.05 * k, 2.0 + 0.01 * k),
                                     .axis = core::optical_axis(0.1 * k - 3.0, 0.3 + 0.01 * k)};
     const core::VirtualDrone virtual_drone{.position = Vector3(0.1 * k - 0.2, 0.0, 2.0), .yaw = -0.02 * k, .pitch = 0.9};
-    bridge.publish(time, average, virtual_drone);
-    const PoseStamped average_message = *pose_message(time, average);
-    const PoseStamped virtual_message = pose_message(time, virtual_drone);
+    const core::Swarm swarm = core::Swarm::from_poses({Vector5(0.1 * k, -0.05 * k, 2.0, 0.1 * k - 3.0, 0.3)});
+    bridge.publish(time, swarm.state(), average, virtual_drone);
+    const PoseStamped average_message = *pose_message(ros_time(time), average);
+    const PoseStamped virtual_message = pose_message(ros_time(time), virtual_drone);
     sent_average[stamp_ns(average_message)] = average_message;
     sent_virtual[stamp_ns(virtual_message)] = virtual_message;
     std::this_thread::sleep_for(2ms);
@@ -165,7 +168,7 @@ TEST(Ros2Interop, CycloneCmdVelReachesTheBridgeAsOperatorCommands) {
 // One message as Fast DDS serializes it and as Cyclone DDS does, two implementations written apart.
 TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
   const core::AveragePose average{.position = Vector3(1.25, -0.5, 2.2), .axis = core::optical_axis(0.7, 1.1)};
-  PoseStamped message = *pose_message(12.5, average);
+  PoseStamped message = *pose_message(ros_time(12.5), average);
   geometry_msgs::msg::dds_::PoseStamped_PubSubType fast_type;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(fast_type.getSerializedSizeProvider(&message)());
   ASSERT_TRUE(fast_type.serialize(&message, &payload));

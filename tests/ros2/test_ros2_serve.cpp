@@ -25,6 +25,10 @@ using ros2::test::PeerPose;
 using ros2::test::test_domain;
 using ros2::test::wait_until;
 
+long long system_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   const int domain = test_domain();
   ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
@@ -44,6 +48,7 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
       std::filesystem::path(STEALTHCOV_SOURCE_DIR) / "configs/live_small.yaml",
       {{"reconstruction.enabled", "false"}, {"scenario.duration", std::to_string(kDuration)}, {"ros2.enabled", "true"}});
   LiveServer server(config, ServeOptions{.listen = "127.0.0.1:0", .out_dir = out_dir, .web_root = default_web_root()});
+  const long long started_ns = system_ns();
   server.start();
   ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(reader) >= 1 && cyclone.matched_readers(writer) >= 1; }, 10s))
       << "discovery did not match the mission's bridge in 10 s";
@@ -69,12 +74,14 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
     }
   }
   const double sending_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - sending_from).count() - 0.05;
+  const long long last_sent_ns = system_ns() - 50'000'000;
   ASSERT_TRUE(response_ms) << "no pose moved while /cmd_vel was sent";
   RecordProperty("cmd_vel_to_moved_pose_ms", std::to_string(*response_ms));
   ASSERT_TRUE(wait_until([&] { return server.mission_finished() || server.mission_failed(); }, 20s))
       << "the mission did not end in 20 s";
   server.stop();
   take_poses();
+  const long long stopped_ns = system_ns();
 
   ASSERT_GE(received.size(), 2u);
   const double first_x = received.begin()->second.position[0];
@@ -85,14 +92,20 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   // (0.3 s) after the last; nothing else moves it (margins for the steps' 0.05 s grid).
   EXPECT_GT(last_x - first_x, kSpeed * (sending_s - 0.1)) << "the average did not move as /cmd_vel commanded";
   EXPECT_LT(last_x - first_x, kSpeed * (sending_s + 0.3 + 0.1)) << "the deadman did not stop the average";
-  // Silence since about 3 s of mission time: over the last 3 s the average stands still.
+  // At speed 1 the stamps are the system clock's (ROS 2's own time), taken while the mission ran.
+  EXPECT_GE(received.begin()->first, started_ns);
+  EXPECT_LE(received.rbegin()->first, stopped_ns);
+  // From the deadman on (0.3 s after the last command, a step's margin) the average stands still.
   const PeerPose& last = received.rbegin()->second;
+  int still_poses = 0;
   for (const auto& [stamp, pose] : received) {
-    if (stamp < static_cast<long long>((kDuration - 3.0) * 1e9)) continue;
+    if (stamp < last_sent_ns + 400'000'000) continue;
+    ++still_poses;
     for (int k = 0; k < 3; ++k) {
       EXPECT_NEAR(pose.position[k], last.position[k], 1e-9) << "the average moved at " << stamp << " ns, after the deadman";
     }
   }
+  EXPECT_GT(still_poses, 10) << "hardly a pose arrived after the deadman";
   // The commands went through the page's path: commands.csv holds them and the zero that ended them.
   const auto rows = test_support::csv_rows(out_dir / "commands.csv");
   ASSERT_GE(rows.size(), 2u);

@@ -1,25 +1,38 @@
 #pragma once
 // The ROS 2 bridge: a Fast DDS participant that follows ROS 2's conventions (topic `/a/b` is DDS
 // topic `rt/a/b`, XCDR1, ROS 2's default QoS), so that `ros2 topic echo`, RViz2 and any ROS 2 node
-// in the same domain see the swarm. It publishes `/stealthcov/average_pose` and
-// `/stealthcov/virtual_pose` (geometry_msgs/PoseStamped, frame `map`; reliable, volatile, keep
-// last 10). The caller hands poses over through a latest-wins slot that a thread of the bridge's
-// own writes out, so a slow or stalled peer never holds up the mission. Where asked, it subscribes
-// `/cmd_vel` (geometry_msgs/Twist, the same QoS) and hands each command on.
+// in the same domain see the swarm. It publishes (frames and conversions in messages.hpp):
+//   /tf                       tf2_msgs/TFMessage        reliable, volatile, keep last 100
+//   /stealthcov/drones        geometry_msgs/PoseArray   reliable, volatile, keep last 10
+//   /stealthcov/average_pose  geometry_msgs/PoseStamped reliable, volatile, keep last 10
+//   /stealthcov/virtual_pose  geometry_msgs/PoseStamped reliable, volatile, keep last 10
+//   /clock                    rosgraph_msgs/Clock       best effort, volatile, keep last 1
+//                             (only where the stamps are mission time)
+// The caller hands each step over through a latest-wins slot that a thread of the bridge's own
+// converts and writes out, so a slow or stalled peer never holds up the mission. Where asked, it
+// subscribes `/cmd_vel` (geometry_msgs/Twist, reliable, volatile, keep last 10) and hands each
+// command on.
 #include <chrono>
 #include <condition_variable>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string_view>
 #include <thread>
 
 #include "stealthcov/ros2/messages.hpp"
 
 namespace stealthcov::ros2 {
 
+// What the messages' stamps are, as ROS 2's use_sim_time sees them: mission time (from 0),
+// published on /clock, where time is simulated (`run`, `serve --speed` ≠ 1); else the system
+// clock when the step is handed over, and no /clock.
+enum class StampClock { Mission, System };
+
 struct BridgeOptions {
   int domain_id = 0;  // the DDS domain, ROS_DOMAIN_ID
+  StampClock stamps = StampClock::Mission;
   // Discovery on this machine only (UDPv4 on 127.0.0.1, no multicast, the initial peers on
   // loopback), as ROS 2 Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or Humble's
   // ROS_LOCALHOST_ONLY=1 does.
@@ -47,11 +60,14 @@ class Bridge {
   Bridge(const Bridge&) = delete;
   Bridge& operator=(const Bridge&) = delete;
 
-  // The poses at mission time `time`, to publish; never blocks on DDS.
-  void publish(double time, const core::AveragePose& average, const core::VirtualDrone& virtual_drone);
+  // The step at mission time `time` (the drones' state G, 5n, drone-major as core::Swarm's), to
+  // publish; never blocks on DDS and, once the first step has sized its slot, allocates nothing.
+  void publish(double time, const Vector& state, const core::AveragePose& average,
+               const core::VirtualDrone& virtual_drone);
 
-  // Waits up to `timeout` until each pose topic has at least `subscribers` matched readers.
-  bool wait_for_subscribers(int subscribers, std::chrono::milliseconds timeout) const;
+  // Waits up to `timeout` until the writer of the ROS 2 topic `topic` (e.g. "/tf") has at least
+  // `subscribers` matched readers (false for a topic the bridge does not write).
+  bool wait_for_subscribers(std::string_view topic, int subscribers, std::chrono::milliseconds timeout) const;
   // Waits up to `timeout` until `/cmd_vel` has at least `publishers` matched writers (false
   // without the subscription).
   bool wait_for_cmd_vel_publishers(int publishers, std::chrono::milliseconds timeout) const;
@@ -60,17 +76,21 @@ class Bridge {
 
  private:
   struct Participant;  // the Fast DDS entities
-  struct Poses {
-    std::optional<PoseStamped> average;
-    PoseStamped virtual_drone;
+  struct Step {
+    Time stamp;
+    Vector state;
+    core::AveragePose average;
+    core::VirtualDrone virtual_drone;
   };
 
   void write_loop();
 
+  StampClock stamps_;
   std::unique_ptr<Participant> participant_;
   mutable std::mutex mutex_;
   std::condition_variable handed_over_;
-  std::optional<Poses> pending_;  // latest wins
+  Step pending_;  // latest wins; the writer's thread swaps it with its own, so neither reallocates
+  bool has_pending_ = false;
   bool stopping_ = false;
   BridgeCounts counts_;
   std::thread writer_;

@@ -4,34 +4,66 @@
 // the swarm's state. Frames per REP-103: the world frame `map` is ENU (SPEC's x, y, z); a pose's
 // orientation turns the x axis onto the optical axis, yaw about z then pitch about the new y
 // (SPEC's θv, downward), no roll.
+//
+// /tf's tree (REP-103/105): map → drone<i> (the drone's position and yaw: x ahead, y left, z up),
+// drone<i> → drone<i>/camera_optical (the gimbal's pitch, at the drone's position; the optical
+// frame: z along the optical axis, x right, y down), map → average and map → virtual (the poses
+// of /stealthcov/average_pose and /stealthcov/virtual_pose). Drones count from 0, as the time
+// series' d<i> columns do.
+#include <chrono>
 #include <optional>
+#include <string>
 
+#include "geometry_msgs/msg/PoseArray.h"
 #include "geometry_msgs/msg/PoseStamped.h"
 #include "geometry_msgs/msg/Twist.h"
+#include "rosgraph_msgs/msg/Clock.h"
 #include "stealthcov/core/stealth.hpp"
 #include "stealthcov/core/swarm.hpp"
+#include "tf2_msgs/msg/TFMessage.h"
 
 #include <Eigen/Geometry>
 
 namespace stealthcov::ros2 {
 
 using PoseStamped = geometry_msgs::msg::dds_::PoseStamped_;
+using PoseArray = geometry_msgs::msg::dds_::PoseArray_;
+using TransformStamped = geometry_msgs::msg::dds_::TransformStamped_;
+using TFMessage = tf2_msgs::msg::dds_::TFMessage_;
 using Twist = geometry_msgs::msg::dds_::Twist_;
+using Clock = rosgraph_msgs::msg::dds_::Clock_;
 using Time = builtin_interfaces::msg::dds_::Time_;
 
 inline constexpr const char* kWorldFrame = "map";
+inline constexpr const char* kAverageFrame = "average";
+inline constexpr const char* kVirtualFrame = "virtual";
+std::string drone_frame(Index drone);           // drone<i>
+std::string camera_optical_frame(Index drone);  // drone<i>/camera_optical
 
 // The rotation of a camera at (yaw, pitch): its x axis is optical_axis(yaw, pitch).
 Eigen::Quaterniond camera_orientation(double yaw, double pitch);
+// A drone's body frame in `map`: the yaw about z.
+Eigen::Quaterniond drone_orientation(double yaw);
+// The camera's optical frame in the drone's body frame: the gimbal's pitch about the body's y
+// axis, then z forward, x right, y down.
+Eigen::Quaterniond camera_optical_orientation(double pitch);
 
-// Mission time t ≥ 0 in seconds as a ROS time (nanoseconds rounded).
+// Seconds t ≥ 0 (mission time, or since the Unix epoch) as a ROS time (nanoseconds rounded).
 Time ros_time(double seconds);
+Time ros_time(std::chrono::system_clock::time_point time);
 double seconds(const Time& time);
 
-// The drones' average pose at mission time `time`; none where the cameras cancel out (no axis).
-std::optional<PoseStamped> pose_message(double time, const core::AveragePose& average);
-// The virtual drone at mission time `time`.
-PoseStamped pose_message(double time, const core::VirtualDrone& virtual_drone);
+// The drones' average pose stamped `stamp`; none where the cameras cancel out (no axis).
+std::optional<PoseStamped> pose_message(const Time& stamp, const core::AveragePose& average);
+// The virtual drone stamped `stamp`.
+PoseStamped pose_message(const Time& stamp, const core::VirtualDrone& virtual_drone);
+// Each drone's camera pose (position; x along its optical axis), in drone order, frame `map`.
+PoseArray drones_message(const Time& stamp, const core::Swarm& swarm);
+// /tf at `stamp`: per drone map → drone<i> and drone<i> → drone<i>/camera_optical, then
+// map → average (left out where the average has no axis) and map → virtual.
+TFMessage tf_message(const Time& stamp, const core::Swarm& swarm, const core::AveragePose& average,
+                     const core::VirtualDrone& virtual_drone);
+Clock clock_message(const Time& now);
 
 // /cmd_vel as the operator's command u_h = (v, ωh, ωv): linear → v (m/s in `map`), angular.z → the
 // yaw rate, angular.y → the pitch rate (positive tilts the camera down, as a positive turn about

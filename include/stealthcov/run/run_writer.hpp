@@ -5,8 +5,8 @@
 // record_every steps of each run the directory holds; the figures of each run; the records its
 // operator keeps; and each run's recording.mcap (run/mcap_recording.hpp; `recording.mcap: false`
 // turns it off), in the directory when it holds one run, else in the run's own subdirectory, as
-// its operator's tables and its reconstruction are. With `ros2.enabled`, each step's poses also go
-// to ROS 2 (ros2/bridge.hpp) as they are recorded.
+// its operator's tables and its reconstruction are. With `ros2.enabled`, each step also goes to
+// ROS 2 (ros2/bridge.hpp) as it is recorded.
 #include <filesystem>
 #include <functional>
 #include <list>
@@ -31,6 +31,13 @@ nlohmann::json summary_header(const io::ScenarioConfig& config);
 // parameters, and `stealthcov summarize` fills in the rest), at its end true.
 void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished);
 
+// How a live mission joins ROS 2 where the configuration enables the bridge (a batch run takes
+// the defaults: no /cmd_vel, mission-time stamps on /clock).
+struct Ros2Hookup {
+  std::function<void(const Vector5&)> on_command;  // where set, gets each /cmd_vel command (on a thread of the bridge's)
+  bool system_clock_stamps = false;                // real time (serve at speed 1): no /clock
+};
+
 class RunWriter {
  public:
   // What the writer keeps of an ended run until finish() files it.
@@ -42,11 +49,9 @@ class RunWriter {
   };
 
   // Creates dir, its unfinished summary.json and the header of timeseries.csv; `title` heads the
-  // plots. Joins ROS 2's domain where the configuration enables the bridge (std::runtime_error
-  // where this build has none); there, where on_ros2_command is set, it gets each /cmd_vel command
-  // (on a thread of the bridge's).
-  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title,
-            std::function<void(const Vector5&)> on_ros2_command = {});
+  // plots. Joins ROS 2's domain as `ros2` says where the configuration enables the bridge
+  // (std::runtime_error where this build has none).
+  RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title, Ros2Hookup ros2 = {});
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.
