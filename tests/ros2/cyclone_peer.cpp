@@ -2,12 +2,16 @@
 
 #include <chrono>
 #include <thread>
+#include <utility>
 
 #include <dds/dds.h>
 #include <dds/ddsi/ddsi_serdata.h>
 
-#include "geometry_msgs/msg/PoseStamped.h"  // idlc's
+#include "geometry_msgs/msg/PoseArray.h"  // idlc's
+#include "geometry_msgs/msg/PoseStamped.h"
 #include "geometry_msgs/msg/Twist.h"
+#include "rosgraph_msgs/msg/Clock.h"
+#include "tf2_msgs/msg/TFMessage.h"
 
 namespace stealthcov::ros2::test {
 namespace {
@@ -21,13 +25,60 @@ std::string loopback_config() {
          "</Discovery></Domain></CycloneDDS>";
 }
 
-PeerPose peer_pose(const CyclonePose& pose) {
-  return {.sec = pose.header.stamp.sec,
-          .nanosec = pose.header.stamp.nanosec,
-          .frame_id = pose.header.frame_id,
-          .position = {pose.pose.position.x, pose.pose.position.y, pose.pose.position.z},
-          .orientation = {pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z,
-                          pose.pose.orientation.w}};
+PeerPose peer_pose(const std_msgs_msg_dds__Header_& header, const geometry_msgs_msg_dds__Pose_& pose) {
+  return {.sec = header.stamp.sec,
+          .nanosec = header.stamp.nanosec,
+          .frame_id = header.frame_id,
+          .position = {pose.position.x, pose.position.y, pose.position.z},
+          .orientation = {pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w}};
+}
+
+PeerPose peer_pose(const CyclonePose& pose) { return peer_pose(pose.header, pose.pose); }
+
+PeerTf peer_tf(const tf2_msgs_msg_dds__TFMessage_& message) {
+  PeerTf tf;
+  for (std::uint32_t k = 0; k < message.transforms._length; ++k) {
+    const geometry_msgs_msg_dds__TransformStamped_& transform = message.transforms._buffer[k];
+    const auto& t = transform.transform.translation;
+    const auto& q = transform.transform.rotation;
+    tf.push_back({.sec = transform.header.stamp.sec,
+                  .nanosec = transform.header.stamp.nanosec,
+                  .frame_id = transform.header.frame_id,
+                  .child_frame_id = transform.child_frame_id,
+                  .translation = {t.x, t.y, t.z},
+                  .rotation = {q.x, q.y, q.z, q.w}});
+  }
+  return tf;
+}
+
+PeerPoseArray peer_pose_array(const geometry_msgs_msg_dds__PoseArray_& message) {
+  PeerPoseArray poses;
+  for (std::uint32_t k = 0; k < message.poses._length; ++k) {
+    poses.push_back(peer_pose(message.header, message.poses._buffer[k]));
+  }
+  return poses;
+}
+
+long long clock_ns(const rosgraph_msgs_msg_dds__Clock_& message) {
+  return message.clock.sec * 1'000'000'000LL + message.clock.nanosec;
+}
+
+// Takes every sample `reader` holds, each converted by `convert` from the C type Sample.
+template <class Sample, class Convert>
+auto take_all(int reader, Convert convert) {
+  constexpr int kBatch = 16;
+  std::vector<decltype(convert(std::declval<const Sample&>()))> taken;
+  void* samples[kBatch] = {};
+  dds_sample_info_t infos[kBatch];
+  while (true) {
+    const dds_return_t count = dds_take(reader, samples, infos, kBatch, kBatch);
+    if (count <= 0) break;
+    for (int k = 0; k < count; ++k) {
+      if (infos[k].valid_data) taken.push_back(convert(*static_cast<const Sample*>(samples[k])));
+    }
+    dds_return_loan(reader, samples, count);
+  }
+  return taken;
 }
 
 }  // namespace
@@ -46,16 +97,51 @@ CyclonePeer::~CyclonePeer() {
   if (domain_ > 0) dds_delete(domain_);
 }
 
-int CyclonePeer::pose_reader(const std::string& topic_name, bool transient_local) {
-  const dds_entity_t topic = pose_topic(topic_name);
+int CyclonePeer::reader(int topic, bool transient_local, bool best_effort) {
   if (topic < 0) return topic;
   dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  if (best_effort) {
+    dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+  } else {
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  }
   dds_qset_durability(qos, transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
   dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
-  const dds_entity_t reader = dds_create_reader(participant_, topic, qos, nullptr);
+  const dds_entity_t created = dds_create_reader(participant_, topic, qos, nullptr);
   dds_delete_qos(qos);
-  return reader;
+  return created;
+}
+
+int CyclonePeer::pose_reader(const std::string& topic_name, bool transient_local) {
+  return reader(pose_topic(topic_name), transient_local, false);
+}
+
+int CyclonePeer::tf_reader(const std::string& topic_name) {
+  const dds_entity_t topic =
+      dds_create_topic(participant_, &tf2_msgs_msg_dds__TFMessage__desc, topic_name.c_str(), nullptr, nullptr);
+  return reader(topic, false, false);
+}
+
+int CyclonePeer::pose_array_reader(const std::string& topic_name) {
+  const dds_entity_t topic =
+      dds_create_topic(participant_, &geometry_msgs_msg_dds__PoseArray__desc, topic_name.c_str(), nullptr, nullptr);
+  return reader(topic, false, false);
+}
+
+int CyclonePeer::clock_reader(const std::string& topic_name, bool best_effort) {
+  const dds_entity_t topic =
+      dds_create_topic(participant_, &rosgraph_msgs_msg_dds__Clock__desc, topic_name.c_str(), nullptr, nullptr);
+  return reader(topic, false, best_effort);
+}
+
+std::vector<PeerTf> CyclonePeer::take_tf(int reader) { return take_all<tf2_msgs_msg_dds__TFMessage_>(reader, peer_tf); }
+
+std::vector<PeerPoseArray> CyclonePeer::take_pose_arrays(int reader) {
+  return take_all<geometry_msgs_msg_dds__PoseArray_>(reader, peer_pose_array);
+}
+
+std::vector<long long> CyclonePeer::take_clock_ns(int reader) {
+  return take_all<rosgraph_msgs_msg_dds__Clock_>(reader, clock_ns);
 }
 
 int CyclonePeer::matched_writers(int reader) const {
@@ -71,19 +157,7 @@ int CyclonePeer::incompatible_qos_count(int reader) const {
 }
 
 std::vector<PeerPose> CyclonePeer::take(int reader) {
-  constexpr int kBatch = 16;
-  std::vector<PeerPose> taken;
-  void* samples[kBatch] = {};
-  dds_sample_info_t infos[kBatch];
-  while (true) {
-    const dds_return_t count = dds_take(reader, samples, infos, kBatch, kBatch);
-    if (count <= 0) break;
-    for (int k = 0; k < count; ++k) {
-      if (infos[k].valid_data) taken.push_back(peer_pose(*static_cast<const CyclonePose*>(samples[k])));
-    }
-    dds_return_loan(reader, samples, count);
-  }
-  return taken;
+  return take_all<CyclonePose>(reader, [](const CyclonePose& pose) { return peer_pose(pose); });
 }
 
 int CyclonePeer::twist_writer(const std::string& topic_name) {
@@ -112,30 +186,24 @@ bool CyclonePeer::write_twist(int writer, const std::array<double, 3>& linear, c
   return dds_write(writer, &twist) == DDS_RETCODE_OK;
 }
 
-std::vector<unsigned char> CyclonePeer::serialized(const PeerPose& pose) {
+std::vector<unsigned char> CyclonePeer::serialized(const char* name, const void* descriptor, const void* sample) {
   // Cyclone's serializer through a writer and a reader of this participant's own (delivered within
-  // the process, on a topic nobody else uses).
-  const std::string topic_name = "stealthcov_test/serialization";
-  const dds_entity_t reader = pose_reader(topic_name);
-  const dds_entity_t topic = pose_topic(topic_name);
-  if (reader <= 0 || topic <= 0) return {};
+  // the process, on a topic of its own that nobody else uses).
+  const auto* type = static_cast<const dds_topic_descriptor_t*>(descriptor);
+  const std::string topic_name = std::string("stealthcov_test/serialization/") + name;
+  const dds_entity_t topic = dds_create_topic(participant_, type, topic_name.c_str(), nullptr, nullptr);
+  const dds_entity_t own_reader = reader(topic, false, false);
+  if (topic <= 0 || own_reader <= 0) return {};
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   const dds_entity_t writer = dds_create_writer(participant_, topic, qos, nullptr);
   dds_delete_qos(qos);
   if (writer <= 0) return {};
-  std::string frame_id = pose.frame_id;
-  CyclonePose sample{};
-  sample.header.stamp.sec = pose.sec;
-  sample.header.stamp.nanosec = pose.nanosec;
-  sample.header.frame_id = frame_id.data();
-  sample.pose.position = {pose.position[0], pose.position[1], pose.position[2]};
-  sample.pose.orientation = {pose.orientation[0], pose.orientation[1], pose.orientation[2], pose.orientation[3]};
-  if (dds_write(writer, &sample) != DDS_RETCODE_OK) return {};
+  if (dds_write(writer, sample) != DDS_RETCODE_OK) return {};
   ddsi_serdata* serdata = nullptr;
   dds_sample_info_t info;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (dds_takecdr(reader, &serdata, 1, &info, 0) != 1) {
+  while (dds_takecdr(own_reader, &serdata, 1, &info, 0) != 1) {
     if (std::chrono::steady_clock::now() >= deadline) return {};
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
@@ -143,8 +211,39 @@ std::vector<unsigned char> CyclonePeer::serialized(const PeerPose& pose) {
   ddsi_serdata_to_ser(serdata, 0, bytes.size(), bytes.data());
   ddsi_serdata_unref(serdata);
   dds_delete(writer);
-  dds_delete(reader);
+  dds_delete(own_reader);
   return bytes;
+}
+
+std::vector<unsigned char> CyclonePeer::serialized(const PeerPose& pose) {
+  std::string frame_id = pose.frame_id;
+  CyclonePose sample{};
+  sample.header.stamp.sec = pose.sec;
+  sample.header.stamp.nanosec = pose.nanosec;
+  sample.header.frame_id = frame_id.data();
+  sample.pose.position = {pose.position[0], pose.position[1], pose.position[2]};
+  sample.pose.orientation = {pose.orientation[0], pose.orientation[1], pose.orientation[2], pose.orientation[3]};
+  return serialized("pose", &geometry_msgs_msg_dds__PoseStamped__desc, &sample);
+}
+
+std::vector<unsigned char> CyclonePeer::serialized(const PeerTf& tf) {
+  PeerTf strings = tf;  // the C sample points into these
+  std::vector<geometry_msgs_msg_dds__TransformStamped_> transforms(tf.size());
+  for (std::size_t k = 0; k < tf.size(); ++k) {
+    PeerTransform& from = strings[k];
+    geometry_msgs_msg_dds__TransformStamped_& to = transforms[k];
+    to.header.stamp.sec = from.sec;
+    to.header.stamp.nanosec = from.nanosec;
+    to.header.frame_id = from.frame_id.data();
+    to.child_frame_id = from.child_frame_id.data();
+    to.transform.translation = {from.translation[0], from.translation[1], from.translation[2]};
+    to.transform.rotation = {from.rotation[0], from.rotation[1], from.rotation[2], from.rotation[3]};
+  }
+  tf2_msgs_msg_dds__TFMessage_ sample{};
+  sample.transforms._maximum = sample.transforms._length = static_cast<std::uint32_t>(transforms.size());
+  sample.transforms._buffer = transforms.data();
+  sample.transforms._release = false;
+  return serialized("tf", &tf2_msgs_msg_dds__TFMessage__desc, &sample);
 }
 
 }  // namespace stealthcov::ros2::test

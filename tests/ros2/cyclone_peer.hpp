@@ -38,6 +38,20 @@ struct PeerPose {
   long long stamp_ns() const { return sec * 1'000'000'000LL + nanosec; }
 };
 
+// A geometry_msgs/TransformStamped as plain values; a tf2_msgs/TFMessage is a vector of them.
+struct PeerTransform {
+  std::int32_t sec = 0;
+  std::uint32_t nanosec = 0;
+  std::string frame_id, child_frame_id;
+  std::array<double, 3> translation{};
+  std::array<double, 4> rotation{};  // x, y, z, w
+  long long stamp_ns() const { return sec * 1'000'000'000LL + nanosec; }
+};
+using PeerTf = std::vector<PeerTransform>;
+
+// A geometry_msgs/PoseArray: its poses, each given the array's stamp and frame.
+using PeerPoseArray = std::vector<PeerPose>;
+
 class CyclonePeer {
  public:
   // Joins `domain` on loopback only (no multicast; the peers found by unicast on 127.0.0.1).
@@ -57,16 +71,30 @@ class CyclonePeer {
   // Takes every sample the reader holds.
   std::vector<PeerPose> take(int reader);
 
+  // Readers of a tf2_msgs/TFMessage, a geometry_msgs/PoseArray and a rosgraph_msgs/Clock topic:
+  // the QoS of pose_reader, or `best_effort`; each with its take of every sample held.
+  int tf_reader(const std::string& topic);
+  std::vector<PeerTf> take_tf(int reader);
+  int pose_array_reader(const std::string& topic);
+  std::vector<PeerPoseArray> take_pose_arrays(int reader);
+  int clock_reader(const std::string& topic, bool best_effort);
+  std::vector<long long> take_clock_ns(int reader);
+
   // A geometry_msgs/Twist writer of `topic` with ROS 2's default QoS; its handle (≤ 0 on failure).
   int twist_writer(const std::string& topic);
   int matched_readers(int writer) const;
   bool write_twist(int writer, const std::array<double, 3>& linear, const std::array<double, 3>& angular);
 
-  // The CDR bytes (from the encapsulation header on) of `pose` as Cyclone serializes it.
+  // The CDR bytes (from the encapsulation header on) of `pose` and of `tf` as Cyclone serializes them.
   std::vector<unsigned char> serialized(const PeerPose& pose);
+  std::vector<unsigned char> serialized(const PeerTf& tf);
 
  private:
   int pose_topic(const std::string& topic_name);
+  int reader(int topic, bool transient_local, bool best_effort);
+  // Cyclone's serialization of `sample`, a sample of the type `descriptor` (a dds_topic_descriptor_t),
+  // through a topic of this participant's own, named after `name`.
+  std::vector<unsigned char> serialized(const char* name, const void* descriptor, const void* sample);
 
   int domain_ = 0, participant_ = 0;
 };

@@ -24,6 +24,7 @@
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/ros2/bridge.hpp"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 
 namespace stealthcov::ros2 {
 namespace {
@@ -31,6 +32,9 @@ namespace {
 using namespace std::chrono_literals;
 using test::CyclonePeer;
 using test::PeerPose;
+using test::PeerPoseArray;
+using test::PeerTf;
+using test::PeerTransform;
 using test::test_domain;
 using test::wait_until;
 
@@ -53,57 +57,129 @@ void expect_same_pose(const PeerPose& received, const PoseStamped& sent, const s
   EXPECT_EQ(received.orientation, expected.orientation) << what;
 }
 
-TEST(Ros2Interop, CycloneReceivesTheBridgesPosesAsHanded) {
+// A mission's worth of steps: three drones turn and climb, the virtual drone lags their average.
+struct HandedStep {
+  double time;
+  core::Swarm swarm;
+  core::AveragePose average;
+  core::VirtualDrone virtual_drone;
+};
+
+HandedStep handed_step(int k) {
+  const core::Swarm swarm = core::Swarm::from_poses({Vector5(0.1 * k, -0.05 * k, 2.0 + 0.01 * k, 0.1 * k - 3.0, 0.3),
+                                                     Vector5(1.0, 0.02 * k, 2.2, 1.0 - 0.05 * k, 0.3 + 0.02 * k),
+                                                     Vector5(-1.0, 0.5, 2.4, 2.5, 1.5)});
+  return {.time = 0.05 * (k + 1),
+          .swarm = swarm,
+          .average = core::average_pose(swarm),
+          .virtual_drone = {.position = Vector3(0.1 * k - 0.2, 0.0, 2.0), .yaw = -0.02 * k, .pitch = 0.9}};
+}
+
+PeerTf peer_tf(const TFMessage& message) {
+  PeerTf tf;
+  for (const TransformStamped& transform : message.transforms()) {
+    const auto& t = transform.transform().translation();
+    const auto& q = transform.transform().rotation();
+    tf.push_back({.sec = transform.header().stamp().sec(),
+                  .nanosec = transform.header().stamp().nanosec(),
+                  .frame_id = transform.header().frame_id(),
+                  .child_frame_id = transform.child_frame_id(),
+                  .translation = {t.x(), t.y(), t.z()},
+                  .rotation = {q.x(), q.y(), q.z(), q.w()}});
+  }
+  return tf;
+}
+
+void expect_same_tf(const PeerTf& received, const PeerTf& sent, const std::string& what) {
+  ASSERT_EQ(received.size(), sent.size()) << what;
+  for (std::size_t k = 0; k < sent.size(); ++k) {
+    EXPECT_EQ(received[k].stamp_ns(), sent[k].stamp_ns()) << what << ", transform " << k;
+    EXPECT_EQ(received[k].frame_id, sent[k].frame_id) << what << ", transform " << k;
+    EXPECT_EQ(received[k].child_frame_id, sent[k].child_frame_id) << what << ", transform " << k;
+    EXPECT_EQ(received[k].translation, sent[k].translation) << what << ", " << sent[k].child_frame_id;
+    EXPECT_EQ(received[k].rotation, sent[k].rotation) << what << ", " << sent[k].child_frame_id;
+  }
+}
+
+// A received message's stamp (−1 for an empty sequence, which the bridge never sends).
+long long stamp_of(const PeerPose& pose) { return pose.stamp_ns(); }
+long long stamp_of(const PeerTf& tf) { return tf.empty() ? -1 : tf.front().stamp_ns(); }
+long long stamp_of(const PeerPoseArray& poses) { return poses.empty() ? -1 : poses.front().stamp_ns(); }
+
+template <class Sample>
+void keep_by_stamp(std::map<long long, Sample>& kept, std::vector<Sample> taken) {
+  for (Sample& sample : taken) kept[stamp_of(sample)] = std::move(sample);
+}
+
+TEST(Ros2Interop, CycloneReceivesEveryTopicOfTheStepsAsHanded) {
   const int domain = test_domain();
   Bridge bridge(BridgeOptions{.domain_id = domain});
   CyclonePeer cyclone(domain);
   ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
   const int average_reader = cyclone.pose_reader("rt/stealthcov/average_pose");
   const int virtual_reader = cyclone.pose_reader("rt/stealthcov/virtual_pose");
-  ASSERT_GT(average_reader, 0);
-  ASSERT_GT(virtual_reader, 0);
+  const int tf_reader = cyclone.tf_reader("rt/tf");
+  const int drones_reader = cyclone.pose_array_reader("rt/stealthcov/drones");
+  const int clock_reader = cyclone.clock_reader("rt/clock", true);  // /clock is best effort
+  for (int reader : {average_reader, virtual_reader, tf_reader, drones_reader, clock_reader}) ASSERT_GT(reader, 0);
   // A volatile writer drops what it writes before the match: wait for it on both sides.
-  for (const char* topic : {"/stealthcov/average_pose", "/stealthcov/virtual_pose"}) {
-    ASSERT_TRUE(bridge.wait_for_subscribers(topic, 1, 10s)) << "the bridge's writer of " << topic << " found no Cyclone reader in 10 s";
+  for (const char* topic :
+       {"/stealthcov/average_pose", "/stealthcov/virtual_pose", "/tf", "/stealthcov/drones", "/clock"}) {
+    ASSERT_TRUE(bridge.wait_for_subscribers(topic, 1, 10s))
+        << "the bridge's writer of " << topic << " found no Cyclone reader in 10 s";
   }
   ASSERT_TRUE(wait_until(
-      [&] { return cyclone.matched_writers(average_reader) >= 1 && cyclone.matched_writers(virtual_reader) >= 1; }, 10s))
+      [&] {
+        for (int reader : {average_reader, virtual_reader, tf_reader, drones_reader, clock_reader}) {
+          if (cyclone.matched_writers(reader) < 1) return false;
+        }
+        return true;
+      },
+      10s))
       << "Cyclone's readers found no bridge writer in 10 s";
 
-  // A mission's worth of poses: the average turns and climbs, the virtual drone lags it.
   std::map<long long, PoseStamped> sent_average, sent_virtual;
+  std::map<long long, PeerTf> sent_tf;
+  std::map<long long, PoseArray> sent_drones;
   constexpr int kSteps = 60;
   for (int k = 0; k < kSteps; ++k) {
-    const double time = 0.05 * (k + 1);
-    const core::AveragePose average{.position = Vector3(0.1 * k, -0.05 * k, 2.0 + 0.01 * k),
-                                    .axis = core::optical_axis(0.1 * k - 3.0, 0.3 + 0.01 * k)};
-    const core::VirtualDrone virtual_drone{.position = Vector3(0.1 * k - 0.2, 0.0, 2.0), .yaw = -0.02 * k, .pitch = 0.9};
-    const core::Swarm swarm = core::Swarm::from_poses({Vector5(0.1 * k, -0.05 * k, 2.0, 0.1 * k - 3.0, 0.3)});
-    bridge.publish(time, swarm.state(), average, virtual_drone);
-    const PoseStamped average_message = *pose_message(ros_time(time), average);
-    const PoseStamped virtual_message = pose_message(ros_time(time), virtual_drone);
-    sent_average[stamp_ns(average_message)] = average_message;
-    sent_virtual[stamp_ns(virtual_message)] = virtual_message;
+    const HandedStep step = handed_step(k);
+    bridge.publish(step.time, step.swarm.state(), step.average, step.virtual_drone);
+    const Time stamp = ros_time(step.time);
+    sent_average[stamp_ns(stamp)] = *pose_message(stamp, step.average);
+    sent_virtual[stamp_ns(stamp)] = pose_message(stamp, step.virtual_drone);
+    sent_tf[stamp_ns(stamp)] = peer_tf(tf_message(stamp, step.swarm, step.average, step.virtual_drone));
+    sent_drones[stamp_ns(stamp)] = drones_message(stamp, step.swarm);
     std::this_thread::sleep_for(2ms);
   }
-  // Latest wins: the bridge may skip a pose a newer one replaced, never the last.
+  // Latest wins: the bridge may skip a step a newer one replaced, never the last.
   std::map<long long, PeerPose> received_average, received_virtual;
+  std::map<long long, PeerTf> received_tf;
+  std::map<long long, PeerPoseArray> received_drones;
+  std::vector<long long> received_clock;
   const long long last = sent_average.rbegin()->first;
   ASSERT_TRUE(wait_until(
       [&] {
-        for (PeerPose& pose : cyclone.take(average_reader)) received_average[pose.stamp_ns()] = pose;
-        for (PeerPose& pose : cyclone.take(virtual_reader)) received_virtual[pose.stamp_ns()] = pose;
-        return received_average.contains(last) && received_virtual.contains(last);
+        keep_by_stamp(received_average, cyclone.take(average_reader));
+        keep_by_stamp(received_virtual, cyclone.take(virtual_reader));
+        keep_by_stamp(received_tf, cyclone.take_tf(tf_reader));
+        keep_by_stamp(received_drones, cyclone.take_pose_arrays(drones_reader));
+        for (long long clock : cyclone.take_clock_ns(clock_reader)) received_clock.push_back(clock);
+        return received_average.contains(last) && received_virtual.contains(last) && received_tf.contains(last) &&
+               received_drones.contains(last) && !received_clock.empty();
       },
       10s))
-      << "the last pose did not arrive in 10 s (" << received_average.size() << " average and "
-      << received_virtual.size() << " virtual poses did)";
+      << "the last step did not arrive on every topic in 10 s (" << received_average.size() << " average poses, "
+      << received_virtual.size() << " virtual poses, " << received_tf.size() << " /tf and " << received_drones.size()
+      << " /stealthcov/drones messages and " << received_clock.size() << " clocks did)";
 
   const BridgeCounts counts = bridge.counts();
   EXPECT_EQ(counts.handed, kSteps);
   EXPECT_EQ(counts.published + counts.superseded, kSteps);
   EXPECT_EQ(static_cast<long>(received_average.size()), counts.published);
   EXPECT_EQ(static_cast<long>(received_virtual.size()), counts.published);
+  EXPECT_EQ(static_cast<long>(received_tf.size()), counts.published);
+  EXPECT_EQ(static_cast<long>(received_drones.size()), counts.published);
   for (const auto& [stamp, pose] : received_average) {
     ASSERT_TRUE(sent_average.contains(stamp)) << "average pose at " << stamp << " ns was never handed over";
     expect_same_pose(pose, sent_average.at(stamp), "average pose at " + std::to_string(stamp) + " ns");
@@ -112,6 +188,70 @@ TEST(Ros2Interop, CycloneReceivesTheBridgesPosesAsHanded) {
     ASSERT_TRUE(sent_virtual.contains(stamp)) << "virtual pose at " << stamp << " ns was never handed over";
     expect_same_pose(pose, sent_virtual.at(stamp), "virtual pose at " + std::to_string(stamp) + " ns");
   }
+  for (const auto& [stamp, tf] : received_tf) {
+    ASSERT_TRUE(sent_tf.contains(stamp)) << "/tf at " << stamp << " ns was never handed over";
+    // Three drones' body and camera, the average and the virtual drone.
+    ASSERT_EQ(tf.size(), 8u) << "/tf at " << stamp << " ns";
+    expect_same_tf(tf, sent_tf.at(stamp), "/tf at " + std::to_string(stamp) + " ns");
+  }
+  for (const auto& [stamp, poses] : received_drones) {
+    ASSERT_TRUE(sent_drones.contains(stamp)) << "/stealthcov/drones at " << stamp << " ns was never handed over";
+    const PoseArray& sent = sent_drones.at(stamp);
+    ASSERT_EQ(poses.size(), 3u);
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      PoseStamped expected;
+      expected.header(sent.header());
+      expected.pose(sent.poses()[i]);
+      EXPECT_EQ(poses[i].stamp_ns(), stamp);
+      expect_same_pose(poses[i], expected, "drone " + std::to_string(i) + " at " + std::to_string(stamp) + " ns");
+    }
+  }
+  // /clock is mission time: each one received is a step's, written before that step's messages.
+  for (long long clock : received_clock) EXPECT_TRUE(sent_average.contains(clock)) << "a /clock of " << clock << " ns";
+}
+
+// serve at speed 1: the stamps are the system clock when the step was handed over, and there is
+// no /clock (a ROS 2 node on its own clock needs none).
+TEST(Ros2Interop, SystemClockStampsComeWithoutAClockTopic) {
+  const int domain = test_domain();
+  Bridge bridge(BridgeOptions{.domain_id = domain, .stamps = StampClock::System});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  // Best effort: this reader would match any /clock writer.
+  const int clock_reader = cyclone.clock_reader("rt/clock", true);
+  const int average_reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int tf_reader = cyclone.tf_reader("rt/tf");
+  ASSERT_GT(clock_reader, 0);
+  ASSERT_GT(average_reader, 0);
+  ASSERT_GT(tf_reader, 0);
+  ASSERT_TRUE(bridge.wait_for_subscribers("/stealthcov/average_pose", 1, 10s));
+  ASSERT_TRUE(bridge.wait_for_subscribers("/tf", 1, 10s));
+  ASSERT_TRUE(wait_until(
+      [&] { return cyclone.matched_writers(average_reader) >= 1 && cyclone.matched_writers(tf_reader) >= 1; }, 10s))
+      << "Cyclone's readers found no bridge writer in 10 s";
+  // A /clock writer would have been announced before the pose writers (it is created first).
+  EXPECT_EQ(cyclone.matched_writers(clock_reader), 0) << "a /clock writer with system-clock stamps";
+  EXPECT_FALSE(bridge.wait_for_subscribers("/clock", 1, 0ms));
+
+  const HandedStep step = handed_step(5);
+  const auto before = std::chrono::system_clock::now();
+  bridge.publish(step.time, step.swarm.state(), step.average, step.virtual_drone);
+  const auto after = std::chrono::system_clock::now();
+  std::vector<PeerPose> poses;
+  std::vector<PeerTf> tfs;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        for (PeerPose& pose : cyclone.take(average_reader)) poses.push_back(pose);
+        for (PeerTf& tf : cyclone.take_tf(tf_reader)) tfs.push_back(tf);
+        return !poses.empty() && !tfs.empty();
+      },
+      10s))
+      << "the step did not arrive in 10 s";
+  const long long before_ns = stamp_ns(ros_time(before)), after_ns = stamp_ns(ros_time(after));
+  EXPECT_GE(poses.front().stamp_ns(), before_ns);
+  EXPECT_LE(poses.front().stamp_ns(), after_ns);
+  for (const PeerTransform& transform : tfs.front()) EXPECT_EQ(transform.stamp_ns(), poses.front().stamp_ns());
+  EXPECT_TRUE(cyclone.take_clock_ns(clock_reader).empty());
 }
 
 // A reader asking for more than the bridge offers (transient local of a volatile writer) must not
@@ -165,6 +305,27 @@ TEST(Ros2Interop, CycloneCmdVelReachesTheBridgeAsOperatorCommands) {
   EXPECT_EQ(commands, sent);
 }
 
+// A TFMessage (a sequence of structs holding strings of several lengths, so every alignment rule
+// of CDR is at work) as Fast DDS and as Cyclone DDS serialize it.
+TEST(Ros2Interop, FastDdsAndCycloneSerializeATfMessageToTheSameBytes) {
+  const HandedStep step = handed_step(7);
+  TFMessage message = tf_message(ros_time(12.5), step.swarm, step.average, step.virtual_drone);
+  tf2_msgs::msg::dds_::TFMessage_PubSubType fast_type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(fast_type.getSerializedSizeProvider(&message)());
+  ASSERT_TRUE(fast_type.serialize(&message, &payload));
+  const std::vector<unsigned char> fast_bytes(payload.data, payload.data + payload.length);
+
+  CyclonePeer cyclone(test_domain());
+  ASSERT_TRUE(cyclone.ok());
+  const std::vector<unsigned char> cyclone_bytes = cyclone.serialized(peer_tf(message));
+  ASSERT_FALSE(cyclone_bytes.empty()) << "Cyclone did not serialize the TFMessage";
+  ASSERT_GE(fast_bytes.size(), 8u);
+  EXPECT_EQ(fast_bytes[0], 0x00);  // plain CDR (XCDR1), little endian
+  EXPECT_EQ(fast_bytes[1], 0x01);
+  EXPECT_EQ(fast_bytes[4], 8u);  // the sequence's length: 8 transforms
+  EXPECT_EQ(fast_bytes, cyclone_bytes);
+}
+
 // One message as Fast DDS serializes it and as Cyclone DDS does, two implementations written apart.
 TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
   const core::AveragePose average{.position = Vector3(1.25, -0.5, 2.2), .axis = core::optical_axis(0.7, 1.1)};
@@ -185,15 +346,19 @@ TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
   EXPECT_EQ(fast_bytes, cyclone_bytes);
 }
 
-// The real program: `stealthcov run --ros2` hands every step's average pose to the bridge (a batch
-// run outpaces DDS, so latest wins skips many); each one the peer receives is that step's row of
-// timeseries.csv, and the last step's arrives.
-TEST(Ros2Interop, CycloneSeesTheAveragePoseOfEachStepOfARun) {
+// The real program: `stealthcov run --ros2` hands every step to the bridge (a batch run outpaces
+// DDS, so latest wins skips many); each average pose and /tf the peer receives is that step's row
+// of timeseries.csv, the last step's arrives, and /clock is the steps' mission time.
+TEST(Ros2Interop, CycloneSeesTheAveragePoseAndTfOfEachStepOfARun) {
   const int domain = test_domain();
   CyclonePeer cyclone(domain);
   ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
   const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int tf_reader = cyclone.tf_reader("rt/tf");
+  const int clock_reader = cyclone.clock_reader("rt/clock", true);
   ASSERT_GT(reader, 0);
+  ASSERT_GT(tf_reader, 0);
+  ASSERT_GT(clock_reader, 0);
 
   const std::filesystem::path out_dir =
       std::filesystem::temp_directory_path() / ("stealthcov_ros2_run_" + std::to_string(getpid()));
@@ -209,13 +374,18 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseOfEachStepOfARun) {
   ASSERT_EQ(test_support::run_program("run " + arguments, output), 0) << output;
   // What arrived while the run went on waits in the reader (it keeps every sample).
   std::map<long long, PeerPose> received;
+  std::map<long long, PeerTf> received_tf;
+  std::vector<long long> received_clock;
   ASSERT_TRUE(wait_until(
       [&] {
-        for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
-        return !received.empty();
+        keep_by_stamp(received, cyclone.take(reader));
+        keep_by_stamp(received_tf, cyclone.take_tf(tf_reader));
+        for (long long clock : cyclone.take_clock_ns(clock_reader)) received_clock.push_back(clock);
+        return !received.empty() && !received_tf.empty() && !received_clock.empty();
       },
       10s))
-      << "no average pose arrived";
+      << "no average pose, /tf or /clock arrived (" << received.size() << ", " << received_tf.size() << ", "
+      << received_clock.size() << ")";
 
   const auto rows = test_support::csv_rows(out_dir / "timeseries.csv");
   ASSERT_EQ(rows.size(), 12000u);
@@ -238,6 +408,41 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseOfEachStepOfARun) {
   }
   // The circle moved the average: the poses received are not all one.
   EXPECT_NE(received.begin()->second.position, received.rbegin()->second.position);
+
+  // /tf: each drone's body at its position and yaw, its camera at its pitch, then average and virtual.
+  RecordProperty("tf_received", static_cast<int>(received_tf.size()));
+  EXPECT_TRUE(received_tf.contains(row_at.rbegin()->first)) << "the last step's /tf did not arrive";
+  Index drones = 0;
+  while (rows.front().contains("d" + std::to_string(drones) + "_x")) ++drones;
+  ASSERT_GT(drones, 0);
+  for (const auto& [stamp, tf] : received_tf) {
+    ASSERT_TRUE(row_at.contains(stamp)) << "a /tf at " << stamp << " ns, a time no step of the run had";
+    const auto& row = *row_at.at(stamp);
+    const std::string what = "/tf at t = " + row.at("t");
+    ASSERT_EQ(static_cast<Index>(tf.size()), 2 * drones + 2) << what;
+    for (Index i = 0; i < drones; ++i) {
+      const auto column = [&](const char* field) { return std::stod(row.at("d" + std::to_string(i) + "_" + field)); };
+      const PeerTransform& body = tf[static_cast<std::size_t>(2 * i)];
+      const PeerTransform& camera = tf[static_cast<std::size_t>(2 * i + 1)];
+      EXPECT_EQ(body.frame_id, "map") << what;
+      EXPECT_EQ(body.child_frame_id, drone_frame(i)) << what;
+      EXPECT_EQ(body.translation, (std::array<double, 3>{column("x"), column("y"), column("z")})) << what;
+      const auto rotation = [](const PeerTransform& transform) {
+        const auto& [x, y, z, w] = transform.rotation;
+        return Eigen::Quaterniond(w, x, y, z);
+      };
+      EXPECT_NEAR(rotation(body).angularDistance(drone_orientation(column("yaw"))), 0.0, 1e-12) << what;
+      EXPECT_EQ(camera.frame_id, drone_frame(i)) << what;
+      EXPECT_EQ(camera.child_frame_id, camera_optical_frame(i)) << what;
+      EXPECT_NEAR(rotation(camera).angularDistance(camera_optical_orientation(column("pitch"))), 0.0, 1e-12) << what;
+    }
+    EXPECT_EQ(tf[static_cast<std::size_t>(2 * drones)].child_frame_id, "average") << what;
+    EXPECT_EQ(tf.back().child_frame_id, "virtual") << what;
+    EXPECT_EQ(tf.back().translation, (std::array<double, 3>{std::stod(row.at("pv_x")), std::stod(row.at("pv_y")),
+                                                            std::stod(row.at("pv_z"))}))
+        << what;
+  }
+  for (long long clock : received_clock) EXPECT_TRUE(row_at.contains(clock)) << "a /clock of " << clock << " ns";
   std::filesystem::remove_all(out_dir);
 }
 
