@@ -50,13 +50,14 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       ros2_control_(link),
       writer_(out_dir_, config_, config_.name,
               run::Ros2Hookup{.on_command = [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); },
+                              // At the wall clock's pace mission time is real time: ROS 2's own.
                               .system_clock_stamps = speed == 1.0}),
       // Each command reaches the file at once: a crashed live mission still replays.
       commands_(writer_.open_record("commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero())),
       states_(out_dir_ / "state.jsonl", ""),
       f_score_5cm_(std::numeric_limits<double>::quiet_NaN()),
       next_model_(WallClock::now() + kModelPeriod) {
-  auto input = std::make_unique<LiveInput>(link_, speed_);
+  auto input = std::make_unique<LiveInput>(link_, speed_, config_.ros2_bridge ? &ros2_control_ : nullptr);
   input_ = input.get();
   mission_ = std::make_unique<run::Mission>(config_, mode_, std::move(input), run::ReconstructionThread::Background);
   writer_.begin_run(io::to_string(mode_), mission_->simulation());

@@ -1,5 +1,7 @@
 #include "stealthcov/serve/operator_link.hpp"
 
+#include "stealthcov/serve/ros2_control.hpp"
+
 namespace stealthcov::serve {
 
 Verdict OperatorLink::take(ConnectionId connection, const std::string& client) {
@@ -83,8 +85,8 @@ std::optional<OperatorLink::FreshCommand> OperatorLink::fresh_command(WallClock:
   return FreshCommand{latest_, generation_, last_seq_};
 }
 
-LiveInput::LiveInput(const OperatorLink& link, double speed)
-    : link_(link), mission_deadman_(link.limits().deadman_timeout * speed) {}
+LiveInput::LiveInput(const OperatorLink& link, double speed, const Ros2ControlSource* cmd_vel)
+    : link_(link), cmd_vel_(cmd_vel), mission_deadman_(link.limits().deadman_timeout * speed) {}
 
 std::optional<sim::HumanCommand> LiveInput::latest(double t, const core::VirtualDrone&) {
   applied_ = link_.fresh_command(WallClock::now());
@@ -95,6 +97,12 @@ std::optional<sim::HumanCommand> LiveInput::latest(double t, const core::Virtual
   if (applied_ && t - first_applied_time_ > mission_deadman_) applied_.reset();
   if (!applied_) return std::nullopt;
   return sim::HumanCommand{t, applied_->value};
+}
+
+sim::OperatorRecords LiveInput::records() const {
+  sim::OperatorRecords records;
+  if (cmd_vel_ != nullptr) records.counts["cmd_vel_refused"] = cmd_vel_->refused();
+  return records;
 }
 
 }  // namespace stealthcov::serve

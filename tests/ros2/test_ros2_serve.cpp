@@ -7,9 +7,12 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <thread>
+
+#include <nlohmann/json.hpp>
 
 #include "../support/csv_rows.hpp"
 #include "cyclone_peer.hpp"
@@ -111,6 +114,10 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   ASSERT_GE(rows.size(), 2u);
   EXPECT_EQ(std::stod(rows.front().at("vx")), kSpeed);
   EXPECT_EQ(std::stod(rows.back().at("vx")), 0.0);
+  // No page held the lease: no /cmd_vel was refused, and summary.json says so.
+  std::ifstream summary_file(out_dir / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(summary_file);
+  EXPECT_EQ(summary.at("cmd_vel_refused"), 0) << summary.dump();
   std::filesystem::remove_all(out_dir);
 }
 

@@ -1,6 +1,9 @@
 // /cmd_vel as a control source: the lease it shares with the page, without DDS (explicit times).
 #include <gtest/gtest.h>
 
+#include <map>
+#include <string>
+
 #include "stealthcov/serve/ros2_control.hpp"
 
 namespace stealthcov::serve {
@@ -41,6 +44,24 @@ TEST(Ros2Control, IsRefusedAndCountedWhileAPageHoldsTheLease) {
   source.command(Vector5(0.3, 0.0, 0.0, 0.0, 0.0), t0 + 30ms);
   EXPECT_EQ(link.lease().holder, Ros2ControlSource::kClient);
   EXPECT_EQ(source.refused(), 2);
+}
+
+// The count reaches summary.json through the live operator's records (a run's counts).
+TEST(Ros2Control, TheLiveOperatorReportsTheRefusedCount) {
+  OperatorLink link(kLimits);
+  Ros2ControlSource source(link);
+  const LiveInput with_cmd_vel(link, 1.0, &source);
+  const LiveInput page_only(link, 1.0);
+  EXPECT_EQ(with_cmd_vel.records().counts, (std::map<std::string, long>{{"cmd_vel_refused", 0}}));
+  ASSERT_TRUE(link.take(1, "page").accepted);
+  const WallClock::time_point t0 = WallClock::now();
+  for (int k = 0; k < 3; ++k) source.command(Vector5(0.1, 0.0, 0.0, 0.0, 0.0), t0 + k * 10ms);
+  EXPECT_EQ(with_cmd_vel.records().count("cmd_vel_refused"), 3);
+  // Accepted commands are not counted.
+  ASSERT_TRUE(link.release(1, "page").accepted);
+  source.command(Vector5(0.1, 0.0, 0.0, 0.0, 0.0), t0 + 50ms);
+  EXPECT_EQ(with_cmd_vel.records().count("cmd_vel_refused"), 3);
+  EXPECT_TRUE(page_only.records().counts.empty()) << "a mission without ROS 2 reports no /cmd_vel count";
 }
 
 TEST(Ros2Control, LetsTheLeaseGoAfterTheDeadmanSoAPageCanTakeIt) {

@@ -73,18 +73,24 @@ class OperatorLink {
 // applies it or flags the deadman. Fresh means younger than the deadman timeout in wall time and,
 // from the step that first applied it, in mission time at the requested speed: a mission that
 // catches up after a stall does not carry a command further than the operator's pace would.
+class Ros2ControlSource;
+
 class LiveInput final : public sim::OperatorInput {
  public:
-  // speed: mission seconds per wall second.
-  LiveInput(const OperatorLink& link, double speed);
+  // speed: mission seconds per wall second; cmd_vel: ROS 2's /cmd_vel where it is a source too.
+  LiveInput(const OperatorLink& link, double speed, const Ros2ControlSource* cmd_vel = nullptr);
 
   std::optional<sim::HumanCommand> latest(double t, const core::VirtualDrone& virtual_drone) override;
+  // With /cmd_vel: `cmd_vel_refused`, its commands refused (a page held the lease, or a value was
+  // not finite).
+  sim::OperatorRecords records() const override;
 
   // The command the last call of latest() handed to the simulation; null when it handed none.
   const std::optional<OperatorLink::FreshCommand>& applied() const { return applied_; }
 
  private:
   const OperatorLink& link_;
+  const Ros2ControlSource* cmd_vel_;
   double mission_deadman_;             // s of mission time
   long first_applied_generation_ = 0;  // of the command whose first step is below
   double first_applied_time_ = 0.0;
