@@ -5,12 +5,14 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -39,8 +41,10 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
   const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
   const int writer = cyclone.twist_writer("rt/cmd_vel");
+  const int clock_reader = cyclone.clock_reader("rt/clock", true);  // would match any /clock writer
   ASSERT_GT(reader, 0);
   ASSERT_GT(writer, 0);
+  ASSERT_GT(clock_reader, 0);
 
   // 8 s of mission at the wall clock's pace; /cmd_vel drives it during the first seconds only.
   constexpr double kDuration = 8.0, kSpeed = 0.2;
@@ -55,6 +59,8 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   server.start();
   ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(reader) >= 1 && cyclone.matched_readers(writer) >= 1; }, 10s))
       << "discovery did not match the mission's bridge in 10 s";
+  // At speed 1 time is real: no /clock (its writer would have been announced before the poses').
+  EXPECT_EQ(cyclone.matched_writers(clock_reader), 0) << "serve --speed 1 publishes /clock";
   std::map<long long, PeerPose> received;
   const auto take_poses = [&] {
     for (PeerPose& pose : cyclone.take(reader)) received[pose.stamp_ns()] = pose;
@@ -118,6 +124,54 @@ TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {
   std::ifstream summary_file(out_dir / "summary.json");
   const nlohmann::json summary = nlohmann::json::parse(summary_file);
   EXPECT_EQ(summary.at("cmd_vel_refused"), 0) << summary.dump();
+  std::filesystem::remove_all(out_dir);
+}
+
+// At any other speed time is simulated: /clock carries mission time, and so do the stamps.
+TEST(Ros2Serve, AtAnotherSpeedStampsAreMissionTimeOnClock) {
+  const int domain = test_domain();
+  ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
+  const int clock_reader = cyclone.clock_reader("rt/clock", true);
+  ASSERT_GT(reader, 0);
+  ASSERT_GT(clock_reader, 0);
+
+  // 12 s of mission at 4 times the wall clock's pace.
+  constexpr double kDuration = 12.0;
+  const std::filesystem::path out_dir =
+      std::filesystem::temp_directory_path() / ("stealthcov_ros2_serve_fast_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out_dir);
+  const io::ScenarioConfig config = io::load_scenario(
+      std::filesystem::path(STEALTHCOV_SOURCE_DIR) / "configs/live_small.yaml",
+      {{"reconstruction.enabled", "false"}, {"scenario.duration", std::to_string(kDuration)}, {"ros2.enabled", "true"}});
+  LiveServer server(config, ServeOptions{.listen = "127.0.0.1:0", .speed = 4.0, .out_dir = out_dir,
+                                         .web_root = default_web_root()});
+  server.start();
+  ASSERT_TRUE(wait_until(
+      [&] { return cyclone.matched_writers(reader) >= 1 && cyclone.matched_writers(clock_reader) >= 1; }, 10s))
+      << "discovery did not match the mission's /stealthcov/average_pose and /clock in 10 s";
+  std::vector<long long> pose_stamps, clocks;
+  const auto take = [&] {
+    for (const PeerPose& pose : cyclone.take(reader)) pose_stamps.push_back(pose.stamp_ns());
+    for (long long clock : cyclone.take_clock_ns(clock_reader)) clocks.push_back(clock);
+  };
+  ASSERT_TRUE(wait_until([&] { take(); return server.mission_finished() || server.mission_failed(); }, 20s))
+      << "the mission did not end in 20 s";
+  server.stop();
+  take();
+  ASSERT_FALSE(pose_stamps.empty());
+  ASSERT_FALSE(clocks.empty());
+  // Mission time: a step's time k·dt within the mission, not the system clock.
+  const auto step_ns = std::llround(config.simulation.dt * 1e9);
+  for (const std::vector<long long>* stamps : {&pose_stamps, &clocks}) {
+    for (long long stamp : *stamps) {
+      EXPECT_GE(stamp, 0);
+      EXPECT_LE(stamp, std::llround(kDuration * 1e9));
+      EXPECT_EQ(stamp % step_ns, 0) << stamp << " ns is no step's time";
+    }
+  }
   std::filesystem::remove_all(out_dir);
 }
 
