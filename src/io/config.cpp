@@ -50,6 +50,7 @@ const Names<recon::DepthNoiseMode> kNoiseModels{
     {"none", recon::DepthNoiseMode::none}, {"nguyen2012", recon::DepthNoiseMode::nguyen2012}};
 const Names<recon::SceneMaterials> kSceneMaterials{
     {"textured", recon::SceneMaterials::textured}, {"flat_furniture", recon::SceneMaterials::flat_furniture}};
+const Names<Ros2Discovery> kRos2Discoveries{{"localhost", Ros2Discovery::Localhost}, {"subnet", Ros2Discovery::Subnet}};
 const Names<recon::ReconstructionMode> kReconstructionModes{
     {"depth", recon::ReconstructionMode::depth}, {"rgb_stereo", recon::ReconstructionMode::rgb_stereo}};
 
@@ -352,12 +353,25 @@ std::vector<Key> make_scenario_keys() {
   SectionKeys(keys, "ros2", [](auto& c) -> auto& { return c; })
       .custom(
           "enabled", "`true`, `false`",
-          "publish each step's average pose and virtual drone to ROS 2 (`/stealthcov/average_pose`, "
-          "`/stealthcov/virtual_pose`; domain `ROS_DOMAIN_ID`, this machine only); `serve` also takes "
+          "publish each step to ROS 2 (`/tf`, `/stealthcov/drones`, `/stealthcov/average_pose`, "
+          "`/stealthcov/virtual_pose`, `/clock`; domain `ROS_DOMAIN_ID`); `serve` also takes "
           "`/cmd_vel` as a control source (README \"Use with ROS 2\"); needs a build with `STEALTHCOV_WITH_ROS2`",
           [](ConfigSection& s, ScenarioConfig& c, const Context&) { c.ros2_bridge = s.boolean("enabled", c.ros2_bridge); },
           [](const ScenarioConfig& c) { return c.ros2_bridge ? nlohmann::json(true) : nlohmann::json(); })
-      .default_is("false");
+      .default_is("false")
+      // The key enters `parameters` only when it opens discovery up.
+      .custom(
+          "discovery", "`localhost`, `subnet`",
+          "how far the bridge looks for ROS 2 peers: this machine only, or the subnet by multicast; "
+          "`ROS_AUTOMATIC_DISCOVERY_RANGE` (`LOCALHOST`, `SUBNET`) overrides it, `ROS_STATIC_PEERS` adds unicast peers",
+          [](ConfigSection& s, ScenarioConfig& c, const Context&) {
+            c.ros2_discovery = s.choice<Ros2Discovery>("discovery", c.ros2_discovery, kRos2Discoveries);
+          },
+          [](const ScenarioConfig& c) {
+            return c.ros2_discovery == Ros2Discovery::Localhost ? nlohmann::json()
+                                                                : nlohmann::json(name_of(kRos2Discoveries, c.ros2_discovery));
+          })
+      .default_is("localhost");
 
   using recon::ReconstructionConfig;
   SectionKeys reconstruction(keys, "reconstruction", [](auto& c) -> auto& { return c.reconstruction; });

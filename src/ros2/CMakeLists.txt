@@ -33,6 +33,7 @@ set_source_files_properties(${generated_sources} PROPERTIES COMPILE_OPTIONS "-w"
 
 add_library(stealthcov_ros2 STATIC
   bridge.cpp
+  discovery.cpp
   messages.cpp
   ${generated_sources}
 )

@@ -20,13 +20,12 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
 
 #include "geometry_msgs/msg/PoseArrayPubSubTypes.h"
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
 #include "geometry_msgs/msg/TwistPubSubTypes.h"
 #include "rosgraph_msgs/msg/ClockPubSubTypes.h"
+#include "stealthcov/ros2/participant_qos.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 
 namespace stealthcov::ros2 {
@@ -34,29 +33,6 @@ namespace dds = eprosima::fastdds::dds;
 namespace {
 
 constexpr int kMaxDomainId = 232;  // the highest domain whose ports fit UDP (RTPS port mapping)
-// Participants of the domain on this host that discovery reaches by unicast: ROS 2 runs one per
-// process (each node's, the ros2 daemon's, RViz2's), more than Fast DDS's default 4.
-constexpr std::uint32_t kInitialPeers = 32;
-
-dds::DomainParticipantQos loopback_participant_qos() {
-  dds::DomainParticipantQos qos;
-  qos.name("stealthcov");
-  // UDPv4 on loopback only: no shared memory (a peer of another DDS could not use it), no
-  // multicast; with unicast metatraffic locators given, Fast DDS adds no multicast ones. A locator
-  // without a port gets this participant's well-known ports, an initial peer without one those of
-  // the first kInitialPeers participants of the domain on this host.
-  qos.transport().use_builtin_transports = false;
-  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-  udp->interfaceWhiteList.emplace_back("127.0.0.1");
-  udp->maxInitialPeersRange = kInitialPeers;
-  qos.transport().user_transports.push_back(udp);
-  eprosima::fastrtps::rtps::Locator_t loopback;
-  eprosima::fastrtps::rtps::IPLocator::setIPv4(loopback, 127, 0, 0, 1);
-  qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(loopback);
-  qos.wire_protocol().builtin.initialPeersList.push_back(loopback);
-  qos.wire_protocol().default_unicast_locator_list.push_back(loopback);
-  return qos;
-}
 
 // A writer of ROS 2's QoS profiles in plain CDR, as every ROS 2 middleware reads it: reliable
 // (the default profile, /tf) or best effort (/clock), volatile, keep last `depth`.
@@ -126,7 +102,7 @@ struct Bridge::Participant {
   explicit Participant(const BridgeOptions& options) {
     const int domain_id = options.domain_id;
     dds::DomainParticipantFactory& factory = *dds::DomainParticipantFactory::get_instance();
-    participant = factory.create_participant(domain_id, loopback_participant_qos());
+    participant = factory.create_participant(domain_id, participant_qos(options.discovery, domain_id));
     if (participant == nullptr) {
       throw std::runtime_error("ros2: Fast DDS could not create a participant in domain " + std::to_string(domain_id));
     }

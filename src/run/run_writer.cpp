@@ -21,9 +21,13 @@ std::filesystem::path created(std::filesystem::path dir) {
 std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config, Ros2Hookup hookup) {
   if (!config.ros2_bridge) return {};
 #ifdef STEALTHCOV_WITH_ROS2
+  const ros2::DiscoveryRange range = config.ros2_discovery == io::Ros2Discovery::Subnet
+                                         ? ros2::DiscoveryRange::Subnet
+                                         : ros2::DiscoveryRange::Localhost;
   auto bridge = std::make_shared<ros2::Bridge>(ros2::BridgeOptions{
       .domain_id = ros2::domain_id_from_environment(),
       .stamps = hookup.system_clock_stamps ? ros2::StampClock::System : ros2::StampClock::Mission,
+      .discovery = ros2::discovery_from_environment(range),
       .on_cmd_vel = std::move(hookup.on_command)});
   return [bridge](const sim::StepRecord& record) {
     bridge->publish(record.time, record.state, record.average, record.virtual_drone);

@@ -318,6 +318,20 @@ TEST(Config, Ros2BridgeIsOffUnlessEnabledAndEntersTheParametersOnlyWhenOn) {
   expect_error(std::string(kMinimal) + "ros2:\n  domain: 3\n", "ros2.domain", "3");
 }
 
+// Discovery changes no figure either: this machine only by default, and in the parameters only
+// when the subnet is asked for.
+TEST(Config, Ros2DiscoveryIsLocalhostUnlessSubnetIsAsked) {
+  const ScenarioConfig plain = parse(kMinimal, {parse_override("ros2.enabled=true")});
+  EXPECT_EQ(plain.ros2_discovery, Ros2Discovery::Localhost);
+  EXPECT_FALSE(to_json(plain)["ros2"].contains("discovery"));
+  const ScenarioConfig subnet =
+      parse(kMinimal, {parse_override("ros2.enabled=true"), parse_override("ros2.discovery=subnet")});
+  EXPECT_EQ(subnet.ros2_discovery, Ros2Discovery::Subnet);
+  EXPECT_EQ(to_json(subnet)["ros2"]["discovery"], "subnet");
+  EXPECT_EQ(parse_scenario_json(to_json(subnet), "parameters", ".").ros2_discovery, Ros2Discovery::Subnet);
+  expect_error(std::string(kMinimal) + "ros2:\n  discovery: LAN\n", "ros2.discovery", "LAN");
+}
+
 // The README's "Configuration keys" table is `stealthcov keys`; this fails until it is pasted in
 // after a key changes.
 TEST(Config, ReadmeTableIsTheKeyTable) {

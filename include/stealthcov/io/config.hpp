@@ -59,6 +59,9 @@ struct ExperimentConfig {
   std::vector<double> snapshot_times;  // s: φ maps in the report
 };
 
+// ros2.discovery: how far the ROS 2 bridge looks for peers (ros2/discovery.hpp).
+enum class Ros2Discovery { Localhost, Subnet };
+
 struct ScenarioConfig {
   std::string name = "scenario";
   double duration = 300.0;
@@ -71,6 +74,7 @@ struct ScenarioConfig {
   bool plots = true;
   bool mcap_recording = true;  // recording.mcap: write each run's recording.mcap
   bool ros2_bridge = false;    // ros2.enabled: publish each step to ROS 2 (ros2/bridge.hpp)
+  Ros2Discovery ros2_discovery = Ros2Discovery::Localhost;
   recon::ReconstructionConfig reconstruction;
   ExperimentConfig experiment;
 };

@@ -21,6 +21,7 @@
 #include <string_view>
 #include <thread>
 
+#include "stealthcov/ros2/discovery.hpp"
 #include "stealthcov/ros2/messages.hpp"
 
 namespace stealthcov::ros2 {
@@ -33,9 +34,10 @@ enum class StampClock { Mission, System };
 struct BridgeOptions {
   int domain_id = 0;  // the DDS domain, ROS_DOMAIN_ID
   StampClock stamps = StampClock::Mission;
-  // Discovery on this machine only (UDPv4 on 127.0.0.1, no multicast, the initial peers on
+  // By default this machine only (UDPv4 on 127.0.0.1, no multicast, the initial peers on
   // loopback), as ROS 2 Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or Humble's
-  // ROS_LOCALHOST_ONLY=1 does.
+  // ROS_LOCALHOST_ONLY=1 does (participant_qos.hpp).
+  Discovery discovery;
   // Where set, `/cmd_vel` is subscribed and each message's operator_command handed to this, on a
   // thread of Fast DDS's.
   std::function<void(const Vector5& command)> on_cmd_vel;
