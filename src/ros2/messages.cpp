@@ -7,6 +7,8 @@
 namespace stealthcov::ros2 {
 namespace {
 
+using Pose = geometry_msgs::msg::dds_::Pose_;
+
 template <class PointMessage>
 void set_point(PointMessage& message, const Vector3& point) {
   message.x(point.x());
@@ -20,8 +22,6 @@ void set_quaternion(geometry_msgs::msg::dds_::Quaternion_& message, const Eigen:
   message.z(rotation.z());
   message.w(rotation.w());
 }
-
-using Pose = geometry_msgs::msg::dds_::Pose_;
 
 Time ros_time_ns(long long nanoseconds) {
   Time time;

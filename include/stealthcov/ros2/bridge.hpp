@@ -52,7 +52,7 @@ struct BridgeCounts {
   long handed = 0;      // steps handed over
   long published = 0;   // steps written to DDS
   long superseded = 0;  // steps replaced by a newer one before the bridge's thread took them
-  long no_average = 0;  // steps whose average had no axis (average pose not published)
+  long no_average = 0;  // steps whose average had no axis (no average pose, no map → average)
 };
 
 class Bridge {
@@ -63,7 +63,8 @@ class Bridge {
   Bridge& operator=(const Bridge&) = delete;
 
   // The step at mission time `time` (the drones' state G, 5n, drone-major as core::Swarm's), to
-  // publish; never blocks on DDS and, once the first step has sized its slot, allocates nothing.
+  // publish; never blocks on DDS and, once the first two steps have sized both slots, allocates
+  // nothing.
   void publish(double time, const Vector& state, const core::AveragePose& average,
                const core::VirtualDrone& virtual_drone);
 
