@@ -368,8 +368,8 @@ std::vector<Key> make_scenario_keys() {
             c.ros2_discovery = s.choice<Ros2Discovery>("discovery", c.ros2_discovery, kRos2Discoveries);
           },
           [](const ScenarioConfig& c) {
-            return c.ros2_discovery == Ros2Discovery::Localhost ? nlohmann::json()
-                                                                : nlohmann::json(name_of(kRos2Discoveries, c.ros2_discovery));
+            if (c.ros2_discovery == Ros2Discovery::Localhost) return nlohmann::json();
+            return nlohmann::json(name_of(kRos2Discoveries, c.ros2_discovery));
           })
       .default_is("localhost");
 

@@ -186,7 +186,9 @@ int domain_id_from_environment() {
 }
 
 Bridge::Bridge(const BridgeOptions& options)
-    : stamps_(options.stamps), participant_(std::make_unique<Participant>(options)), writer_([this] { write_loop(); }) {}
+    : stamps_(options.stamps),
+      participant_(std::make_unique<Participant>(options)),
+      writer_([this] { write_loop(); }) {}
 
 Bridge::~Bridge() {
   {

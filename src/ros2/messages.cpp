@@ -141,11 +141,14 @@ TFMessage tf_message(const Time& stamp, const core::Swarm& swarm, const core::Av
   std::vector<TransformStamped>& transforms = message.transforms();
   transforms.reserve(static_cast<std::size_t>(2 * swarm.size() + 2));
   for (Index i = 0; i < swarm.size(); ++i) {
-    transforms.push_back(transform(stamp, kWorldFrame, drone_frame(i), swarm.position(i), drone_orientation(swarm.yaw(i))));
+    transforms.push_back(
+        transform(stamp, kWorldFrame, drone_frame(i), swarm.position(i), drone_orientation(swarm.yaw(i))));
     transforms.push_back(transform(stamp, drone_frame(i), camera_optical_frame(i), Vector3::Zero(),
                                    camera_optical_orientation(swarm.pitch(i))));
   }
-  if (const std::optional<Pose> pose = camera_pose(average)) transforms.push_back(transform(stamp, kAverageFrame, *pose));
+  if (const std::optional<Pose> pose = camera_pose(average)) {
+    transforms.push_back(transform(stamp, kAverageFrame, *pose));
+  }
   transforms.push_back(transform(stamp, kVirtualFrame, camera_pose(virtual_drone)));
   return message;
 }

@@ -49,9 +49,10 @@ LiveMission::LiveMission(const io::ScenarioConfig& config, OperatorLink& link, F
       out_dir_(out_dir),
       ros2_control_(link),
       writer_(out_dir_, config_, config_.name,
-              run::Ros2Hookup{.on_command = [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); },
-                              // At the wall clock's pace mission time is real time: ROS 2's own.
-                              .system_clock_stamps = speed == 1.0}),
+              run::Ros2Hookup{
+                  .on_command = [this](const Vector5& command) { ros2_control_.command(command, WallClock::now()); },
+                  // At the wall clock's pace mission time is real time: ROS 2's own.
+                  .system_clock_stamps = speed == 1.0}),
       // Each command reaches the file at once: a crashed live mission still replays.
       commands_(writer_.open_record("commands.csv", "t,vx,vy,vz,wh,wv", io::RecordFile::Clock::duration::zero())),
       states_(out_dir_ / "state.jsonl", ""),

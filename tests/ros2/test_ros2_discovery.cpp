@@ -47,8 +47,8 @@ const eprosima::fastdds::rtps::UDPv4TransportDescriptor& only_udp_transport(
     const eprosima::fastdds::dds::DomainParticipantQos& qos) {
   EXPECT_FALSE(qos.transport().use_builtin_transports) << "the built-in transports (shared memory among them) are on";
   EXPECT_EQ(qos.transport().user_transports.size(), 1u);
-  const auto* udp =
-      dynamic_cast<const eprosima::fastdds::rtps::UDPv4TransportDescriptor*>(qos.transport().user_transports.at(0).get());
+  using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
+  const auto* udp = dynamic_cast<const UDPv4TransportDescriptor*>(qos.transport().user_transports.at(0).get());
   if (udp == nullptr) throw std::logic_error("the transport is not UDPv4");
   return *udp;
 }

@@ -31,7 +31,8 @@ using ros2::test::test_domain;
 using ros2::test::wait_until;
 
 long long system_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const auto since_epoch = std::chrono::system_clock::now().time_since_epoch();
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(since_epoch).count();
 }
 
 TEST(Ros2Serve, CmdVelMovesTheAverageAndTheDeadmanStopsIt) {

@@ -34,8 +34,9 @@ void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary,
 // How a live mission joins ROS 2 where the configuration enables the bridge (a batch run takes
 // the defaults: no /cmd_vel, mission-time stamps on /clock).
 struct Ros2Hookup {
-  std::function<void(const Vector5&)> on_command;  // where set, gets each /cmd_vel command (on a thread of the bridge's)
-  bool system_clock_stamps = false;                // real time (serve at speed 1): no /clock
+  // Where set, gets each /cmd_vel command (on a thread of the bridge's).
+  std::function<void(const Vector5&)> on_command;
+  bool system_clock_stamps = false;  // real time (serve at speed 1): no /clock
 };
 
 class RunWriter {
