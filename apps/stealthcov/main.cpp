@@ -35,6 +35,13 @@ std::string shell_word(const std::string& word) {
   return quoted + "'";
 }
 
+// The scenario file with the command's --set overrides applied.
+io::ScenarioConfig load_with_settings(const std::string& config_path, const std::vector<std::string>& settings) {
+  std::vector<io::Override> overrides;
+  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
+  return io::load_scenario(config_path, overrides);
+}
+
 // What `run` was asked to do besides the config, its overrides and the output directory.
 struct RunRequest {
   std::string program;  // argv[0], for the command lines of --plan
@@ -103,9 +110,7 @@ int experiment_command(const io::ScenarioConfig& config, const std::string& conf
 
 int run_command(const std::string& config_path, const std::string& out_dir,
                 const std::vector<std::string>& settings, const RunRequest& request) {
-  std::vector<io::Override> overrides;
-  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
-  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  const io::ScenarioConfig config = load_with_settings(config_path, settings);
   if (config.experiment.enabled) return experiment_command(config, config_path, out_dir, settings, request);
   if (request.plan || !request.only.empty() || request.force) {
     throw io::ConfigError(config_path + ": --plan, --only and --force need an experiment: section");
@@ -150,9 +155,7 @@ const timespec kSignalPoll{.tv_sec = 0, .tv_nsec = 200'000'000};
 // Runs until SIGINT or SIGTERM, then finishes the recording; a failure of the mission ends it too.
 int serve_command(const std::string& config_path, serve::ServeOptions options,
                   const std::vector<std::string>& settings) {
-  std::vector<io::Override> overrides;
-  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
-  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  const io::ScenarioConfig config = load_with_settings(config_path, settings);
   if (options.out_dir.empty()) options.out_dir = std::filesystem::path("out") / (config.name + "-live");
 
   sigset_t signals = block_stop_signals();
@@ -191,9 +194,7 @@ int replay_command(const std::filesystem::path& recording, const serve::ServeOpt
 // Scores a mesh against the scenario's scene as a run's evaluations score its model.
 int score_command(const std::string& config_path, const std::filesystem::path& mesh_path,
                   const std::vector<std::string>& settings) {
-  std::vector<io::Override> overrides;
-  for (const std::string& text : settings) overrides.push_back(io::parse_override(text));
-  const io::ScenarioConfig config = io::load_scenario(config_path, overrides);
+  const io::ScenarioConfig config = load_with_settings(config_path, settings);
   if (!config.reconstruction.enabled) {
     throw io::ConfigError(config_path + ": reconstruction.enabled is false: the scenario has no scene to score against");
   }
