@@ -488,6 +488,16 @@ std::vector<Key> make_scenario_keys() {
   SectionKeys(keys, "reconstruction.stereo", [](auto& c) -> auto& { return c.reconstruction.stereo; })
       .number("consistency", &recon::StereoConfig::consistency, Range{0.0, 1.0, true, false},
               "two sources' depths must agree within this fraction, else a hole");
+  SectionKeys(keys, "reconstruction.stereo.surface", [](auto& c) -> auto& { return c.reconstruction.stereo; })
+      .degrees("max_incidence_deg", &recon::StereoConfig::max_incidence, Range{0.0, 90.0, true, false},
+               "degrees: a depth whose surface (a plane fitted to the depths around it) meets its ray at more is "
+               "dropped (90: none is)")
+      .flag("drop_unsupported", &recon::StereoConfig::drop_unsupported,
+            "also drop a depth with too few depths around it to fit that plane");
+  SectionKeys(keys, "reconstruction.stereo.surface", [](auto& c) -> auto& { return c.reconstruction.stereo.surface; })
+      .integer("window", &recon::IncidenceParams::window, 3, 31, "pixels, odd: the side of the square the plane is fitted over")
+      .number("min_fill", &recon::IncidenceParams::min_fill, Range{0.0, 1.0, true, false},
+              "fraction of the window's pixels with a depth that fixes a plane");
   return keys;
 }
 
@@ -587,6 +597,7 @@ void check_and_complete(ScenarioConfig& config, Sections& sections, const Contex
   if ((m.p2 > 0 ? m.p2 : 32 * area) <= (m.p1 > 0 ? m.p1 : 8 * area)) {
     sections.fail("reconstruction.stereo.sgbm.p2", "must exceed p1");
   }
+  if (sc.surface.window % 2 == 0) sections.fail("reconstruction.stereo.surface.window", "must be odd");
   if (m.max_disparities % 16 != 0) sections.fail("reconstruction.stereo.sgbm.max_disparities", "must be a multiple of 16");
   if (looks_at_the_model(config.input.kind) && !rc.enabled) {
     sections.fail("operator.input.type", "looks at the live model, so it needs reconstruction.enabled: true");

@@ -23,6 +23,7 @@ add_library(stealthcov_recon STATIC
   stereo_keyframes.cpp
   stereo_matching.cpp
   stereo_pairs.cpp
+  stereo_incidence.cpp
   stereo_prior.cpp
   texture.cpp
 )

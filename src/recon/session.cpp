@@ -335,15 +335,18 @@ nlohmann::json ReconstructionSession::finish(const std::filesystem::path& out_di
           {"extract_ms_median", median(extract_ms_)}});
   if (stereo()) {
     const StereoStatistics& st = stereo_.statistics();
-    const double pixels = double(config_.width) * double(config_.height);
+    const double frame_pixels = double(config_.width) * double(config_.height) * double(st.references_fused);
+    auto pixel_fraction = [&](long pixels) { return st.references_fused ? double(pixels) / frame_pixels : 0.0; };
     summary["stereo"] = {
         {"images", st.images},
         {"keyframes", st.keyframes},
         {"depth_frames", st.references_fused},
         {"model_prior_frames", st.model_priors},
         {"pairs_matched", st.pairs_matched},
-        {"depth_pixel_fraction", st.references_fused ? double(st.pixels_with_depth) / (pixels * double(st.references_fused)) : 0.0},
-        {"inconsistent_pixel_fraction", st.references_fused ? double(st.pixels_inconsistent) / (pixels * double(st.references_fused)) : 0.0},
+        {"depth_pixel_fraction", pixel_fraction(st.pixels_with_depth)},
+        {"inconsistent_pixel_fraction", pixel_fraction(st.pixels_inconsistent)},
+        {"grazing_pixel_fraction", pixel_fraction(st.pixels_grazing)},
+        {"unsupported_pixel_fraction", pixel_fraction(st.pixels_unsupported)},
         {"match_ms_median", median(stereo_.match_ms())}};
   }
   return summary;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 #include <tbb/parallel_invoke.h>
@@ -27,12 +28,31 @@ long combine_sources(std::vector<float>& first, const std::vector<float>& second
   return inconsistent;
 }
 
+void keep_depths_on_facing_surfaces(std::vector<float>& depth, const CameraIntrinsics& intrinsics,
+                                    const StereoConfig& config, StereoStatistics& stats) {
+  if (!(config.max_incidence < std::numbers::pi / 2) && !config.drop_unsupported) return;
+  const std::vector<float> angles = incidence_angles(depth, intrinsics, config.surface);
+  for (std::size_t p = 0; p < depth.size(); ++p) {
+    if (!(depth[p] > 0)) continue;
+    if (angles[p] > config.max_incidence) {
+      depth[p] = 0;
+      ++stats.pixels_grazing;
+    } else if (angles[p] < 0 && config.drop_unsupported) {
+      depth[p] = 0;
+      ++stats.pixels_unsupported;
+    }
+  }
+}
+
 StereoPipeline::StereoPipeline(const StereoConfig& config)
     : config_(config),
       buffer_(config.keyframes),
       matcher_(config.matching, config.depth_range),
       second_matcher_(config.matching, config.depth_range) {
   if (!(config.consistency > 0)) throw std::invalid_argument("StereoPipeline: consistency must be positive");
+  if (!(config.max_incidence > 0 && config.max_incidence <= std::numbers::pi / 2)) {
+    throw std::invalid_argument("StereoPipeline: max_incidence must lie in (0, π/2]");
+  }
   if (config.pairs.max_sources < 1 || config.pairs.max_sources > 2) {
     throw std::invalid_argument("StereoPipeline: one or two sources per reference");
   }
@@ -65,6 +85,7 @@ std::vector<RgbdFrame> StereoPipeline::process(double time, std::vector<CameraIm
     } else {
       matcher_.match(image, sources[0]->image, expected, first_);
     }
+    keep_depths_on_facing_surfaces(first_, image.intrinsics, config_, stats_);
     stats_.pairs_matched += long(sources.size());
     ++stats_.references_fused;
     stats_.model_priors += expected.from_model;

@@ -157,7 +157,8 @@ TEST(ReconstructionConfig, StereoKeysAreReadAndBadValuesRejectedNamingTheKey) {
   const io::ScenarioConfig config = parse(
       kScenario, {io::parse_override("reconstruction.mode=rgb_stereo"),
                   io::parse_override("reconstruction.stereo={noise_sigma: 2, keyframe: {rotation_deg: 10}, "
-                                     "pairs: {target_ratio: 0.1, sources: 1}, sgbm: {block_size: 7, max_disparities: 64}}")});
+                                     "pairs: {target_ratio: 0.1, sources: 1}, sgbm: {block_size: 7, max_disparities: 64}, "
+                                     "surface: {max_incidence_deg: 70, drop_unsupported: true, window: 7, min_fill: 0.6}}")});
   const recon::ReconstructionConfig& rc = config.reconstruction;
   EXPECT_EQ(rc.mode, recon::ReconstructionMode::rgb_stereo);
   EXPECT_DOUBLE_EQ(rc.stereo.image.noise_sigma, 2.0);
@@ -167,6 +168,11 @@ TEST(ReconstructionConfig, StereoKeysAreReadAndBadValuesRejectedNamingTheKey) {
   EXPECT_EQ(rc.stereo.pairs.max_sources, 1);
   EXPECT_EQ(rc.stereo.matching.block_size, 7);
   EXPECT_EQ(rc.stereo.matching.max_disparities, 64);
+  EXPECT_NEAR(rc.stereo.max_incidence, 70.0 * std::numbers::pi / 180.0, 1e-12);
+  EXPECT_TRUE(rc.stereo.drop_unsupported);
+  EXPECT_EQ(rc.stereo.surface.window, 7);
+  EXPECT_DOUBLE_EQ(rc.stereo.surface.min_fill, 0.6);
+  EXPECT_DOUBLE_EQ(parse(kScenario).reconstruction.stereo.max_incidence, std::numbers::pi / 2);  // off
 
   expect_rejected("reconstruction.mode", "stereo");
   expect_rejected("reconstruction.stereo.noise_sigma", "-1");
@@ -181,6 +187,11 @@ TEST(ReconstructionConfig, StereoKeysAreReadAndBadValuesRejectedNamingTheKey) {
   expect_rejected("reconstruction.stereo.sgbm.p2", "10");
   expect_rejected("reconstruction.stereo.consistency", "0");
   expect_rejected("reconstruction.stereo.sgbm.window", "5");
+  expect_rejected("reconstruction.stereo.surface.max_incidence_deg", "0");
+  expect_rejected("reconstruction.stereo.surface.max_incidence_deg", "95");
+  expect_rejected("reconstruction.stereo.surface.window", "8");
+  expect_rejected("reconstruction.stereo.surface.window", "1");
+  expect_rejected("reconstruction.stereo.surface.min_fill", "0");
 }
 
 }  // namespace

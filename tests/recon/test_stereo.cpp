@@ -21,6 +21,7 @@
 #include "stealthcov/recon/scene.hpp"
 #include "stealthcov/recon/session.hpp"
 #include "stealthcov/recon/stereo.hpp"
+#include "stealthcov/recon/stereo_incidence.hpp"
 
 namespace sr = stealthcov::recon;
 
@@ -397,6 +398,129 @@ TEST(ImageFormation, GreyIsTheBlurredLuminancePlusSeededNoiseOfTheGivenSigma) {
   }
   EXPECT_THROW(a.form(k, {}, std::vector<std::uint8_t>(10)), std::invalid_argument);
   EXPECT_THROW(sr::ImageFormation(sr::ImageFormationParams{.noise_sigma = -1}), std::invalid_argument);
+}
+
+// --- the surface rule -------------------------------------------------------------------------
+
+namespace {
+
+// The z-depth map of the plane n·X = c (camera frame), 0 where the plane is behind the camera or
+// farther than 50 m; and the angle between each pixel's ray and n.
+struct PlaneView {
+  std::vector<float> depth;
+  std::vector<double> angle;
+};
+
+PlaneView plane_view(const sr::CameraIntrinsics& k, const Eigen::Vector3d& normal, double offset) {
+  PlaneView view;
+  for (int v = 0; v < k.height; ++v) {
+    for (int u = 0; u < k.width; ++u) {
+      const Eigen::Vector3d ray((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1);
+      const double z = offset / normal.dot(ray);
+      view.depth.push_back(z > 0 && z < 50 ? float(z) : 0.0f);
+      view.angle.push_back(std::acos(std::abs(normal.dot(ray)) / (normal.norm() * ray.norm())));
+    }
+  }
+  return view;
+}
+
+}  // namespace
+
+// The fit is exact for a plane: every pixel whose window the plane fills is judged, at the angle
+// between its ray and the plane's normal, for planes facing the camera, tilted about either image
+// axis and both ways, up to grazing.
+TEST(IncidenceAngles, APlaneIsMeasuredAtEveryPixelItFills) {
+  const auto k = sr::CameraIntrinsics::from_horizontal_fov(160, 120, 87 * kPi / 180);
+  for (const double tilt_deg : {0.0, 30.0, 60.0, 80.0, -45.0}) {
+    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+      const Eigen::Vector3d normal = Eigen::AngleAxisd(tilt_deg * kPi / 180, axis) * Eigen::Vector3d(0, 0, -1);
+      const PlaneView view = plane_view(k, normal, -2.0);
+      const std::vector<float> angles = sr::incidence_angles(view.depth, k);
+      ASSERT_EQ(angles.size(), view.depth.size());
+      long judged = 0;
+      double worst = 0;
+      for (int v = 4; v < k.height - 4; ++v) {
+        for (int u = 4; u < k.width - 4; ++u) {
+          const std::size_t p = std::size_t(v) * std::size_t(k.width) + std::size_t(u);
+          bool filled = true;
+          for (int dv = -4; dv <= 4; ++dv)
+            for (int du = -4; du <= 4; ++du) filled = filled && view.depth[p + std::size_t(dv * k.width + du)] > 0;
+          if (!filled) continue;
+          ASSERT_GE(angles[p], 0) << "tilt " << tilt_deg << " pixel " << u << "," << v;
+          ++judged;
+          worst = std::max(worst, std::abs(angles[p] - view.angle[p]));
+        }
+      }
+      EXPECT_GT(judged, 1000) << tilt_deg;
+      EXPECT_LT(worst, 0.2 * kPi / 180) << "tilt " << tilt_deg << " about " << axis.transpose();
+    }
+  }
+}
+
+// A pixel without depth is not judged, nor one whose window is less than min_fill full, nor one
+// whose window's depths lie along a line; a window just at min_fill is.
+TEST(IncidenceAngles, PixelsWithoutAPlaneAroundThemAreNotJudged) {
+  const auto k = sr::CameraIntrinsics::from_horizontal_fov(64, 48, 87 * kPi / 180);
+  const PlaneView view = plane_view(k, Eigen::Vector3d(0.3, 0.2, -1), -2.0);
+  const std::size_t centre = 24 * 64 + 32;
+  auto only = [&](auto keep) {
+    std::vector<float> depth(view.depth.size(), 0.0f);
+    for (int v = 0; v < 48; ++v)
+      for (int u = 0; u < 64; ++u)
+        if (keep(u, v)) depth[std::size_t(v) * 64 + std::size_t(u)] = view.depth[std::size_t(v) * 64 + std::size_t(u)];
+    return sr::incidence_angles(depth, k)[centre];
+  };
+  EXPECT_NEAR(only([](int, int) { return true; }), view.angle[centre], 1e-3);
+  EXPECT_LT(only([](int u, int v) { return !(u == 32 && v == 24); }), 0);  // the pixel itself has none
+  EXPECT_LT(only([](int u, int) { return u == 32; }), 0);                  // one column: a line
+  // A checkerboard holds 41 of the 81 pixels of the 9 × 9 window (above half); less one, 40 (below).
+  EXPECT_NEAR(only([](int u, int v) { return (u + v) % 2 == 0; }), view.angle[centre], 1e-3);
+  EXPECT_LT(only([](int u, int v) { return (u + v) % 2 == 0 && !(u == 28 && v == 20); }), 0);
+  const std::vector<float> wrong_size(10, 1.0f);
+  EXPECT_THROW(sr::incidence_angles(wrong_size, k), std::invalid_argument);
+  EXPECT_THROW(sr::incidence_angles(view.depth, k, {.window = 4}), std::invalid_argument);
+}
+
+// The rule drops exactly the depths whose surface meets the ray at more than max_incidence,
+// counts them, and with drop_unsupported also the depths without a plane; at 90° it keeps all.
+TEST(SurfaceRule, DropsTheGrazingDepthsAndWithDropUnsupportedTheLonelyOnes) {
+  const auto k = sr::CameraIntrinsics::from_horizontal_fov(160, 120, 87 * kPi / 180);
+  // A floor 2 m below a camera pitched 20° down: the top rows meet it at grazing angles.
+  const Eigen::Vector3d up_in_camera = Eigen::AngleAxisd(-20 * kPi / 180, Eigen::Vector3d::UnitX()) * Eigen::Vector3d(0, -1, 0);
+  PlaneView view = plane_view(k, up_in_camera, -2.0);
+  const std::size_t lonely = 110 * 160 + 80;
+  for (int v = 100; v < 120; ++v)
+    for (int u = 60; u < 100; ++u) view.depth[std::size_t(v) * 160 + std::size_t(u)] = 0;
+  view.depth[lonely] = 1.0f;
+  const std::vector<float> angles = sr::incidence_angles(view.depth, k);
+  sr::StereoConfig config;
+  config.max_incidence = 70 * kPi / 180;
+  for (const bool drop_unsupported : {false, true}) {
+    config.drop_unsupported = drop_unsupported;
+    std::vector<float> depth = view.depth;
+    sr::StereoStatistics stats;
+    sr::keep_depths_on_facing_surfaces(depth, k, config, stats);
+    long grazing = 0, unsupported = 0;
+    for (std::size_t p = 0; p < depth.size(); ++p) {
+      if (view.depth[p] <= 0) continue;
+      const bool judged = angles[p] >= 0;
+      grazing += judged && angles[p] > config.max_incidence;
+      unsupported += !judged;
+      const bool kept = judged ? angles[p] <= config.max_incidence : !drop_unsupported;
+      ASSERT_EQ(depth[p], kept ? view.depth[p] : 0.0f) << p;
+    }
+    EXPECT_GT(grazing, 1000);
+    EXPECT_EQ(stats.pixels_grazing, grazing);
+    EXPECT_EQ(stats.pixels_unsupported, drop_unsupported ? unsupported : 0);
+    EXPECT_EQ(depth[lonely], drop_unsupported ? 0.0f : 1.0f);
+  }
+  config.max_incidence = kPi / 2;
+  config.drop_unsupported = false;
+  std::vector<float> depth = view.depth;
+  sr::StereoStatistics stats;
+  sr::keep_depths_on_facing_surfaces(depth, k, config, stats);
+  EXPECT_EQ(depth, view.depth);
+  EXPECT_EQ(stats.pixels_grazing + stats.pixels_unsupported, 0);
 }
 
 // --- fixed poses in the paper room ----------------------------------------------------------------

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "stealthcov/recon/stereo_image.hpp"
+#include "stealthcov/recon/stereo_incidence.hpp"
 #include "stealthcov/recon/stereo_keyframes.hpp"
 #include "stealthcov/recon/stereo_matching.hpp"
 #include "stealthcov/recon/stereo_pairs.hpp"
@@ -24,6 +25,12 @@ struct StereoConfig {
   // Where two sources both give a depth, they must agree within this fraction of the nearer one
   // (else the pixel is a hole); where only one does, its depth is kept.
   double consistency = 0.03;
+  // The combined depth is then kept only on a surface that faces the camera: a depth whose plane
+  // (stereo_incidence.hpp) meets its ray at more than max_incidence radians is dropped (π/2: none
+  // is), and with drop_unsupported so is a depth around which too few depths fix a plane.
+  IncidenceParams surface;
+  double max_incidence = 1.5707963267948966;
+  bool drop_unsupported = false;
 };
 
 struct StereoStatistics {
@@ -34,6 +41,8 @@ struct StereoStatistics {
   long pairs_matched = 0;
   long pixels_with_depth = 0;  // over the depth frames given out
   long pixels_inconsistent = 0;  // both sources matched but disagreed
+  long pixels_grazing = 0;       // dropped for their incidence angle
+  long pixels_unsupported = 0;   // dropped for too few depths around them
 };
 
 // Not thread-safe.
@@ -61,6 +70,10 @@ class StereoPipeline {
   StereoStatistics stats_;
   std::vector<double> match_ms_;
 };
+
+// The surface rule of StereoConfig applied to a depth map; counts what it drops in stats.
+void keep_depths_on_facing_surfaces(std::vector<float>& depth, const CameraIntrinsics& intrinsics,
+                                    const StereoConfig& config, StereoStatistics& stats);
 
 // Both sources' depth maps combined as StereoConfig::consistency says; returns the pixels that
 // disagreed. first is overwritten with the result.
