@@ -6,10 +6,13 @@
 //     combination and the TSDF fusion of the depth frame, with the expected depth from the flight
 //     geometry (model_prior:0, the widest disparity range) or from the model of one lap before
 //     (model_prior:1, as in a run once the model covers the view);
-//   BM_StereoMatchPair: one source alone (rectification + SGBM + triangulation).
+//   BM_StereoMatchPair: one source alone (rectification + SGBM + triangulation);
+//   BM_SurfaceRule: the surface rule alone (the plane fit around every pixel and the drop) on
+//     one source's depth map. The keyframe cases run without it (StereoConfig's default).
 // The argument `threads` caps OpenCV's and TBB's worker threads.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -117,6 +120,26 @@ void BM_StereoMatchPair(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_StereoMatchPair)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_SurfaceRule(benchmark::State& state) {
+  sr::StereoMatcher matcher(sr::MatchingParams{}, sr::DepthRangeParams{});
+  const sr::ModelDepthPrior no_model{sr::DepthRangeParams{}};
+  const sr::CameraImage& reference = images()[10];
+  std::vector<float> matched;
+  matcher.match(reference, images()[5], no_model.estimate(reference.intrinsics, reference.pose), matched);
+  sr::StereoConfig config;
+  config.max_incidence = 70 * std::numbers::pi / 180;
+  config.drop_unsupported = true;
+  sr::StereoStatistics stats;
+  for (auto _ : state) {
+    std::vector<float> depth = matched;
+    sr::keep_depths_on_facing_surfaces(depth, reference.intrinsics, config, stats);
+    benchmark::DoNotOptimize(depth.data());
+  }
+  state.counters["dropped_per_frame"] =
+      double(stats.pixels_grazing + stats.pixels_unsupported) / double(std::max<benchmark::IterationCount>(1, state.iterations()));
+}
+BENCHMARK(BM_SurfaceRule)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
