@@ -39,6 +39,7 @@ reconstruction:
     texture_threshold: 2                # grey levels of noise-free local contrast
     consistency: 0.03                   # relative depth agreement of the two sources
     max_depth_error: 0.03               # m: drop depths that a quarter pixel of disparity moves more (half the truncation)
+    surface: {max_incidence_deg: 60}    # drop depths on surfaces seen more obliquely (the plane fitted around each)
   fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0, reject_occluded: true}  # reject_occluded: rgb_stereo only
   metrics_period: 60   # s
   observable: {spacing: 0.5, max_range: 4.0}
