@@ -640,6 +640,66 @@ TEST(StereoInThePaperRoom, FlatMaterialsDegradeIt) {
   }
 }
 
+// From 40 random poses over the room (heights 1.5–2.5 m, pitch 0.1–1.3 rad, two sources 0.25 m to
+// either side), the depths the surface rule drops at 60° are less often within 5 cm of the
+// rendered depth than those it keeps. The rule sees only the stereo depth; the renderer's depth
+// scores. Measured when the rule was written: of the kept depths 82 % within 5 cm (94 % of those it
+// judged, 57 % of those too lonely to judge), of the dropped 63 %; by incidence, 93–96 % up to
+// 50°, 89 % at 50–60°, 77 % at 60–70°, 60 % at 70–80°, 40 % beyond. The bounds were set after that
+// run, as regression guards: a dropped depth is good at odds under half a kept one's, and 10
+// points less often.
+TEST(StereoInThePaperRoom, TheSurfaceRuleDropsTheWorseDepths) {
+  const sr::Scene scene = room(false);
+  const sr::RayTracer tracer(scene);
+  sr::Renderer renderer(tracer);
+  const sr::CameraIntrinsics k = renderer.intrinsics();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> xy(-3.5, 3.5), height(1.5, 2.5), yaw(-kPi, kPi), pitch(0.1, 1.3);
+  const sr::ModelDepthPrior no_model{sr::DepthRangeParams{}};
+  sr::StereoConfig config;
+  config.matching.max_depth_error = 0.03;  // as configs/paper_room.yaml
+  sr::StereoConfig with_rule = config;
+  with_rule.max_incidence = 60 * kPi / 180;
+  long kept = 0, kept_close = 0, dropped = 0, dropped_close = 0;
+  for (int view = 0; view < 40; ++view) {
+    const sr::CameraPose reference =
+        sr::CameraPose::from_drone_state({xy(rng), xy(rng), height(rng)}, yaw(rng), pitch(rng));
+    sr::ImageFormation formation(sr::ImageFormationParams{.noise_sigma = 3, .seed = 11});
+    auto image_at = [&](const sr::CameraPose& pose) { return formation.form(k, pose, renderer.render(pose).frame.rgb); };
+    const std::vector<sr::CameraImage> sources = {image_at(moved(reference, {-0.25, 0, 0})),
+                                                  image_at(moved(reference, {0.25, 0, 0}))};
+    const sr::CameraImage image = image_at(reference);
+    std::vector<std::vector<float>> depth;
+    for (const sr::StereoConfig& c : {config, with_rule}) {
+      sr::StereoPipeline pipeline(c);
+      pipeline.process(0.0, sources, no_model);
+      const std::vector<sr::RgbdFrame> frames = pipeline.process(1.0, {image}, no_model);
+      depth.push_back(frames.empty() ? std::vector<float>() : frames.front().depth);
+    }
+    if (depth[0].empty()) continue;
+    const std::vector<float>& truth = renderer.render(reference).frame.depth;
+    for (std::size_t p = 0; p < truth.size(); ++p) {
+      if (depth[0][p] <= 0 || truth[p] <= 0) continue;
+      ASSERT_TRUE(depth[1][p] == 0 || depth[1][p] == depth[0][p]);  // the rule only drops
+      const bool close = std::abs(depth[0][p] - truth[p]) <= 0.05f;
+      if (depth[1][p] > 0) {
+        ++kept;
+        kept_close += close;
+      } else {
+        ++dropped;
+        dropped_close += close;
+      }
+    }
+  }
+  const double kept_good = double(kept_close) / double(kept), dropped_good = double(dropped_close) / double(dropped);
+  std::printf("  kept %ld depths, %.1f%% within 5 cm; dropped %ld, %.1f%%\n", kept, 100 * kept_good, dropped,
+              100 * dropped_good);
+  ASSERT_GT(kept, 100000);
+  ASSERT_GT(dropped, 10000);
+  EXPECT_LT(dropped_good / (1 - dropped_good), 0.5 * kept_good / (1 - kept_good));
+  EXPECT_LT(dropped_good, kept_good - 0.1);
+}
+
 // --- the rgb_stereo capture path of the session ---------------------------------------------------
 
 // Nothing of the renderer's depth can reach the stereo pipeline: it takes images without depth,
