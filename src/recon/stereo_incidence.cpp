@@ -24,12 +24,14 @@ std::vector<float> incidence_angles(const std::vector<float>& depth, const Camer
   for (cv::Mat& t : terms) t = cv::Mat::zeros(k.height, k.width, CV_64F);
   for (int v = 0; v < k.height; ++v) {
     const double y = (v + 0.5 - k.cy) / k.fy;
+    std::array<double*, kTerms> row;
+    for (int t = 0; t < kTerms; ++t) row[std::size_t(t)] = terms[std::size_t(t)].ptr<double>(v);
     for (int u = 0; u < k.width; ++u) {
       const float z = depth[std::size_t(v) * std::size_t(k.width) + std::size_t(u)];
       if (!(z > 0) || !std::isfinite(z)) continue;
       const double x = (u + 0.5 - k.cx) / k.fx, w = 1.0 / z;
       const std::array<double, kTerms> values = {1, x, y, x * x, x * y, y * y, w, x * w, y * w};
-      for (int t = 0; t < kTerms; ++t) terms[std::size_t(t)].at<double>(v, u) = values[std::size_t(t)];
+      for (int t = 0; t < kTerms; ++t) row[std::size_t(t)][u] = values[std::size_t(t)];
     }
   }
   const cv::Size window(params.window, params.window);
@@ -45,10 +47,12 @@ std::vector<float> incidence_angles(const std::vector<float>& depth, const Camer
   std::vector<float> angles(depth.size(), -1.0f);
   for (int v = 0; v < k.height; ++v) {
     const double y = (v + 0.5 - k.cy) / k.fy;
+    std::array<const double*, kTerms> row;
+    for (int t = 0; t < kTerms; ++t) row[std::size_t(t)] = terms[std::size_t(t)].ptr<double>(v);
     for (int u = 0; u < k.width; ++u) {
       const std::size_t p = std::size_t(v) * std::size_t(k.width) + std::size_t(u);
       if (!(depth[p] > 0) || !std::isfinite(depth[p])) continue;
-      auto sum = [&](int t) { return terms[std::size_t(t)].at<double>(v, u); };
+      auto sum = [&](int t) { return row[std::size_t(t)][u]; };
       const double n = sum(kCount);
       if (n < params.min_fill * full) continue;
       const double mx = sum(kX) / n, my = sum(kY) / n, mw = sum(kW) / n;
