@@ -110,10 +110,16 @@ LabelledMesh room_mesh() {
   return mesh;
 }
 
-// Steady state: every block the frame touches already exists. Argument: reject_occluded (every
-// ray then searches the volume, though no sample of these exact frames is occluded).
+// Steady state: every block the frame touches already exists. Argument: 0 without the occlusion
+// rule, 1 with it at FusionConfig's defaults (8 frames, 1 m), 2 as the paper configs set it (4
+// frames, 2 m); every ray then searches the volume, though no sample of these exact frames is
+// occluded.
 void BM_IntegrateFrame(benchmark::State& state) {
-  const stealthcov::recon::FusionConfig config{.reject_occluded = state.range(0) != 0};
+  stealthcov::recon::FusionConfig config{.reject_occluded = state.range(0) != 0};
+  if (state.range(0) == 2) {
+    config.occlusion_min_weight = 4;
+    config.occlusion_search = 2.0;
+  }
   TsdfFusion fusion = [&config] {
     TsdfFusion f(config);
     for (const RgbdFrame& frame : frames()) f.integrate(frame);
@@ -123,7 +129,7 @@ void BM_IntegrateFrame(benchmark::State& state) {
   for (auto _ : state) fusion.integrate(frames()[i++ % frames().size()]);
   state.counters["blocks"] = double(fusion.allocated_blocks());
 }
-BENCHMARK(BM_IntegrateFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly();
+BENCHMARK(BM_IntegrateFrame)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly();
 
 // First pass over the room: frames also allocate the blocks they see first.
 void BM_IntegrateFrameFirstPass(benchmark::State& state) {
