@@ -15,6 +15,17 @@ set(ros2_messages
   geometry_msgs/msg/PoseArray
   tf2_msgs/msg/TFMessage
   rosgraph_msgs/msg/Clock
+  builtin_interfaces/msg/Duration
+  std_msgs/msg/ColorRGBA
+  nav_msgs/msg/MapMetaData
+  nav_msgs/msg/OccupancyGrid
+  sensor_msgs/msg/Image
+  sensor_msgs/msg/RegionOfInterest
+  sensor_msgs/msg/CameraInfo
+  sensor_msgs/msg/CompressedImage
+  visualization_msgs/msg/UVCoordinate
+  visualization_msgs/msg/MeshFile
+  visualization_msgs/msg/Marker
 )
 list(TRANSFORM ros2_messages APPEND .idl OUTPUT_VARIABLE ros2_idl_files)
 list(TRANSFORM ros2_idl_files PREPEND ${ros2_idl_dir}/)

@@ -205,12 +205,19 @@ bool ReconstructionSession::maybe_capture(double t, const core::Swarm& swarm) {
   const long periods = periods_at(t, config_.capture_period);
   if (periods <= captures_) return false;
   captures_ = periods;
+  views_.clear();
   if (stereo()) {
     capture_stereo(t, swarm);
   } else {
     capture_depth(swarm);
   }
+  if (image_observer_) image_observer_(t, views_);
   return true;
+}
+
+void ReconstructionSession::keep_view(Index drone, const RgbdFrame& view) {
+  if (!image_observer_) return;
+  views_.push_back({.drone = static_cast<int>(drone), .intrinsics = view.intrinsics, .rgb = view.rgb});
 }
 
 void ReconstructionSession::capture_depth(const core::Swarm& swarm) {
@@ -219,6 +226,7 @@ void ReconstructionSession::capture_depth(const core::Swarm& swarm) {
     const RenderOutput& view =
         renderer_.render(CameraPose::from_drone_state(swarm.position(i), swarm.yaw(i), swarm.pitch(i)));
     render_ms_.push_back(ms_since(render_start));
+    keep_view(i, view.frame);
     const RgbdFrame* frame = &view.frame;
     if (config_.noise != DepthNoiseMode::none) {
       const auto noise_start = Clock::now();
@@ -244,6 +252,7 @@ void ReconstructionSession::capture_stereo(double t, const core::Swarm& swarm) {
     const CameraPose pose = CameraPose::from_drone_state(swarm.position(i), swarm.yaw(i), swarm.pitch(i));
     const RenderOutput& view = renderer_.render(pose);
     render_ms_.push_back(ms_since(render_start));
+    keep_view(i, view.frame);
     const auto image_start = Clock::now();
     images.push_back(image_formation_.form(view.frame.intrinsics, pose, view.frame.rgb));
     noise_ms_.push_back(ms_since(image_start));

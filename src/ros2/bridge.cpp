@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -24,9 +25,13 @@
 #include "geometry_msgs/msg/PoseArrayPubSubTypes.h"
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
 #include "geometry_msgs/msg/TwistPubSubTypes.h"
+#include "nav_msgs/msg/OccupancyGridPubSubTypes.h"
 #include "rosgraph_msgs/msg/ClockPubSubTypes.h"
+#include "sensor_msgs/msg/CameraInfoPubSubTypes.h"
+#include "sensor_msgs/msg/ImagePubSubTypes.h"
 #include "stealthcov/ros2/participant_qos.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "visualization_msgs/msg/MarkerPubSubTypes.h"
 
 namespace stealthcov::ros2 {
 namespace dds = eprosima::fastdds::dds;
@@ -35,12 +40,13 @@ namespace {
 constexpr int kMaxDomainId = 232;  // the highest domain whose ports fit UDP (RTPS port mapping)
 
 // A writer of ROS 2's QoS profiles in plain CDR, as every ROS 2 middleware reads it: reliable
-// (the default profile, /tf) or best effort (/clock), volatile, keep last `depth`.
+// (the default profile, /tf) or best effort (/clock, sensor data), volatile or transient local
+// (latched data), keep last `depth`.
 dds::DataWriterQos ros2_writer_qos(const dds::Publisher& publisher, dds::ReliabilityQosPolicyKind reliability,
-                                   std::int32_t depth) {
+                                   dds::DurabilityQosPolicyKind durability, std::int32_t depth) {
   dds::DataWriterQos qos = publisher.get_default_datawriter_qos();
   qos.reliability().kind = reliability;
-  qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  qos.durability().kind = durability;
   qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = depth;
   qos.representation().m_value = {dds::XCDR_DATA_REPRESENTATION};
@@ -80,11 +86,23 @@ class CmdVelListener final : public dds::DataReaderListener {
 
 // One topic the bridge writes: its ROS 2 name, type and QoS.
 struct WrittenTopic {
-  const char* name;  // the ROS 2 name; the DDS topic is rt<name>
+  std::string name;  // the ROS 2 name; the DDS topic is rt<name>
   dds::TopicDataType* type;
   dds::ReliabilityQosPolicyKind reliability;
   std::int32_t depth;
+  dds::DurabilityQosPolicyKind durability = dds::VOLATILE_DURABILITY_QOS;
 };
+
+// ROS 2's sensor-data profile, as camera drivers publish: best effort, keep last 5.
+constexpr std::int32_t kSensorDataDepth = 5;
+
+std::string camera_topic(Index drone, const char* leaf) {
+  std::string topic = "/";
+  topic += drone_frame(drone);
+  topic += "/camera/";
+  topic += leaf;
+  return topic;
+}
 
 struct Bridge::Participant {
   dds::DomainParticipant* participant = nullptr;
@@ -95,7 +113,10 @@ struct Bridge::Participant {
   dds::DataWriter* drones_writer = nullptr;
   dds::DataWriter* average_writer = nullptr;
   dds::DataWriter* virtual_writer = nullptr;
-  std::vector<std::pair<std::string_view, dds::DataWriter*>> writers;  // by ROS 2 topic name
+  dds::DataWriter* importance_writer = nullptr;
+  std::vector<dds::DataWriter*> image_writers, camera_info_writers;  // by drone
+  dds::DataWriter* model_writer = nullptr;
+  std::vector<std::pair<std::string, dds::DataWriter*>> writers;  // by ROS 2 topic name
   std::unique_ptr<CmdVelListener> cmd_vel_listener;  // outlives the reader (deleted in close())
   dds::DataReader* cmd_vel_reader = nullptr;
 
@@ -122,6 +143,20 @@ struct Bridge::Participant {
                              dds::RELIABLE_RELIABILITY_QOS, 10});
     virtual_writer = writer({"/stealthcov/virtual_pose", new geometry_msgs::msg::dds_::PoseStamped_PubSubType(),
                              dds::RELIABLE_RELIABILITY_QOS, 10});
+    // Depth 1: each map replaces the one before, so a reader that falls behind gets the newest.
+    importance_writer = writer({"/stealthcov/importance", new nav_msgs::msg::dds_::OccupancyGrid_PubSubType(),
+                                dds::RELIABLE_RELIABILITY_QOS, 1});
+    for (Index i = 0; i < options.cameras; ++i) {
+      image_writers.push_back(writer({camera_topic(i, "image_raw"), new sensor_msgs::msg::dds_::Image_PubSubType(),
+                                      dds::BEST_EFFORT_RELIABILITY_QOS, kSensorDataDepth}));
+      camera_info_writers.push_back(writer({camera_topic(i, "camera_info"),
+                                            new sensor_msgs::msg::dds_::CameraInfo_PubSubType(),
+                                            dds::BEST_EFFORT_RELIABILITY_QOS, kSensorDataDepth}));
+    }
+    if (options.model) {
+      model_writer = writer({"/stealthcov/model", new visualization_msgs::msg::dds_::Marker_PubSubType(),
+                             dds::RELIABLE_RELIABILITY_QOS, 1, dds::TRANSIENT_LOCAL_DURABILITY_QOS});
+    }
     if (options.on_cmd_vel) subscribe_cmd_vel(options.on_cmd_vel);
   }
 
@@ -131,14 +166,15 @@ struct Bridge::Participant {
     dds::TypeSupport type(topic.type);
     type.register_type(participant);
     dds::Topic* dds_topic =
-        participant->create_topic(std::string("rt") + topic.name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
-    dds::DataWriter* created = dds_topic == nullptr
-                                   ? nullptr
-                                   : publisher->create_datawriter(
-                                         dds_topic, ros2_writer_qos(*publisher, topic.reliability, topic.depth));
+        participant->create_topic("rt" + topic.name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    dds::DataWriter* created =
+        dds_topic == nullptr
+            ? nullptr
+            : publisher->create_datawriter(
+                  dds_topic, ros2_writer_qos(*publisher, topic.reliability, topic.durability, topic.depth));
     if (created == nullptr) {
       close();
-      throw std::runtime_error(std::string("ros2: Fast DDS could not create the writer of ") + topic.name);
+      throw std::runtime_error("ros2: Fast DDS could not create the writer of " + topic.name);
     }
     writers.emplace_back(topic.name, created);
     return created;
@@ -187,6 +223,8 @@ int domain_id_from_environment() {
 
 Bridge::Bridge(const BridgeOptions& options)
     : stamps_(options.stamps),
+      cameras_enabled_(options.cameras > 0),
+      model_enabled_(options.model),
       participant_(std::make_unique<Participant>(options)),
       writer_([this] { write_loop(); }) {}
 
@@ -199,15 +237,19 @@ Bridge::~Bridge() {
   writer_.join();
 }
 
+Time Bridge::stamp(double time) const {
+  return stamps_ == StampClock::Mission ? ros_time(time) : ros_time(std::chrono::system_clock::now());
+}
+
 void Bridge::publish(double time, const Vector& state, const core::AveragePose& average,
                      const core::VirtualDrone& virtual_drone) {
-  const Time stamp = stamps_ == StampClock::Mission ? ros_time(time) : ros_time(std::chrono::system_clock::now());
+  const Time step_stamp = stamp(time);
   {
     std::lock_guard lock(mutex_);
     ++counts_.handed;
     if (average.degenerate) ++counts_.no_average;
     if (has_pending_) ++counts_.superseded;
-    pending_.stamp = stamp;
+    pending_.stamp = step_stamp;
     pending_.state = state;
     pending_.average = average;
     pending_.virtual_drone = virtual_drone;
@@ -216,32 +258,102 @@ void Bridge::publish(double time, const Vector& state, const core::AveragePose& 
   handed_over_.notify_one();
 }
 
+void Bridge::publish_importance(double time, core::PlanarImportance importance, double z) {
+  std::optional<ImportanceMap> replaced = ImportanceMap{.stamp = stamp(time), .importance = std::move(importance), .z = z};
+  {
+    std::lock_guard lock(mutex_);
+    std::swap(importance_, replaced);  // the replaced map is freed after the lock is released
+  }
+  handed_over_.notify_one();
+}
+
+void Bridge::publish_images(double time, const std::vector<recon::CapturedView>& views) {
+  if (!cameras_enabled_) return;
+  // Converted here, so that a view of the wrong size throws to its caller, not in the bridge's thread.
+  Capture capture{.stamp = stamp(time)};
+  for (const recon::CapturedView& view : views) {
+    capture.images.push_back({view.drone, camera_info_message(capture.stamp, view.drone, view.intrinsics),
+                              image_message(capture.stamp, view.drone, view.intrinsics, view.rgb)});
+  }
+  Capture dropped;  // freed after the lock is released
+  {
+    std::lock_guard lock(mutex_);
+    if (captures_.size() >= kImageQueueCaptures) {
+      dropped = std::move(captures_.front());
+      captures_.pop_front();
+      counts_.images_dropped += static_cast<long>(dropped.images.size());
+    }
+    captures_.push_back(std::move(capture));
+  }
+  handed_over_.notify_one();
+}
+
+void Bridge::publish_model(double time, const recon::LabelledMesh& mesh) {
+  if (!model_enabled_) return;
+  // Converted here, so that a bad mesh throws to its caller, not in the bridge's thread.
+  std::optional<Marker> replaced = model_marker(stamp(time), mesh);  // freed after the lock is released
+  {
+    std::lock_guard lock(mutex_);
+    std::swap(model_, replaced);
+  }
+  handed_over_.notify_one();
+}
+
+bool Bridge::has_work() const { return has_pending_ || importance_ || model_ || !captures_.empty(); }
+
 void Bridge::write_loop() {
   Step step;
   std::unique_lock lock(mutex_);
   while (true) {
-    handed_over_.wait(lock, [this] { return has_pending_ || stopping_; });
-    if (!has_pending_) return;  // stopping with nothing left to write
-    std::swap(step, pending_);
+    handed_over_.wait(lock, [this] { return has_work() || stopping_; });
+    if (!has_work()) return;  // stopping with nothing left to write
+    const bool has_step = has_pending_;
+    if (has_step) std::swap(step, pending_);
     has_pending_ = false;
+    std::optional<ImportanceMap> importance = std::exchange(importance_, std::nullopt);
+    std::optional<Marker> model = std::exchange(model_, std::nullopt);
+    std::deque<Capture> captures = std::exchange(captures_, {});
     lock.unlock();
-    // /clock first, so that a node on simulated time has reached the stamps of what follows.
-    if (participant_->clock_writer != nullptr) {
-      Clock clock = clock_message(step.stamp);
-      participant_->clock_writer->write(&clock);
-    }
-    const core::Swarm swarm(step.state);
-    TFMessage tf = tf_message(step.stamp, swarm, step.average, step.virtual_drone);
-    participant_->tf_writer->write(&tf);
-    PoseArray drones = drones_message(step.stamp, swarm);
-    participant_->drones_writer->write(&drones);
-    if (std::optional<PoseStamped> average = pose_message(step.stamp, step.average)) {
-      participant_->average_writer->write(&*average);
-    }
-    PoseStamped virtual_drone = pose_message(step.stamp, step.virtual_drone);
-    participant_->virtual_writer->write(&virtual_drone);
+    if (has_step) write(step);
+    if (importance) write(*importance);
+    for (Capture& capture : captures) write(capture);
+    if (model) participant_->model_writer->write(&*model);
     lock.lock();
-    ++counts_.published;
+    if (has_step) ++counts_.published;
+  }
+}
+
+void Bridge::write(const Step& step) {
+  // /clock first, so that a node on simulated time has reached the stamps of what follows.
+  if (participant_->clock_writer != nullptr) {
+    Clock clock = clock_message(step.stamp);
+    participant_->clock_writer->write(&clock);
+  }
+  const core::Swarm swarm(step.state);
+  TFMessage tf = tf_message(step.stamp, swarm, step.average, step.virtual_drone);
+  participant_->tf_writer->write(&tf);
+  PoseArray drones = drones_message(step.stamp, swarm);
+  participant_->drones_writer->write(&drones);
+  if (std::optional<PoseStamped> average = pose_message(step.stamp, step.average)) {
+    participant_->average_writer->write(&*average);
+  }
+  PoseStamped virtual_drone = pose_message(step.stamp, step.virtual_drone);
+  participant_->virtual_writer->write(&virtual_drone);
+}
+
+void Bridge::write(const ImportanceMap& map) {
+  largest_importance_ = std::max(largest_importance_, largest_importance(map.importance));
+  OccupancyGrid grid = importance_message(map.stamp, map.importance, map.z, largest_importance_);
+  participant_->importance_writer->write(&grid);
+}
+
+void Bridge::write(Capture& capture) {
+  for (CameraImage& image : capture.images) {
+    const auto drone = static_cast<std::size_t>(image.drone);
+    if (drone >= participant_->image_writers.size()) continue;  // a drone the bridge has no topics for
+    // camera_info first: a subscriber that pairs them by stamp has it when the image arrives.
+    participant_->camera_info_writers[drone]->write(&image.info);
+    participant_->image_writers[drone]->write(&image.image);
   }
 }
 

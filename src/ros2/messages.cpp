@@ -1,6 +1,8 @@
 #include "stealthcov/ros2/messages.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "stealthcov/core/geometry.hpp"
 
@@ -156,6 +158,107 @@ TFMessage tf_message(const Time& stamp, const core::Swarm& swarm, const core::Av
 Clock clock_message(const Time& now) {
   Clock message;
   message.clock(now);
+  return message;
+}
+
+OccupancyGrid importance_message(const Time& stamp, const core::PlanarImportance& importance, double z,
+                                 float largest) {
+  OccupancyGrid message;
+  message.header(header(stamp, kWorldFrame));
+  nav_msgs::msg::dds_::MapMetaData_& info = message.info();
+  info.map_load_time(stamp);
+  info.resolution(static_cast<float>(importance.cell_size));
+  info.width(static_cast<std::uint32_t>(importance.nx));
+  info.height(static_cast<std::uint32_t>(importance.ny));
+  set_point(info.origin().position(), Vector3(importance.origin.x(), importance.origin.y(), z));
+  set_quaternion(info.origin().orientation(), Eigen::Quaterniond::Identity());
+  std::vector<std::int8_t>& data = message.data();
+  data.reserve(importance.values.size());
+  // PlanarImportance is row-major from the origin with x along a row, as ROS's grid.
+  for (const float phi : importance.values) {
+    if (!std::isfinite(phi)) {
+      data.push_back(-1);
+    } else {
+      const double fraction = largest > 0.0f ? std::clamp(double(phi) / largest, 0.0, 1.0) : 0.0;
+      data.push_back(static_cast<std::int8_t>(std::lround(100.0 * fraction)));
+    }
+  }
+  return message;
+}
+
+float largest_importance(const core::PlanarImportance& importance) {
+  float largest = 0.0f;
+  for (const float phi : importance.values) {
+    if (std::isfinite(phi)) largest = std::max(largest, phi);
+  }
+  return largest;
+}
+
+Image image_message(const Time& stamp, Index drone, const recon::CameraIntrinsics& intrinsics,
+                    std::span<const std::uint8_t> rgb) {
+  const std::size_t row_bytes = 3 * static_cast<std::size_t>(intrinsics.width);
+  if (rgb.size() != row_bytes * static_cast<std::size_t>(intrinsics.height)) {
+    throw std::invalid_argument("image_message: " + std::to_string(rgb.size()) + " bytes are not an rgb8 image of " +
+                                std::to_string(intrinsics.width) + " x " + std::to_string(intrinsics.height));
+  }
+  Image message;
+  message.header(header(stamp, camera_optical_frame(drone)));
+  message.height(static_cast<std::uint32_t>(intrinsics.height));
+  message.width(static_cast<std::uint32_t>(intrinsics.width));
+  message.encoding("rgb8");
+  message.is_bigendian(0);
+  message.step(static_cast<std::uint32_t>(row_bytes));
+  message.data().assign(rgb.begin(), rgb.end());
+  return message;
+}
+
+CameraInfo camera_info_message(const Time& stamp, Index drone, const recon::CameraIntrinsics& intrinsics) {
+  CameraInfo message;
+  message.header(header(stamp, camera_optical_frame(drone)));
+  message.height(static_cast<std::uint32_t>(intrinsics.height));
+  message.width(static_cast<std::uint32_t>(intrinsics.width));
+  message.distortion_model("plumb_bob");
+  message.d().assign(5, 0.0);
+  const double cx = intrinsics.cx - 0.5, cy = intrinsics.cy - 0.5;
+  message.k({intrinsics.fx, 0.0, cx, 0.0, intrinsics.fy, cy, 0.0, 0.0, 1.0});
+  message.r({1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0});
+  message.p({intrinsics.fx, 0.0, cx, 0.0, 0.0, intrinsics.fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0});
+  return message;
+}
+
+Marker model_marker(const Time& stamp, const recon::LabelledMesh& mesh) {
+  const bool coloured = !mesh.vertex_colors.empty();
+  if (coloured && mesh.vertex_colors.size() != mesh.vertices.size()) {
+    throw std::invalid_argument("model_marker: the mesh has " + std::to_string(mesh.vertex_colors.size()) +
+                                " colours for " + std::to_string(mesh.vertices.size()) + " vertices");
+  }
+  Marker message;
+  message.header(header(stamp, kWorldFrame));
+  message.ns(kModelMarkerNamespace);
+  message.id(kModelMarkerId);
+  message.type(kMarkerTriangleList);
+  message.action(kMarkerAdd);
+  set_quaternion(message.pose().orientation(), Eigen::Quaterniond::Identity());
+  set_point(message.scale(), Vector3::Ones());
+  message.color().r(1.0f), message.color().g(1.0f), message.color().b(1.0f), message.color().a(1.0f);
+  message.points().reserve(3 * mesh.triangles.size());
+  if (coloured) message.colors().reserve(3 * mesh.triangles.size());
+  for (const Eigen::Vector3i& triangle : mesh.triangles) {
+    for (int corner = 0; corner < 3; ++corner) {
+      const int vertex = triangle[corner];
+      if (vertex < 0 || static_cast<std::size_t>(vertex) >= mesh.vertices.size()) {
+        throw std::invalid_argument("model_marker: a triangle names vertex " + std::to_string(vertex) + " of " +
+                                    std::to_string(mesh.vertices.size()));
+      }
+      geometry_msgs::msg::dds_::Point_& point = message.points().emplace_back();
+      set_point(point, mesh.vertices[vertex].cast<double>());
+      if (coloured) {
+        const Eigen::Vector3f& c = mesh.vertex_colors[vertex];
+        std_msgs::msg::dds_::ColorRGBA_& colour = message.colors().emplace_back();
+        colour.r(c.x()), colour.g(c.y()), colour.b(c.z()), colour.a(1.0f);
+      }
+    }
+  }
   return message;
 }
 

@@ -9,7 +9,6 @@ namespace stealthcov::run {
 namespace {
 
 constexpr double kScenePeriod = 0.1;       // s of mission time: the live stream's 10 Hz
-constexpr double kImportancePeriod = 1.0;  // s of mission time: the live stream's 1 Hz
 
 // A period as the nearest whole number of steps, at least one.
 long steps_per(double period, double dt) { return std::max(1L, std::lround(period / dt)); }
@@ -23,7 +22,7 @@ McapRecording::McapRecording(const std::filesystem::path& path, const io::Scenar
     : simulation_(simulation),
       frustum_(io::frustum_shape(config)),
       scene_every_(steps_per(kScenePeriod, config.simulation.dt)),
-      importance_every_(steps_per(kImportancePeriod, config.simulation.dt)),
+      importance_every_(steps_per(io::kImportancePeriod, config.simulation.dt)),
       writer_(path) {
   // In the order of the live channels, so that the MCAP channel ids are the advertised ones.
   std::uint16_t scene_schema = 0;

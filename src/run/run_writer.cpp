@@ -1,8 +1,12 @@
 #include "stealthcov/run/run_writer.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "stealthcov/core/grid.hpp"
+#include "stealthcov/core/importance_map.hpp"
+#include "stealthcov/io/live_channels.hpp"
 #include "stealthcov/run/scenario_runner.hpp"
 #ifdef STEALTHCOV_WITH_ROS2
 #include "stealthcov/ros2/bridge.hpp"
@@ -14,28 +18,6 @@ namespace {
 std::filesystem::path created(std::filesystem::path dir) {
   std::filesystem::create_directories(dir);
   return dir;
-}
-
-// Hands a step to a ROS 2 bridge of its own, joined as `hookup` says; none where the configuration
-// has no bridge.
-std::function<void(const sim::StepRecord&)> ros2_publisher(const io::ScenarioConfig& config, Ros2Hookup hookup) {
-  if (!config.ros2_bridge) return {};
-#ifdef STEALTHCOV_WITH_ROS2
-  const ros2::DiscoveryRange range = config.ros2_discovery == io::Ros2Discovery::Subnet
-                                         ? ros2::DiscoveryRange::Subnet
-                                         : ros2::DiscoveryRange::Localhost;
-  auto bridge = std::make_shared<ros2::Bridge>(ros2::BridgeOptions{
-      .domain_id = ros2::domain_id_from_environment(),
-      .stamps = hookup.system_clock_stamps ? ros2::StampClock::System : ros2::StampClock::Mission,
-      .discovery = ros2::discovery_from_environment(range),
-      .on_cmd_vel = std::move(hookup.on_command)});
-  return [bridge](const sim::StepRecord& record) {
-    bridge->publish(record.time, record.state, record.average, record.virtual_drone);
-  };
-#else
-  throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
-                           "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
-#endif
 }
 
 std::string csv_header(const std::vector<std::string>& columns) {
@@ -63,6 +45,63 @@ void write_operator_tables(const std::filesystem::path& dir, const sim::Operator
 
 }  // namespace
 
+#ifdef STEALTHCOV_WITH_ROS2
+// The run directory's ROS 2 bridge, joined as its hookup says: each step, φ on x–y at the
+// recording's rate, the models and the camera images.
+class Ros2Link {
+ public:
+  Ros2Link(const io::ScenarioConfig& config, Ros2Hookup hookup)
+      : importance_every_(std::max(1L, std::lround(io::kImportancePeriod / config.simulation.dt))),
+        floor_z_(config.simulation.grid.lo.z()),
+        bridge_(options(config, std::move(hookup))) {}
+
+  void step(const sim::StepRecord& record, const sim::Simulation& simulation) {
+    bridge_.publish(record.time, record.state, record.average, record.virtual_drone);
+    // The projection is made here (an O(m) pass, once a period) and only the x–y map handed over.
+    if ((simulation.steps() - 1) % importance_every_ == 0) {
+      bridge_.publish_importance(simulation.time(), core::project_importance_xy(simulation.grid(), simulation.importance()),
+                                 floor_z_);
+    }
+  }
+  void model(double time, const recon::LabelledMesh& mesh) { bridge_.publish_model(time, mesh); }
+  void images(double time, const std::vector<recon::CapturedView>& views) { bridge_.publish_images(time, views); }
+  bool cameras() const { return cameras_; }
+  long images_dropped() const { return bridge_.counts().images_dropped; }
+
+ private:
+  ros2::BridgeOptions options(const io::ScenarioConfig& config, Ros2Hookup hookup) {
+    cameras_ = config.reconstruction.enabled;
+    const ros2::DiscoveryRange range = config.ros2_discovery == io::Ros2Discovery::Subnet
+                                           ? ros2::DiscoveryRange::Subnet
+                                           : ros2::DiscoveryRange::Localhost;
+    return {.domain_id = ros2::domain_id_from_environment(),
+            .stamps = hookup.system_clock_stamps ? ros2::StampClock::System : ros2::StampClock::Mission,
+            .discovery = ros2::discovery_from_environment(range),
+            .on_cmd_vel = std::move(hookup.on_command),
+            .cameras = cameras_ ? static_cast<int>(config.simulation.initial_poses.size()) : 0,
+            .model = cameras_};
+  }
+
+  long importance_every_;  // steps
+  double floor_z_;
+  bool cameras_ = false;
+  ros2::Bridge bridge_;  // last: its thread may run once it exists
+};
+#else
+class Ros2Link {
+ public:
+  Ros2Link(const io::ScenarioConfig&, Ros2Hookup) {
+    throw std::runtime_error("ros2.enabled: true, but this build has no ROS 2 bridge (configure with "
+                             "-DSTEALTHCOV_WITH_ROS2=ON, which needs Fast DDS and fastddsgen)");
+  }
+  void step(const sim::StepRecord&, const sim::Simulation&) {}
+  void model(double, const recon::LabelledMesh&) {}
+  void images(double, const std::vector<recon::CapturedView>&) {}
+  bool cameras() const { return false; }
+  long images_dropped() const { return 0; }
+};
+#endif
+
 void write_summary(const std::filesystem::path& out_dir, nlohmann::json summary, bool finished) {
   summary["finished"] = finished;
   io::write_json(out_dir / "summary.json", summary);
@@ -84,9 +123,11 @@ RunWriter::RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config
       title_(std::move(title)),
       timeseries_(dir_ / "timeseries.csv",
                   RunRecorder::header(static_cast<Index>(config.simulation.initial_poses.size()))),
-      publish_to_ros2_(ros2_publisher(config, std::move(ros2))) {
+      ros2_(config.ros2_bridge ? std::make_unique<Ros2Link>(config, std::move(ros2)) : nullptr) {
   write_summary(dir_, summary_header(config_), false);
 }
+
+RunWriter::~RunWriter() = default;
 
 std::filesystem::path RunWriter::run_dir(const std::string& name) const {
   return config_.variants.size() == 1 ? dir_ : dir_ / name;
@@ -105,7 +146,7 @@ void RunWriter::begin_run(std::string name, const sim::Simulation& simulation) {
 void RunWriter::record(const sim::StepRecord& record, double step_ms, const std::optional<io::LiveStatus>& live) {
   if (!recorder_) throw std::logic_error("RunWriter::record: no run has begun");
   recorder_->record(record, step_ms);
-  if (publish_to_ros2_) publish_to_ros2_(record);
+  if (ros2_) ros2_->step(record, *simulation_);
   if (recording_) {
     const double step_s = 1e-3 * step_ms;
     recording_->record_step(record, live.value_or(io::LiveStatus{
@@ -115,6 +156,13 @@ void RunWriter::record(const sim::StepRecord& record, double step_ms, const std:
 
 void RunWriter::record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm) {
   if (recording_) recording_->record_model(time, display_mesh, f_score_5cm);
+  if (ros2_) ros2_->model(time, display_mesh);
+}
+
+bool RunWriter::publishes_images() const { return ros2_ && ros2_->cameras(); }
+
+void RunWriter::record_images(double time, const std::vector<recon::CapturedView>& views) {
+  if (ros2_) ros2_->images(time, views);
 }
 
 void RunWriter::record_command(double time, const std::string& client, long long seq, const Vector5& sent) {
@@ -161,6 +209,7 @@ void RunWriter::finish() {
     for (const auto& [key, count] : run.operator_records.counts) own[key] = count;
     write_operator_tables(run_dir(run.figures.name), run.operator_records);
   }
+  if (publishes_images()) summary["ros2_images_dropped"] = ros2_->images_dropped();
   if (config_.plots) write_run_plots(dir_, title_, names, traces);
   write_summary(dir_, summary, true);
 }

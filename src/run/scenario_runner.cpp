@@ -108,6 +108,11 @@ RunResult run_mission(Mission& mission, RunWriter& writer, const std::filesystem
     }
   });
 
+  if (recon::ReconstructionSession* reconstruction = mission.reconstruction(); reconstruction && writer.publishes_images()) {
+    reconstruction->set_image_observer(
+        [&writer](double time, const std::vector<recon::CapturedView>& views) { writer.record_images(time, views); });
+  }
+
   const auto run_start = Clock::now();
   for (long k = 0; k < mission.total_steps() && hooks.before_step(k); ++k) {
     const auto step_start = Clock::now();

@@ -1,5 +1,5 @@
 # The bridge's conversions, without DDS.
-stealthcov_add_test(test_ros2_messages SOURCES test_ros2_messages.cpp LIBS stealthcov_ros2)
+stealthcov_add_test(test_ros2_messages SOURCES test_ros2_messages.cpp LIBS stealthcov_ros2 stealthcov_recon)
 # The discovery range and the participant QoS built for it, as values (no participant is made).
 stealthcov_add_test(test_ros2_discovery SOURCES test_ros2_discovery.cpp LIBS stealthcov_ros2 fastrtps)
 

@@ -1,11 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <stdexcept>
 
 #include "stealthcov/core/geometry.hpp"
+#include "stealthcov/core/grid.hpp"
+#include "stealthcov/core/importance_map.hpp"
 #include "stealthcov/core/safety.hpp"
 #include "stealthcov/ros2/bridge.hpp"
 #include "stealthcov/ros2/messages.hpp"
@@ -245,6 +249,166 @@ TEST(Ros2Messages, CmdVelRatesTurnThePoseAsRosTurnsIt) {
   down.angular().y(0.3);
   EXPECT_GT(operator_command(down)[4], 0.0);
   EXPECT_LT(core::optical_axis(yaw, pitch + 0.01).z(), core::optical_axis(yaw, pitch).z());
+}
+
+// A grid not centred on the origin and not square, so that a swapped axis or a wrong corner shows.
+core::GridSpec importance_grid_spec() {
+  core::GridSpec spec;
+  spec.lo = Vector3(-1.0, 0.5, 0.4);
+  spec.hi = Vector3(1.0, 1.7, 0.8);  // 10 × 6 columns of 2 heights
+  spec.cell_size = 0.2;
+  spec.num_yaw_bins = 3;
+  spec.num_pitch_bins = 2;
+  return spec;
+}
+
+TEST(Ros2Messages, ImportanceGridPutsAHighColumnAtItsRowAndColumn) {
+  const core::CellGrid grid(importance_grid_spec());
+  ASSERT_EQ(grid.nx(), 10);
+  ASSERT_EQ(grid.ny(), 6);
+  core::ImportanceField phi(grid.num_cells(), 0.2);
+  // Column (ix, iy) = (7, 4), centre (0.5, 1.4): every cell of it at φ = 1, so its mean is 1.
+  const int high_x = 7, high_y = 4;
+  for (int iz = 0; iz < grid.nz(); ++iz) {
+    const std::int64_t first = grid.position_index(high_x, high_y, iz) * grid.num_directions();
+    std::fill_n(phi.values.begin() + first, grid.num_directions(), 1.0f);
+  }
+  const core::PlanarImportance map = core::project_importance_xy(grid, phi);
+  const OccupancyGrid message = importance_message(ros_time(3.0), map, 0.4, largest_importance(map));
+
+  EXPECT_EQ(message.header().frame_id(), "map");
+  EXPECT_EQ(message.header().stamp().sec(), 3);
+  EXPECT_FLOAT_EQ(message.info().resolution(), 0.2f);
+  EXPECT_EQ(message.info().width(), 10u);
+  EXPECT_EQ(message.info().height(), 6u);
+  EXPECT_DOUBLE_EQ(message.info().origin().position().x(), -1.0);
+  EXPECT_DOUBLE_EQ(message.info().origin().position().y(), 0.5);
+  EXPECT_DOUBLE_EQ(message.info().origin().position().z(), 0.4);
+  EXPECT_DOUBLE_EQ(message.info().origin().orientation().w(), 1.0);
+  EXPECT_DOUBLE_EQ(message.info().origin().orientation().z(), 0.0);
+  ASSERT_EQ(message.data().size(), 60u);
+  for (std::uint32_t row = 0; row < 6; ++row) {
+    for (std::uint32_t column = 0; column < 10; ++column) {
+      const int value = message.data()[row * 10 + column];
+      // ROS's cell (row, column) spans origin + [column, column + 1) · resolution in x: the high
+      // column's centre must fall in it.
+      const double x = -1.0 + (column + 0.5) * 0.2, y = 0.5 + (row + 0.5) * 0.2;
+      if (std::abs(x - 0.5) < 0.1 && std::abs(y - 1.4) < 0.1) {
+        EXPECT_EQ(value, 100) << "row " << row << " column " << column;
+      } else {
+        EXPECT_EQ(value, 20) << "row " << row << " column " << column;  // 0.2 of the largest
+      }
+    }
+  }
+  EXPECT_EQ(message.data()[high_y * 10 + high_x], 100);
+}
+
+TEST(Ros2Messages, ImportanceGridStaysInZeroToHundred) {
+  core::PlanarImportance map{.nx = 4, .ny = 2, .cell_size = 0.5, .values = {0.0f, 0.5f, 1.0f, 2.0f, -0.1f, 0.004f, 0.006f, 1.99f}};
+  // Against a larger φ seen before: the page's running maximum, not this map's.
+  const OccupancyGrid against_earlier = importance_message(ros_time(0.0), map, 0.0, 4.0f);
+  const std::vector<std::int8_t> expected_earlier{0, 13, 25, 50, 0, 0, 0, 50};
+  EXPECT_EQ(against_earlier.data(), expected_earlier);
+  // φ above the largest given is clamped, and nothing is -1: every cell lies in the grid.
+  const OccupancyGrid clamped = importance_message(ros_time(0.0), map, 0.0, 1.0f);
+  const std::vector<std::int8_t> expected_clamped{0, 50, 100, 100, 0, 0, 1, 100};
+  EXPECT_EQ(clamped.data(), expected_clamped);
+  // Nothing above 0 seen yet: all 0.
+  const OccupancyGrid none = importance_message(ros_time(0.0), map, 0.0, 0.0f);
+  EXPECT_EQ(none.data(), std::vector<std::int8_t>(8, 0));
+  EXPECT_FLOAT_EQ(largest_importance(map), 2.0f);
+  // Only a φ that is not finite (never made by a run) is unknown.
+  map.values[1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(importance_message(ros_time(0.0), map, 0.0, 1.0f).data()[1], -1);
+  EXPECT_FLOAT_EQ(largest_importance(map), 2.0f);
+}
+
+TEST(Ros2Messages, CameraInfoIsThePinholeWithPixelCentresAtIntegers) {
+  const recon::CameraIntrinsics intrinsics = recon::CameraIntrinsics::from_horizontal_fov(320, 240, 87.0 * std::numbers::pi / 180.0);
+  const CameraInfo info = camera_info_message(ros_time(4.5), 2, intrinsics);
+  EXPECT_EQ(info.header().frame_id(), "drone2/camera_optical");
+  EXPECT_EQ(info.header().stamp().sec(), 4);
+  EXPECT_EQ(info.header().stamp().nanosec(), 500'000'000u);
+  EXPECT_EQ(info.width(), 320u);
+  EXPECT_EQ(info.height(), 240u);
+  EXPECT_EQ(info.distortion_model(), "plumb_bob");
+  EXPECT_EQ(info.d(), std::vector<double>(5, 0.0));
+  const auto& k = info.k();
+  const double f = 160.0 / std::tan(0.5 * 87.0 * std::numbers::pi / 180.0);
+  EXPECT_NEAR(k[0], f, 1e-9);
+  EXPECT_NEAR(k[4], f, 1e-9);
+  // The image's centre is between pixels 159 and 160: 159.5 with pixel centres at integers.
+  EXPECT_DOUBLE_EQ(k[2], 159.5);
+  EXPECT_DOUBLE_EQ(k[5], 119.5);
+  EXPECT_EQ(k[1], 0.0);
+  EXPECT_EQ(k[3], 0.0);
+  EXPECT_EQ(k[6], 0.0);
+  EXPECT_EQ(k[7], 0.0);
+  EXPECT_EQ(k[8], 1.0);
+  EXPECT_EQ(info.r(), (std::array<double, 9>{1, 0, 0, 0, 1, 0, 0, 0, 1}));
+  const std::array<double, 12> p_expected{k[0], 0, k[2], 0, 0, k[4], k[5], 0, 0, 0, 1, 0};
+  EXPECT_EQ(info.p(), p_expected);
+  // A point the project's camera puts at the centre of its pixel (u, v) = (37, 201), i.e. at
+  // (37.5, 201.5) in its own coordinates, lands on (37, 201) through ROS's K.
+  const Eigen::Vector3d point_in_camera((37.5 - intrinsics.cx) / intrinsics.fx * 2.0,
+                                        (201.5 - intrinsics.cy) / intrinsics.fy * 2.0, 2.0);
+  EXPECT_NEAR(k[0] * point_in_camera.x() / point_in_camera.z() + k[2], 37.0, 1e-9);
+  EXPECT_NEAR(k[4] * point_in_camera.y() / point_in_camera.z() + k[5], 201.0, 1e-9);
+}
+
+TEST(Ros2Messages, ImageIsRgb8RowsOfThreeBytesAPixel) {
+  recon::CameraIntrinsics intrinsics = recon::CameraIntrinsics::from_horizontal_fov(5, 3, 1.0);
+  std::vector<std::uint8_t> rgb(45);
+  for (std::size_t k = 0; k < rgb.size(); ++k) rgb[k] = static_cast<std::uint8_t>(k);
+  const Image image = image_message(ros_time(1.0), 0, intrinsics, rgb);
+  EXPECT_EQ(image.header().frame_id(), "drone0/camera_optical");
+  EXPECT_EQ(image.encoding(), "rgb8");
+  EXPECT_EQ(image.width(), 5u);
+  EXPECT_EQ(image.height(), 3u);
+  EXPECT_EQ(image.step(), 15u);
+  EXPECT_EQ(image.is_bigendian(), 0);
+  EXPECT_EQ(image.data(), rgb);
+  rgb.pop_back();
+  EXPECT_THROW(image_message(ros_time(1.0), 0, intrinsics, rgb), std::invalid_argument);
+}
+
+TEST(Ros2Messages, ModelIsATriangleListOfThreePointsPerTriangle) {
+  recon::LabelledMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0.5f}};
+  mesh.vertex_colors = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0.5f, 0.5f, 0.5f}};
+  mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const Marker marker = model_marker(ros_time(60.0), mesh);
+  EXPECT_EQ(marker.header().frame_id(), "map");
+  EXPECT_EQ(marker.header().stamp().sec(), 60);
+  EXPECT_EQ(marker.type(), 11);  // TRIANGLE_LIST
+  EXPECT_EQ(marker.action(), 0);  // ADD
+  EXPECT_EQ(marker.ns(), kModelMarkerNamespace);
+  EXPECT_EQ(marker.id(), kModelMarkerId);
+  EXPECT_DOUBLE_EQ(marker.scale().x(), 1.0);
+  EXPECT_DOUBLE_EQ(marker.scale().y(), 1.0);
+  EXPECT_DOUBLE_EQ(marker.scale().z(), 1.0);
+  EXPECT_DOUBLE_EQ(marker.pose().orientation().w(), 1.0);
+  EXPECT_DOUBLE_EQ(marker.pose().position().x(), 0.0);
+  EXPECT_GT(marker.color().a(), 0.0f);  // RViz draws nothing of a transparent marker
+  EXPECT_EQ(marker.lifetime().sec(), 0);  // forever
+  ASSERT_EQ(marker.points().size(), 6u);
+  ASSERT_EQ(marker.colors().size(), 6u);
+  const int corners[6] = {0, 1, 2, 0, 2, 3};
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::Vector3f& v = mesh.vertices[corners[k]];
+    const Eigen::Vector3f& c = mesh.vertex_colors[corners[k]];
+    EXPECT_DOUBLE_EQ(marker.points()[k].x(), v.x()) << k;
+    EXPECT_DOUBLE_EQ(marker.points()[k].y(), v.y()) << k;
+    EXPECT_DOUBLE_EQ(marker.points()[k].z(), v.z()) << k;
+    EXPECT_FLOAT_EQ(marker.colors()[k].r(), c.x()) << k;
+    EXPECT_FLOAT_EQ(marker.colors()[k].g(), c.y()) << k;
+    EXPECT_FLOAT_EQ(marker.colors()[k].b(), c.z()) << k;
+    EXPECT_FLOAT_EQ(marker.colors()[k].a(), 1.0f) << k;
+  }
+  mesh.vertex_colors.clear();
+  EXPECT_TRUE(model_marker(ros_time(60.0), mesh).colors().empty());
+  mesh.triangles.push_back({1, 2, 4});
+  EXPECT_THROW(model_marker(ros_time(60.0), mesh), std::invalid_argument);
 }
 
 TEST(Ros2Bridge, DomainIdComesFromRosDomainIdOrIsZero) {

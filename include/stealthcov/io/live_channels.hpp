@@ -18,6 +18,10 @@ const char* topic(LiveChannel channel);        // "/state", …
 const char* schema_name(LiveChannel channel);  // "stealthcov.State", …
 nlohmann::json schema(LiveChannel channel);    // its JSON Schema (encoding "jsonschema")
 
+// Seconds of mission time between two maps of /importance in a recording (the live stream's 1 Hz),
+// and between two of the ROS 2 bridge's /stealthcov/importance.
+inline constexpr double kImportancePeriod = 1.0;
+
 // The recording's own channel (not advertised live): the model as a foxglove.SceneUpdate
 // (schema that of LiveChannel::Scene) that the 3D panels draw.
 inline constexpr const char* kModelSceneTopic = "/model/scene";

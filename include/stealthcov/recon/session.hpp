@@ -6,6 +6,7 @@
 // flight field can see.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -77,6 +78,10 @@ class ReconstructionSession {
   // Captures every drone's view when t reaches the next multiple of the capture period (t is the
   // time of the poses in swarm). Returns whether it captured.
   bool maybe_capture(double t, const core::Swarm& swarm);
+  // Where set (before the first capture), gets each capture's rendered colour views, one per
+  // drone in drone order, with the capture's time, on the thread that captures.
+  using ImageObserver = std::function<void(double t, const std::vector<CapturedView>& views)>;
+  void set_image_observer(ImageObserver observer) { image_observer_ = std::move(observer); }
   bool stereo() const { return config_.mode == ReconstructionMode::rgb_stereo; }
   // Scores the model when t reaches the next multiple of the metrics period.
   bool maybe_evaluate(double t);
@@ -109,6 +114,8 @@ class ReconstructionSession {
   void evaluate(double t);
   void capture_depth(const core::Swarm& swarm);
   void capture_stereo(double t, const core::Swarm& swarm);
+  // Keeps drone i's rendered view for the image observer, if there is one.
+  void keep_view(Index drone, const RgbdFrame& view);
 
   ReconstructionConfig config_;
   MetricsConfig metrics_config_;
@@ -125,6 +132,8 @@ class ReconstructionSession {
   ModelDepthPrior depth_prior_;  // casts rays into fusion_
   LabelledMesh model_;     // the mesh of the last evaluation
   std::vector<CameraPose> picture_poses_;
+  ImageObserver image_observer_;
+  std::vector<CapturedView> views_;  // of the current capture, for image_observer_
   long captures_ = 0;      // capture periods passed
   long evaluations_ = 0;   // metrics periods passed
   double last_time_ = 0;

@@ -57,4 +57,12 @@ struct RgbdFrame {
   std::vector<std::uint8_t> rgb;
 };
 
+// One drone's rendered colour view of a capture, as the reconstruction hands it out (the ROS 2
+// bridge's camera topics): rgb is 8-bit, row-major, 3 bytes per pixel, top row first.
+struct CapturedView {
+  int drone = 0;
+  CameraIntrinsics intrinsics;
+  std::vector<std::uint8_t> rgb;
+};
+
 }  // namespace stealthcov::recon

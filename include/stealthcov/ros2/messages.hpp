@@ -11,16 +11,24 @@
 // of /stealthcov/average_pose and /stealthcov/virtual_pose). Drones count from 0, as the time
 // series' d<i> columns do.
 #include <chrono>
+#include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "geometry_msgs/msg/PoseArray.h"
 #include "geometry_msgs/msg/PoseStamped.h"
 #include "geometry_msgs/msg/Twist.h"
+#include "nav_msgs/msg/OccupancyGrid.h"
 #include "rosgraph_msgs/msg/Clock.h"
+#include "sensor_msgs/msg/CameraInfo.h"
+#include "sensor_msgs/msg/Image.h"
+#include "stealthcov/core/importance_map.hpp"
 #include "stealthcov/core/stealth.hpp"
 #include "stealthcov/core/swarm.hpp"
+#include "stealthcov/recon/types.hpp"
 #include "tf2_msgs/msg/TFMessage.h"
+#include "visualization_msgs/msg/Marker.h"
 
 #include <Eigen/Geometry>
 
@@ -33,6 +41,17 @@ using TFMessage = tf2_msgs::msg::dds_::TFMessage_;
 using Twist = geometry_msgs::msg::dds_::Twist_;
 using Clock = rosgraph_msgs::msg::dds_::Clock_;
 using Time = builtin_interfaces::msg::dds_::Time_;
+using OccupancyGrid = nav_msgs::msg::dds_::OccupancyGrid_;
+using Image = sensor_msgs::msg::dds_::Image_;
+using CameraInfo = sensor_msgs::msg::dds_::CameraInfo_;
+using Marker = visualization_msgs::msg::dds_::Marker_;
+
+// visualization_msgs/Marker's constants (not on the wire, so not in its IDL).
+inline constexpr std::int32_t kMarkerTriangleList = 11;
+inline constexpr std::int32_t kMarkerAdd = 0;
+// The model's marker: one namespace and id, so each new model replaces the one before.
+inline constexpr const char* kModelMarkerNamespace = "stealthcov/model";
+inline constexpr std::int32_t kModelMarkerId = 0;
 
 inline constexpr const char* kWorldFrame = "map";
 inline constexpr const char* kAverageFrame = "average";
@@ -64,6 +83,32 @@ PoseArray drones_message(const Time& stamp, const core::Swarm& swarm);
 TFMessage tf_message(const Time& stamp, const core::Swarm& swarm, const core::AveragePose& average,
                      const core::VirtualDrone& virtual_drone);
 Clock clock_message(const Time& now);
+
+// /stealthcov/importance: φ on x–y (core::project_importance_xy, as the live /importance) as an
+// occupancy grid in `map`: cell (ix, iy) is data[iy · width + ix] (x along a row, rows from the
+// origin), the origin is the grid's corner at height z, identity orientation. A value is
+// round(100 · φ / largest) clamped to 0..100, as the live page colours φ against the largest φ it
+// has seen; 0 everywhere while largest ≤ 0. Every cell lies in the scene's grid: -1 (unknown) only
+// for a φ that is not finite, which a run never makes.
+OccupancyGrid importance_message(const Time& stamp, const core::PlanarImportance& importance, double z,
+                                 float largest);
+// The largest finite φ of the map (0 where it has none above 0): what importance_message's
+// `largest` keeps the running maximum of.
+float largest_importance(const core::PlanarImportance& importance);
+
+// /drone<i>/camera/image_raw: a rendered view (rgb8, rows of 3 · width bytes, top row first) in the
+// drone's optical frame. Throws std::invalid_argument where rgb is not 3 · width · height bytes.
+Image image_message(const Time& stamp, Index drone, const recon::CameraIntrinsics& intrinsics,
+                    std::span<const std::uint8_t> rgb);
+// /drone<i>/camera/camera_info of the same view: K from the intrinsics with ROS's pixel centres
+// at integers (CameraIntrinsics puts them at half-integers: c_ROS = c − 0.5), no distortion
+// (plumb_bob, zeros), R identity, P = [K | 0].
+CameraInfo camera_info_message(const Time& stamp, Index drone, const recon::CameraIntrinsics& intrinsics);
+
+// /stealthcov/model: the mesh as one TRIANGLE_LIST marker in `map` (three points per triangle,
+// each with its vertex's colour, or white without colours; scale 1, identity pose, namespace and
+// id fixed, ADD). Throws std::invalid_argument when a triangle names a missing vertex.
+Marker model_marker(const Time& stamp, const recon::LabelledMesh& mesh);
 
 // /cmd_vel as the operator's command u_h = (v, ωh, ωv): linear → v (m/s in `map`), angular.z → the
 // yaw rate, angular.y → the pitch rate (positive tilts the camera down, as a positive turn about

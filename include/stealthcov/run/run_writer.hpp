@@ -6,10 +6,12 @@
 // operator keeps; and each run's recording.mcap (run/mcap_recording.hpp; `recording.mcap: false`
 // turns it off), in the directory when it holds one run, else in the run's own subdirectory, as
 // its operator's tables and its reconstruction are. With `ros2.enabled`, each step also goes to
-// ROS 2 (ros2/bridge.hpp) as it is recorded.
+// ROS 2 (ros2/bridge.hpp) as it is recorded, and φ on x–y every io::kImportancePeriod of mission
+// time, each model recorded and, with a reconstruction, each capture's images.
 #include <filesystem>
 #include <functional>
 #include <list>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +41,8 @@ struct Ros2Hookup {
   bool system_clock_stamps = false;  // real time (serve at speed 1): no /clock
 };
 
+class Ros2Link;  // run_writer.cpp: the bridge, in a build with one
+
 class RunWriter {
  public:
   // What the writer keeps of an ended run until finish() files it.
@@ -53,6 +57,7 @@ class RunWriter {
   // plots. Joins ROS 2's domain as `ros2` says where the configuration enables the bridge
   // (std::runtime_error where this build has none).
   RunWriter(std::filesystem::path dir, const io::ScenarioConfig& config, std::string title, Ros2Hookup ros2 = {});
+  ~RunWriter();
 
   // Starts recording the run `name` (the time series' `variant` column) of `simulation`, which
   // must outlive the run.
@@ -63,6 +68,11 @@ class RunWriter {
   // The current run's reconstruction handed over a model at mission time `time` (see
   // McapRecording::record_model; safe from the reconstruction's thread).
   void record_model(double time, const recon::LabelledMesh& display_mesh, std::optional<double> f_score_5cm);
+  // Whether the camera images of a capture go anywhere (ROS 2 with a reconstruction).
+  bool publishes_images() const;
+  // One capture's views at mission time `time`, to ROS 2 (safe from the reconstruction's thread;
+  // never waits for DDS).
+  void record_images(double time, const std::vector<recon::CapturedView>& views);
   // A live operator's command as sent, applied from mission time `time`.
   void record_command(double time, const std::string& client, long long seq, const Vector5& sent);
   // Ends the current run: its figures (the state after the last step included), its
@@ -91,7 +101,7 @@ class RunWriter {
   std::optional<RunRecorder> recorder_;
   const sim::Simulation* simulation_ = nullptr;  // of the current run
   std::optional<McapRecording> recording_;       // of the current run, unless turned off
-  std::function<void(const sim::StepRecord&)> publish_to_ros2_;  // where ros2.enabled: owns the bridge
+  std::unique_ptr<Ros2Link> ros2_;  // where ros2.enabled
   std::vector<EndedRun> ended_;
 };
 
