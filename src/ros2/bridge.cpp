@@ -320,6 +320,8 @@ void Bridge::write_loop() {
     if (model) participant_->model_writer->write(&*model);
     lock.lock();
     if (has_step) ++counts_.published;
+    if (importance) ++counts_.maps_published;
+    if (model) ++counts_.models_published;
   }
 }
 

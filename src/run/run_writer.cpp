@@ -57,8 +57,9 @@ class Ros2Link {
 
   void step(const sim::StepRecord& record, const sim::Simulation& simulation) {
     bridge_.publish(record.time, record.state, record.average, record.virtual_drone);
-    // The projection is made here (an O(m) pass, once a period) and only the x–y map handed over.
-    if ((simulation.steps() - 1) % importance_every_ == 0) {
+    // At the steps the recording writes /importance at. The projection is made here (an O(m)
+    // pass, once a period) and only the x–y map handed over.
+    if (simulation.steps() % importance_every_ == 0) {
       bridge_.publish_importance(simulation.time(), core::project_importance_xy(simulation.grid(), simulation.importance()),
                                  floor_z_);
     }

@@ -29,7 +29,7 @@ add_library(ros2_cyclone_peer STATIC cyclone_peer.cpp ${cyclone_sources})
 target_include_directories(ros2_cyclone_peer PRIVATE ${cyclone_dir})
 target_link_libraries(ros2_cyclone_peer PUBLIC CycloneDDS::ddsc)
 add_executable(test_ros2_interop test_ros2_interop.cpp)
-target_link_libraries(test_ros2_interop PRIVATE stealthcov_ros2 ros2_cyclone_peer fastrtps GTest::gtest_main)
+target_link_libraries(test_ros2_interop PRIVATE stealthcov_ros2 stealthcov_recon ros2_cyclone_peer fastrtps GTest::gtest_main)
 target_compile_definitions(test_ros2_interop PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
                                                      STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_ros2_interop stealthcov)

@@ -1,6 +1,8 @@
 #include "cyclone_peer.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <thread>
 #include <utility>
 
@@ -10,8 +12,12 @@
 #include "geometry_msgs/msg/PoseArray.h"  // idlc's
 #include "geometry_msgs/msg/PoseStamped.h"
 #include "geometry_msgs/msg/Twist.h"
+#include "nav_msgs/msg/OccupancyGrid.h"
 #include "rosgraph_msgs/msg/Clock.h"
+#include "sensor_msgs/msg/CameraInfo.h"
+#include "sensor_msgs/msg/Image.h"
 #include "tf2_msgs/msg/TFMessage.h"
+#include "visualization_msgs/msg/Marker.h"
 
 namespace stealthcov::ros2::test {
 namespace {
@@ -61,6 +67,78 @@ PeerPoseArray peer_pose_array(const geometry_msgs_msg_dds__PoseArray_& message) 
 
 long long clock_ns(const rosgraph_msgs_msg_dds__Clock_& message) {
   return message.clock.sec * 1'000'000'000LL + message.clock.nanosec;
+}
+
+PeerGrid peer_grid(const nav_msgs_msg_dds__OccupancyGrid_& message) {
+  const auto& info = message.info;
+  const auto& q = info.origin.orientation;
+  return {.sec = message.header.stamp.sec,
+          .nanosec = message.header.stamp.nanosec,
+          .frame_id = message.header.frame_id,
+          .load_sec = info.map_load_time.sec,
+          .load_nanosec = info.map_load_time.nanosec,
+          .resolution = info.resolution,
+          .width = info.width,
+          .height = info.height,
+          .origin = {info.origin.position.x, info.origin.position.y, info.origin.position.z},
+          .orientation = {q.x, q.y, q.z, q.w},
+          .data = std::vector<std::int8_t>(message.data._buffer, message.data._buffer + message.data._length)};
+}
+
+PeerCameraInfo peer_camera_info(const sensor_msgs_msg_dds__CameraInfo_& message) {
+  PeerCameraInfo info{.sec = message.header.stamp.sec,
+                      .nanosec = message.header.stamp.nanosec,
+                      .frame_id = message.header.frame_id,
+                      .width = message.width,
+                      .height = message.height,
+                      .distortion_model = message.distortion_model,
+                      .d = std::vector<double>(message.d._buffer, message.d._buffer + message.d._length)};
+  std::copy(std::begin(message.k), std::end(message.k), info.k.begin());
+  std::copy(std::begin(message.r), std::end(message.r), info.r.begin());
+  std::copy(std::begin(message.p), std::end(message.p), info.p.begin());
+  return info;
+}
+
+PeerImage peer_image(const sensor_msgs_msg_dds__Image_& message) {
+  return {.sec = message.header.stamp.sec,
+          .nanosec = message.header.stamp.nanosec,
+          .frame_id = message.header.frame_id,
+          .width = message.width,
+          .height = message.height,
+          .step = message.step,
+          .encoding = message.encoding,
+          .is_bigendian = message.is_bigendian,
+          .data = std::vector<std::uint8_t>(message.data._buffer, message.data._buffer + message.data._length)};
+}
+
+PeerMarker peer_marker(const visualization_msgs_msg_dds__Marker_& message) {
+  PeerMarker marker{.sec = message.header.stamp.sec,
+                    .nanosec = message.header.stamp.nanosec,
+                    .frame_id = message.header.frame_id,
+                    .ns = message.ns,
+                    .id = message.id,
+                    .type = message.type,
+                    .action = message.action,
+                    .position = {message.pose.position.x, message.pose.position.y, message.pose.position.z},
+                    .scale = {message.scale.x, message.scale.y, message.scale.z},
+                    .orientation = {message.pose.orientation.x, message.pose.orientation.y,
+                                    message.pose.orientation.z, message.pose.orientation.w},
+                    .color = {message.color.r, message.color.g, message.color.b, message.color.a}};
+  for (std::uint32_t k = 0; k < message.points._length; ++k) {
+    const auto& point = message.points._buffer[k];
+    marker.points.push_back({point.x, point.y, point.z});
+  }
+  for (std::uint32_t k = 0; k < message.colors._length; ++k) {
+    const auto& colour = message.colors._buffer[k];
+    marker.colors.push_back({colour.r, colour.g, colour.b, colour.a});
+  }
+  const auto empty = [](const char* text) { return text == nullptr || *text == '\0'; };
+  marker.unused_empty = empty(message.texture_resource) && empty(message.texture.format) &&
+                        message.texture.data._length == 0 && message.uv_coordinates._length == 0 &&
+                        empty(message.text) && empty(message.mesh_resource) && empty(message.mesh_file.filename) &&
+                        message.mesh_file.data._length == 0 && !message.mesh_use_embedded_materials &&
+                        !message.frame_locked && message.lifetime.sec == 0 && message.lifetime.nanosec == 0;
+  return marker;
 }
 
 // Takes every sample `reader` holds, each converted by `convert` from the C type Sample.
@@ -132,6 +210,43 @@ int CyclonePeer::clock_reader(const std::string& topic_name, bool best_effort) {
   const dds_entity_t topic =
       dds_create_topic(participant_, &rosgraph_msgs_msg_dds__Clock__desc, topic_name.c_str(), nullptr, nullptr);
   return reader(topic, false, best_effort);
+}
+
+int CyclonePeer::topic(const void* descriptor, const std::string& topic_name) {
+  return dds_create_topic(participant_, static_cast<const dds_topic_descriptor_t*>(descriptor), topic_name.c_str(),
+                          nullptr, nullptr);
+}
+
+int CyclonePeer::grid_reader(const std::string& topic_name) {
+  return reader(topic(&nav_msgs_msg_dds__OccupancyGrid__desc, topic_name), false, false);
+}
+
+std::vector<PeerGrid> CyclonePeer::take_grids(int reader) {
+  return take_all<nav_msgs_msg_dds__OccupancyGrid_>(reader, peer_grid);
+}
+
+int CyclonePeer::camera_info_reader(const std::string& topic_name) {
+  return reader(topic(&sensor_msgs_msg_dds__CameraInfo__desc, topic_name), false, true);
+}
+
+std::vector<PeerCameraInfo> CyclonePeer::take_camera_infos(int reader) {
+  return take_all<sensor_msgs_msg_dds__CameraInfo_>(reader, peer_camera_info);
+}
+
+int CyclonePeer::image_reader(const std::string& topic_name) {
+  return reader(topic(&sensor_msgs_msg_dds__Image__desc, topic_name), false, true);
+}
+
+std::vector<PeerImage> CyclonePeer::take_images(int reader) {
+  return take_all<sensor_msgs_msg_dds__Image_>(reader, peer_image);
+}
+
+int CyclonePeer::marker_reader(const std::string& topic_name, bool transient_local) {
+  return reader(topic(&visualization_msgs_msg_dds__Marker__desc, topic_name), transient_local, false);
+}
+
+std::vector<PeerMarker> CyclonePeer::take_markers(int reader) {
+  return take_all<visualization_msgs_msg_dds__Marker_>(reader, peer_marker);
 }
 
 std::vector<PeerTf> CyclonePeer::take_tf(int reader) { return take_all<tf2_msgs_msg_dds__TFMessage_>(reader, peer_tf); }
@@ -244,6 +359,26 @@ std::vector<unsigned char> CyclonePeer::serialized(const PeerTf& tf) {
   sample.transforms._buffer = transforms.data();
   sample.transforms._release = false;
   return serialized("tf", &tf2_msgs_msg_dds__TFMessage__desc, &sample);
+}
+
+std::vector<unsigned char> CyclonePeer::serialized(const PeerGrid& grid) {
+  std::string frame_id = grid.frame_id;  // the C sample points into these
+  std::vector<std::int8_t> data = grid.data;
+  nav_msgs_msg_dds__OccupancyGrid_ sample{};
+  sample.header.stamp.sec = grid.sec;
+  sample.header.stamp.nanosec = grid.nanosec;
+  sample.header.frame_id = frame_id.data();
+  sample.info.map_load_time.sec = grid.load_sec;
+  sample.info.map_load_time.nanosec = grid.load_nanosec;
+  sample.info.resolution = grid.resolution;
+  sample.info.width = grid.width;
+  sample.info.height = grid.height;
+  sample.info.origin.position = {grid.origin[0], grid.origin[1], grid.origin[2]};
+  sample.info.origin.orientation = {grid.orientation[0], grid.orientation[1], grid.orientation[2], grid.orientation[3]};
+  sample.data._maximum = sample.data._length = static_cast<std::uint32_t>(data.size());
+  sample.data._buffer = data.data();
+  sample.data._release = false;
+  return serialized("grid", &nav_msgs_msg_dds__OccupancyGrid__desc, &sample);
 }
 
 }  // namespace stealthcov::ros2::test

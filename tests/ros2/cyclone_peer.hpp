@@ -52,6 +52,61 @@ using PeerTf = std::vector<PeerTransform>;
 // A geometry_msgs/PoseArray: its poses, each given the array's stamp and frame.
 using PeerPoseArray = std::vector<PeerPose>;
 
+// A nav_msgs/OccupancyGrid as plain values (map_load_time and the origin's orientation included).
+struct PeerGrid {
+  std::int32_t sec = 0;
+  std::uint32_t nanosec = 0;
+  std::string frame_id;
+  std::int32_t load_sec = 0;
+  std::uint32_t load_nanosec = 0;
+  float resolution = 0;
+  std::uint32_t width = 0, height = 0;
+  std::array<double, 3> origin{};
+  std::array<double, 4> orientation{};  // x, y, z, w
+  std::vector<std::int8_t> data;
+  long long stamp_ns() const { return sec * 1'000'000'000LL + nanosec; }
+};
+
+// A sensor_msgs/CameraInfo (the region of interest left out: the bridge sends it zero).
+struct PeerCameraInfo {
+  std::int32_t sec = 0;
+  std::uint32_t nanosec = 0;
+  std::string frame_id;
+  std::uint32_t width = 0, height = 0;
+  std::string distortion_model;
+  std::vector<double> d;
+  std::array<double, 9> k{}, r{};
+  std::array<double, 12> p{};
+  long long stamp_ns() const { return sec * 1'000'000'000LL + nanosec; }
+};
+
+// A sensor_msgs/Image.
+struct PeerImage {
+  std::int32_t sec = 0;
+  std::uint32_t nanosec = 0;
+  std::string frame_id;
+  std::uint32_t width = 0, height = 0, step = 0;
+  std::string encoding;
+  std::uint8_t is_bigendian = 0;
+  std::vector<std::uint8_t> data;
+  long long stamp_ns() const { return sec * 1'000'000'000LL + nanosec; }
+};
+
+// A visualization_msgs/Marker: what the bridge sets of it (the texture, the mesh file and the
+// text are checked to be empty, as `unused_empty`).
+struct PeerMarker {
+  std::int32_t sec = 0;
+  std::uint32_t nanosec = 0;
+  std::string frame_id, ns;
+  std::int32_t id = 0, type = 0, action = 0;
+  std::array<double, 3> position{}, scale{};
+  std::array<double, 4> orientation{};  // x, y, z, w
+  std::array<float, 4> color{};         // r, g, b, a
+  std::vector<std::array<double, 3>> points;
+  std::vector<std::array<float, 4>> colors;
+  bool unused_empty = false;
+};
+
 class CyclonePeer {
  public:
   // Joins `domain` on loopback only (no multicast; the peers found by unicast on 127.0.0.1).
@@ -80,6 +135,17 @@ class CyclonePeer {
   int clock_reader(const std::string& topic, bool best_effort);
   std::vector<long long> take_clock_ns(int reader);
 
+  // Readers of /stealthcov/importance (the default QoS), of a camera's image and info (best
+  // effort, as ROS 2's sensor-data profile) and of the model (reliable, `transient_local` or not).
+  int grid_reader(const std::string& topic);
+  std::vector<PeerGrid> take_grids(int reader);
+  int camera_info_reader(const std::string& topic);
+  std::vector<PeerCameraInfo> take_camera_infos(int reader);
+  int image_reader(const std::string& topic);
+  std::vector<PeerImage> take_images(int reader);
+  int marker_reader(const std::string& topic, bool transient_local);
+  std::vector<PeerMarker> take_markers(int reader);
+
   // A geometry_msgs/Twist writer of `topic` with ROS 2's default QoS; its handle (≤ 0 on failure).
   int twist_writer(const std::string& topic);
   int matched_readers(int writer) const;
@@ -88,9 +154,11 @@ class CyclonePeer {
   // The CDR bytes (from the encapsulation header on) of `pose` and of `tf` as Cyclone serializes them.
   std::vector<unsigned char> serialized(const PeerPose& pose);
   std::vector<unsigned char> serialized(const PeerTf& tf);
+  std::vector<unsigned char> serialized(const PeerGrid& grid);
 
  private:
   int pose_topic(const std::string& topic_name);
+  int topic(const void* descriptor, const std::string& topic_name);
   int reader(int topic, bool transient_local, bool best_effort);
   // Cyclone's serialization of `sample`, a sample of the type `descriptor` (a dds_topic_descriptor_t),
   // through a topic of this participant's own, named after `name`.

@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "../support/run_program.hpp"
 #include "cyclone_peer.hpp"
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "nav_msgs/msg/OccupancyGridPubSubTypes.h"
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/ros2/bridge.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
@@ -31,6 +33,10 @@ namespace {
 
 using namespace std::chrono_literals;
 using test::CyclonePeer;
+using test::PeerCameraInfo;
+using test::PeerGrid;
+using test::PeerImage;
+using test::PeerMarker;
 using test::PeerPose;
 using test::PeerPoseArray;
 using test::PeerTf;
@@ -346,6 +352,251 @@ TEST(Ros2Interop, FastDdsAndCycloneSerializeAPoseToTheSameBytes) {
   EXPECT_EQ(fast_bytes, cyclone_bytes);
 }
 
+PeerGrid peer_grid(const OccupancyGrid& message) {
+  const auto& info = message.info();
+  const auto& q = info.origin().orientation();
+  return {.sec = message.header().stamp().sec(),
+          .nanosec = message.header().stamp().nanosec(),
+          .frame_id = message.header().frame_id(),
+          .load_sec = info.map_load_time().sec(),
+          .load_nanosec = info.map_load_time().nanosec(),
+          .resolution = info.resolution(),
+          .width = info.width(),
+          .height = info.height(),
+          .origin = {info.origin().position().x(), info.origin().position().y(), info.origin().position().z()},
+          .orientation = {q.x(), q.y(), q.z(), q.w()},
+          .data = message.data()};
+}
+
+void expect_same_grid(const PeerGrid& received, const OccupancyGrid& sent, const std::string& what) {
+  const PeerGrid expected = peer_grid(sent);
+  EXPECT_EQ(received.stamp_ns(), expected.stamp_ns()) << what;
+  EXPECT_EQ(received.frame_id, expected.frame_id) << what;
+  EXPECT_EQ(received.resolution, expected.resolution) << what;
+  EXPECT_EQ(received.width, expected.width) << what;
+  EXPECT_EQ(received.height, expected.height) << what;
+  EXPECT_EQ(received.origin, expected.origin) << what;
+  EXPECT_EQ(received.orientation, expected.orientation) << what;
+  EXPECT_EQ(received.data, expected.data) << what;
+}
+
+// A φ map of 7 × 5 cells (odd, so that the int8 data ends off CDR's alignment) with a ramp in x
+// and a peak at (ix, iy) = (5, 3).
+core::PlanarImportance handed_importance(float peak) {
+  core::PlanarImportance map{.nx = 7, .ny = 5, .cell_size = 0.25, .origin = Vector2(-0.75, 1.5)};
+  for (int iy = 0; iy < map.ny; ++iy) {
+    for (int ix = 0; ix < map.nx; ++ix) map.values.push_back(0.1f * static_cast<float>(ix));
+  }
+  map.values[3 * 7 + 5] = peak;
+  return map;
+}
+
+// Waits for the match on both sides of one of the bridge's topics.
+void expect_matched(const Bridge& bridge, const CyclonePeer& cyclone, const std::string& topic, int reader) {
+  ASSERT_GT(reader, 0) << topic;
+  ASSERT_TRUE(bridge.wait_for_subscribers(topic, 1, 10s)) << "the bridge's writer of " << topic
+                                                          << " found no Cyclone reader in 10 s";
+  ASSERT_TRUE(wait_until([&] { return cyclone.matched_writers(reader) >= 1; }, 10s))
+      << "Cyclone's reader of " << topic << " found no bridge writer in 10 s";
+}
+
+// /stealthcov/importance: each map as handed over, scaled against the largest φ of every map so
+// far (as the live page colours it), not only its own.
+TEST(Ros2Interop, CycloneReceivesTheImportanceGridAsHanded) {
+  const int domain = test_domain();
+  Bridge bridge(BridgeOptions{.domain_id = domain});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int reader = cyclone.grid_reader("rt/stealthcov/importance");
+  expect_matched(bridge, cyclone, "/stealthcov/importance", reader);
+
+  std::vector<PeerGrid> received;
+  const auto hand_over_and_receive = [&](double time, float peak) {
+    bridge.publish_importance(time, handed_importance(peak), 0.4);
+    ASSERT_TRUE(wait_until(
+        [&] {
+          for (PeerGrid& grid : cyclone.take_grids(reader)) received.push_back(std::move(grid));
+          return !received.empty() && received.back().stamp_ns() == stamp_ns(ros_time(time));
+        },
+        10s))
+        << "the map at " << time << " s did not arrive in 10 s";
+  };
+  hand_over_and_receive(1.0, 2.0f);
+  hand_over_and_receive(2.0, 1.0f);  // a lower peak: still scaled against 2
+  ASSERT_EQ(received.size(), 2u);
+  expect_same_grid(received[0], importance_message(ros_time(1.0), handed_importance(2.0f), 0.4, 2.0f), "first map");
+  expect_same_grid(received[1], importance_message(ros_time(2.0), handed_importance(1.0f), 0.4, 2.0f), "second map");
+  EXPECT_EQ(received[0].data[3 * 7 + 5], 100);
+  EXPECT_EQ(received[1].data[3 * 7 + 5], 50);
+  EXPECT_EQ(received[1].data[6], 30);  // (ix, iy) = (6, 0): φ = 0.6 of the largest 2
+  EXPECT_EQ(received[1].frame_id, "map");
+  EXPECT_EQ(received[1].origin, (std::array<double, 3>{-0.75, 1.5, 0.4}));
+  EXPECT_EQ(received[1].orientation, (std::array<double, 4>{0, 0, 0, 1}));
+  EXPECT_EQ(bridge.counts().maps_published, 2);
+}
+
+// Each drone's camera: image and camera info with one stamp and the drone's optical frame, as
+// handed over; best effort, so the capture is handed over again until one arrives whole.
+TEST(Ros2Interop, CycloneReceivesEachDronesImageAndCameraInfo) {
+  const int domain = test_domain();
+  constexpr int kDrones = 2;
+  Bridge bridge(BridgeOptions{.domain_id = domain, .cameras = kDrones});
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  std::vector<int> image_readers, info_readers;
+  for (int i = 0; i < kDrones; ++i) {
+    const std::string prefix = "/drone" + std::to_string(i) + "/camera/";
+    image_readers.push_back(cyclone.image_reader("rt" + prefix + "image_raw"));
+    info_readers.push_back(cyclone.camera_info_reader("rt" + prefix + "camera_info"));
+    expect_matched(bridge, cyclone, prefix + "image_raw", image_readers.back());
+    expect_matched(bridge, cyclone, prefix + "camera_info", info_readers.back());
+  }
+  // The default camera: 230 400 bytes an image, which DDS sends in fragments.
+  const recon::CameraIntrinsics intrinsics = recon::CameraIntrinsics::from_horizontal_fov(320, 240, 1.5);
+  std::vector<recon::CapturedView> views;
+  for (int i = 0; i < kDrones; ++i) {
+    recon::CapturedView& view = views.emplace_back(recon::CapturedView{.drone = i, .intrinsics = intrinsics});
+    view.rgb.resize(3 * 320 * 240);
+    for (std::size_t k = 0; k < view.rgb.size(); ++k) view.rgb[k] = static_cast<std::uint8_t>(k * 7 + 101 * i);
+  }
+  std::vector<std::vector<PeerImage>> images(kDrones);
+  std::vector<std::vector<PeerCameraInfo>> infos(kDrones);
+  const auto every_drone_received = [&] {
+    for (int i = 0; i < kDrones; ++i) {
+      for (PeerImage& image : cyclone.take_images(image_readers[i])) images[i].push_back(std::move(image));
+      for (PeerCameraInfo& info : cyclone.take_camera_infos(info_readers[i])) infos[i].push_back(std::move(info));
+      if (images[i].empty() || infos[i].empty()) return false;
+    }
+    return true;
+  };
+  bool received = false;
+  for (int capture = 1; capture <= 100 && !received; ++capture) {
+    bridge.publish_images(capture, views);
+    received = wait_until(every_drone_received, 100ms);
+  }
+  ASSERT_TRUE(received) << "no capture's image and camera info arrived for every drone in 100 hand-overs";
+  for (int i = 0; i < kDrones; ++i) {
+    const std::string what = "drone " + std::to_string(i);
+    const PeerImage& image = images[i].front();
+    const Image sent_image = image_message(ros_time(0.0), i, intrinsics, views[i].rgb);
+    EXPECT_EQ(image.frame_id, "drone" + std::to_string(i) + "/camera_optical") << what;
+    EXPECT_EQ(image.encoding, "rgb8") << what;
+    EXPECT_EQ(image.width, 320u) << what;
+    EXPECT_EQ(image.height, 240u) << what;
+    EXPECT_EQ(image.step, 960u) << what;
+    EXPECT_EQ(image.is_bigendian, 0) << what;
+    EXPECT_TRUE(image.data == sent_image.data()) << what << ": the pixels differ";
+    // The stamp is a capture's (mission time, whole seconds here).
+    EXPECT_EQ(image.nanosec, 0u) << what;
+    EXPECT_GE(image.sec, 1) << what;
+    const CameraInfo sent_info = camera_info_message(ros_time(image.sec), i, intrinsics);
+    // The info of the image's capture is among those received (written just before it).
+    const auto info = std::ranges::find(infos[i], image.stamp_ns(), &PeerCameraInfo::stamp_ns);
+    ASSERT_NE(info, infos[i].end()) << what << ": no camera info with the image's stamp";
+    EXPECT_EQ(info->frame_id, image.frame_id) << what;
+    EXPECT_EQ(info->width, 320u) << what;
+    EXPECT_EQ(info->height, 240u) << what;
+    EXPECT_EQ(info->distortion_model, "plumb_bob") << what;
+    EXPECT_EQ(info->d, sent_info.d()) << what;
+    EXPECT_EQ(info->k, sent_info.k()) << what;
+    EXPECT_EQ(info->r, sent_info.r()) << what;
+    EXPECT_EQ(info->p, sent_info.p()) << what;
+    EXPECT_DOUBLE_EQ(info->k[2], intrinsics.cx - 0.5) << what;
+  }
+}
+
+// /stealthcov/model is latched (transient local, depth 1): a reader that joins after the last
+// model was written still gets it, and only it.
+TEST(Ros2Interop, ALateJoiningCycloneReaderGetsTheLastModel) {
+  const int domain = test_domain();
+  Bridge bridge(BridgeOptions{.domain_id = domain, .model = true});
+  // A model of 2000 triangles (240 kB as a marker: sent in fragments), then a smaller one.
+  recon::LabelledMesh first, last;
+  for (int k = 0; k < 2000; ++k) {
+    const float x = 0.01f * static_cast<float>(k);
+    first.vertices.insert(first.vertices.end(), {{x, 0, 0}, {x, 1, 0}, {x, 0, 1}});
+    first.vertex_colors.insert(first.vertex_colors.end(), {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}});
+    first.triangles.push_back({3 * k, 3 * k + 1, 3 * k + 2});
+  }
+  last.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0.5f}};
+  last.vertex_colors = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0.5f, 0.25f, 0.75f}};
+  last.triangles = {{0, 1, 2}, {0, 2, 3}};
+  bridge.publish_model(10.0, first);
+  ASSERT_TRUE(wait_until([&] { return bridge.counts().models_published == 1; }, 10s));
+  bridge.publish_model(20.0, last);
+  ASSERT_TRUE(wait_until([&] { return bridge.counts().models_published == 2; }, 10s));
+
+  CyclonePeer cyclone(domain);  // joins only now
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  const int reader = cyclone.marker_reader("rt/stealthcov/model", true);
+  expect_matched(bridge, cyclone, "/stealthcov/model", reader);
+  std::vector<PeerMarker> received;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        for (PeerMarker& marker : cyclone.take_markers(reader)) received.push_back(std::move(marker));
+        return !received.empty();
+      },
+      10s))
+      << "the late-joining reader got no model in 10 s";
+  std::this_thread::sleep_for(200ms);  // anything more the writer's history held would arrive by now
+  for (PeerMarker& marker : cyclone.take_markers(reader)) received.push_back(std::move(marker));
+  ASSERT_EQ(received.size(), 1u) << "depth 1: only the last model is kept for late joiners";
+  const PeerMarker& marker = received.front();
+  const Marker sent = model_marker(ros_time(20.0), last);
+  EXPECT_EQ(marker.sec, 20);
+  EXPECT_EQ(marker.frame_id, "map");
+  EXPECT_EQ(marker.ns, kModelMarkerNamespace);
+  EXPECT_EQ(marker.id, kModelMarkerId);
+  EXPECT_EQ(marker.type, 11);  // TRIANGLE_LIST
+  EXPECT_EQ(marker.action, 0);  // ADD
+  EXPECT_EQ(marker.scale, (std::array<double, 3>{1, 1, 1}));
+  EXPECT_EQ(marker.position, (std::array<double, 3>{0, 0, 0}));
+  EXPECT_EQ(marker.orientation, (std::array<double, 4>{0, 0, 0, 1}));
+  EXPECT_EQ(marker.color, (std::array<float, 4>{1, 1, 1, 1}));
+  EXPECT_TRUE(marker.unused_empty) << "a texture, mesh file, text or lifetime was sent";
+  ASSERT_EQ(marker.points.size(), sent.points().size());
+  ASSERT_EQ(marker.colors.size(), sent.colors().size());
+  for (std::size_t k = 0; k < sent.points().size(); ++k) {
+    const auto& point = sent.points()[k];
+    const auto& colour = sent.colors()[k];
+    EXPECT_EQ(marker.points[k], (std::array<double, 3>{point.x(), point.y(), point.z()})) << "point " << k;
+    EXPECT_EQ(marker.colors[k], (std::array<float, 4>{colour.r(), colour.g(), colour.b(), colour.a()}))
+        << "colour " << k;
+  }
+}
+
+// An OccupancyGrid: nested structs of every width (int32, uint32, float, double) and an int8
+// sequence of odd length, as Fast DDS and as Cyclone DDS serialize it.
+TEST(Ros2Interop, FastDdsAndCycloneSerializeAnOccupancyGridToTheSameBytes) {
+  OccupancyGrid message = importance_message(ros_time(12.5), handed_importance(2.0f), 0.4, 2.0f);
+  nav_msgs::msg::dds_::OccupancyGrid_PubSubType fast_type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(fast_type.getSerializedSizeProvider(&message)());
+  ASSERT_TRUE(fast_type.serialize(&message, &payload));
+  const std::vector<unsigned char> fast_bytes(payload.data, payload.data + payload.length);
+
+  CyclonePeer cyclone(test_domain());
+  ASSERT_TRUE(cyclone.ok());
+  const std::vector<unsigned char> cyclone_bytes = cyclone.serialized(peer_grid(message));
+  ASSERT_FALSE(cyclone_bytes.empty()) << "Cyclone did not serialize the grid";
+  ASSERT_GE(fast_bytes.size(), 4u);
+  EXPECT_EQ(fast_bytes[0], 0x00);  // plain CDR (XCDR1), little endian
+  EXPECT_EQ(fast_bytes[1], 0x01);
+  // The body (after the 4-byte encapsulation header) is the same. Cyclone pads the payload to a
+  // multiple of 4 bytes and says how many bytes it padded in the header's options (their two
+  // lowest bits, as DDS-XTypes 7.6.3.1.2 lets a writer); Fast DDS sends the 139 bytes unpadded
+  // with options 0. Readers ignore both (each implementation reads the other's grids:
+  // CycloneReceivesTheImportanceGridAsHanded).
+  const std::size_t padding = cyclone_bytes[3] & 0x3u;
+  EXPECT_EQ(fast_bytes[2], 0x00);
+  EXPECT_EQ(fast_bytes[3], 0x00);
+  EXPECT_EQ(cyclone_bytes[2], 0x00);
+  ASSERT_EQ(cyclone_bytes.size(), fast_bytes.size() + padding);
+  EXPECT_EQ(cyclone_bytes.size() % 4, 0u);
+  EXPECT_EQ(std::vector<unsigned char>(cyclone_bytes.begin() + 4, cyclone_bytes.end() - padding),
+            std::vector<unsigned char>(fast_bytes.begin() + 4, fast_bytes.end()));
+  for (std::size_t k = fast_bytes.size(); k < cyclone_bytes.size(); ++k) EXPECT_EQ(cyclone_bytes[k], 0) << k;
+}
+
 // The real program: `stealthcov run --ros2` hands every step to the bridge (a batch run outpaces
 // DDS, so latest wins skips many); each average pose and /tf the peer receives is that step's row
 // of timeseries.csv, the last step's arrives, and /clock is the steps' mission time.
@@ -356,9 +607,11 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseAndTfOfEachStepOfARun) {
   const int reader = cyclone.pose_reader("rt/stealthcov/average_pose");
   const int tf_reader = cyclone.tf_reader("rt/tf");
   const int clock_reader = cyclone.clock_reader("rt/clock", true);
+  const int grid_reader = cyclone.grid_reader("rt/stealthcov/importance");
   ASSERT_GT(reader, 0);
   ASSERT_GT(tf_reader, 0);
   ASSERT_GT(clock_reader, 0);
+  ASSERT_GT(grid_reader, 0);
 
   const std::filesystem::path out_dir =
       std::filesystem::temp_directory_path() / ("stealthcov_ros2_run_" + std::to_string(getpid()));
@@ -376,16 +629,18 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseAndTfOfEachStepOfARun) {
   std::map<long long, PeerPose> received;
   std::map<long long, PeerTf> received_tf;
   std::vector<long long> received_clock;
+  std::vector<PeerGrid> received_grids;
   ASSERT_TRUE(wait_until(
       [&] {
         keep_by_stamp(received, cyclone.take(reader));
         keep_by_stamp(received_tf, cyclone.take_tf(tf_reader));
         for (long long clock : cyclone.take_clock_ns(clock_reader)) received_clock.push_back(clock);
-        return !received.empty() && !received_tf.empty() && !received_clock.empty();
+        for (PeerGrid& grid : cyclone.take_grids(grid_reader)) received_grids.push_back(std::move(grid));
+        return !received.empty() && !received_tf.empty() && !received_clock.empty() && !received_grids.empty();
       },
       10s))
-      << "no average pose, /tf or /clock arrived (" << received.size() << ", " << received_tf.size() << ", "
-      << received_clock.size() << ")";
+      << "no average pose, /tf, /clock or /stealthcov/importance arrived (" << received.size() << ", "
+      << received_tf.size() << ", " << received_clock.size() << ", " << received_grids.size() << ")";
 
   const auto rows = test_support::csv_rows(out_dir / "timeseries.csv");
   ASSERT_EQ(rows.size(), 12000u);
@@ -443,6 +698,20 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseAndTfOfEachStepOfARun) {
         << what;
   }
   for (long long clock : received_clock) EXPECT_TRUE(row_at.contains(clock)) << "a /clock of " << clock << " ns";
+
+  // φ on x–y once a second of mission time (the recording's /importance: at 1 s, 2 s, …), not
+  // every step, stamped with the time φ has after the step.
+  RecordProperty("grids_received", static_cast<int>(received_grids.size()));
+  for (const PeerGrid& grid : received_grids) {
+    const std::string what = "/stealthcov/importance at " + std::to_string(grid.stamp_ns()) + " ns";
+    EXPECT_EQ(grid.stamp_ns() % 1'000'000'000LL, 0) << what;
+    EXPECT_GT(grid.stamp_ns(), 0) << what;
+    EXPECT_LE(grid.stamp_ns(), 600'000'000'000LL) << what << ": after the run's end";
+    EXPECT_EQ(grid.frame_id, "map") << what;
+    EXPECT_EQ(grid.data.size(), std::size_t{grid.width} * grid.height) << what;
+    EXPECT_GT(grid.width, 0u) << what;
+    EXPECT_TRUE(std::ranges::all_of(grid.data, [](std::int8_t value) { return value >= 0 && value <= 100; })) << what;
+  }
   std::filesystem::remove_all(out_dir);
 }
 

@@ -68,6 +68,8 @@ struct BridgeCounts {
   long published = 0;   // steps written to DDS
   long superseded = 0;  // steps replaced by a newer one before the bridge's thread took them
   long no_average = 0;  // steps whose average had no axis (no average pose, no map → average)
+  long maps_published = 0;    // φ maps written to /stealthcov/importance
+  long models_published = 0;  // models written to /stealthcov/model
   long images_dropped = 0;  // camera images dropped, the queue full, before the bridge's thread took them
 };
 
