@@ -10,14 +10,17 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <numbers>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <fastdds/rtps/common/SerializedPayload.h>
+#include <nlohmann/json.hpp>
 
 #include "../support/csv_rows.hpp"
 #include "../support/run_program.hpp"
@@ -461,11 +464,17 @@ TEST(Ros2Interop, CycloneReceivesEachDronesImageAndCameraInfo) {
   }
   std::vector<std::vector<PeerImage>> images(kDrones);
   std::vector<std::vector<PeerCameraInfo>> infos(kDrones);
+  // The first image of each drone whose capture's camera info arrived too.
+  const auto paired = [&](int i) {
+    return std::ranges::find_if(images[i], [&](const PeerImage& image) {
+      return std::ranges::find(infos[i], image.stamp_ns(), &PeerCameraInfo::stamp_ns) != infos[i].end();
+    });
+  };
   const auto every_drone_received = [&] {
     for (int i = 0; i < kDrones; ++i) {
       for (PeerImage& image : cyclone.take_images(image_readers[i])) images[i].push_back(std::move(image));
       for (PeerCameraInfo& info : cyclone.take_camera_infos(info_readers[i])) infos[i].push_back(std::move(info));
-      if (images[i].empty() || infos[i].empty()) return false;
+      if (paired(i) == images[i].end()) return false;
     }
     return true;
   };
@@ -477,7 +486,7 @@ TEST(Ros2Interop, CycloneReceivesEachDronesImageAndCameraInfo) {
   ASSERT_TRUE(received) << "no capture's image and camera info arrived for every drone in 100 hand-overs";
   for (int i = 0; i < kDrones; ++i) {
     const std::string what = "drone " + std::to_string(i);
-    const PeerImage& image = images[i].front();
+    const PeerImage& image = *paired(i);
     const Image sent_image = image_message(ros_time(0.0), i, intrinsics, views[i].rgb);
     EXPECT_EQ(image.frame_id, "drone" + std::to_string(i) + "/camera_optical") << what;
     EXPECT_EQ(image.encoding, "rgb8") << what;
@@ -490,9 +499,7 @@ TEST(Ros2Interop, CycloneReceivesEachDronesImageAndCameraInfo) {
     EXPECT_EQ(image.nanosec, 0u) << what;
     EXPECT_GE(image.sec, 1) << what;
     const CameraInfo sent_info = camera_info_message(ros_time(image.sec), i, intrinsics);
-    // The info of the image's capture is among those received (written just before it).
     const auto info = std::ranges::find(infos[i], image.stamp_ns(), &PeerCameraInfo::stamp_ns);
-    ASSERT_NE(info, infos[i].end()) << what << ": no camera info with the image's stamp";
     EXPECT_EQ(info->frame_id, image.frame_id) << what;
     EXPECT_EQ(info->width, 320u) << what;
     EXPECT_EQ(info->height, 240u) << what;
@@ -712,6 +719,82 @@ TEST(Ros2Interop, CycloneSeesTheAveragePoseAndTfOfEachStepOfARun) {
     EXPECT_GT(grid.width, 0u) << what;
     EXPECT_TRUE(std::ranges::all_of(grid.data, [](std::int8_t value) { return value >= 0 && value <= 100; })) << what;
   }
+  std::filesystem::remove_all(out_dir);
+}
+
+// `stealthcov run --ros2` with the reconstruction: each capture's views reach the camera topics
+// (camera info from the configured camera, stamped at the capture's mission time) and the models
+// reach /stealthcov/model; what the queue dropped is in summary.json.
+TEST(Ros2Interop, ARunWithReconstructionPublishesTheCamerasAndTheModel) {
+  const int domain = test_domain();
+  CyclonePeer cyclone(domain);
+  ASSERT_TRUE(cyclone.ok()) << "Cyclone DDS could not join domain " << domain;
+  constexpr int kDrones = 3;  // live_small.yaml's
+  std::vector<int> info_readers;
+  for (int i = 0; i < kDrones; ++i) {
+    info_readers.push_back(cyclone.camera_info_reader("rt/drone" + std::to_string(i) + "/camera/camera_info"));
+    ASSERT_GT(info_readers.back(), 0);
+  }
+  const int image_reader = cyclone.image_reader("rt/drone1/camera/image_raw");
+  const int model_reader = cyclone.marker_reader("rt/stealthcov/model", true);
+  ASSERT_GT(image_reader, 0);
+  ASSERT_GT(model_reader, 0);
+
+  const std::filesystem::path out_dir =
+      std::filesystem::temp_directory_path() / ("stealthcov_ros2_recon_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out_dir);
+  ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
+  const std::string arguments = std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml --ros2 --out " +
+                                out_dir.string() +
+                                " --set scenario.duration=20 --set operator.input.type=circle"
+                                " --set operator.input.omega=0.2 --set output.plots=false --set recording.mcap=false";
+  std::string output;
+  ASSERT_EQ(test_support::run_program("run " + arguments, output), 0) << output;
+
+  std::vector<std::vector<PeerCameraInfo>> infos(kDrones);
+  std::vector<PeerImage> images;
+  std::vector<PeerMarker> models;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        bool every_drone = true;
+        for (int i = 0; i < kDrones; ++i) {
+          for (PeerCameraInfo& info : cyclone.take_camera_infos(info_readers[i])) infos[i].push_back(std::move(info));
+          every_drone = every_drone && !infos[i].empty();
+        }
+        for (PeerImage& image : cyclone.take_images(image_reader)) images.push_back(std::move(image));
+        for (PeerMarker& model : cyclone.take_markers(model_reader)) models.push_back(std::move(model));
+        return every_drone && !images.empty() && !models.empty();
+      },
+      10s))
+      << "not every camera topic and the model arrived (" << infos[0].size() << ", " << infos[1].size() << ", "
+      << infos[2].size() << " camera infos, " << images.size() << " images, " << models.size() << " models)";
+
+  const recon::CameraIntrinsics camera = recon::CameraIntrinsics::from_horizontal_fov(160, 120, 87.0 * std::numbers::pi / 180.0);
+  for (int i = 0; i < kDrones; ++i) {
+    for (const PeerCameraInfo& info : infos[i]) {
+      const std::string what = "drone " + std::to_string(i) + "'s camera info at " + std::to_string(info.stamp_ns()) + " ns";
+      EXPECT_EQ(info.frame_id, camera_optical_frame(i)) << what;
+      EXPECT_EQ(info.stamp_ns() % 1'000'000'000LL, 0) << what << ": not a capture's time (every 1 s)";
+      EXPECT_EQ(info.k, camera_info_message(ros_time(0.0), i, camera).k()) << what;
+    }
+  }
+  for (const PeerImage& image : images) {
+    EXPECT_EQ(image.frame_id, "drone1/camera_optical");
+    EXPECT_EQ(image.width, 160u);
+    EXPECT_EQ(image.height, 120u);
+    EXPECT_EQ(image.data.size(), 3u * 160 * 120);
+    EXPECT_EQ(image.stamp_ns() % 1'000'000'000LL, 0) << "an image at " << image.stamp_ns() << " ns";
+  }
+  const PeerMarker& model = models.back();
+  EXPECT_EQ(model.frame_id, "map");
+  EXPECT_EQ(model.type, 11);
+  EXPECT_GT(model.points.size(), 0u);
+  EXPECT_EQ(model.points.size() % 3, 0u);
+  EXPECT_EQ(model.colors.size(), model.points.size());
+
+  const nlohmann::json summary = nlohmann::json::parse(std::ifstream(out_dir / "summary.json"));
+  ASSERT_TRUE(summary.contains("ros2_images_dropped")) << summary.dump();
+  EXPECT_GE(summary.at("ros2_images_dropped").get<long>(), 0);
   std::filesystem::remove_all(out_dir);
 }
 
