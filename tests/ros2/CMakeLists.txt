@@ -51,3 +51,12 @@ target_link_libraries(test_ros2_serve PRIVATE stealthcov_serve ros2_cyclone_peer
 target_compile_definitions(test_ros2_serve PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_ros2_serve DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 120 LABELS ros2 ${ros2_participant_environment})
+
+# The bridge's two measurements (README "Use with ROS 2"), run by hand, not by ctest: serve
+# --speed 1 --ros2 with Cyclone subscribed to every topic, its achieved speed and the /cmd_vel →
+# moved average pose latency.
+add_executable(ros2_measure ros2_measure.cpp)
+target_link_libraries(ros2_measure PRIVATE ros2_cyclone_peer nlohmann_json::nlohmann_json)
+target_compile_definitions(ros2_measure PRIVATE STEALTHCOV_BINARY="$<TARGET_FILE:stealthcov>"
+                                                STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(ros2_measure stealthcov)
