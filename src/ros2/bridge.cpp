@@ -237,13 +237,13 @@ Bridge::~Bridge() {
   writer_.join();
 }
 
-Time Bridge::stamp(double time) const {
-  return stamps_ == StampClock::Mission ? ros_time(time) : ros_time(std::chrono::system_clock::now());
+Time Bridge::stamp_for(double mission_time) const {
+  return stamps_ == StampClock::Mission ? ros_time(mission_time) : ros_time(std::chrono::system_clock::now());
 }
 
 void Bridge::publish(double time, const Vector& state, const core::AveragePose& average,
                      const core::VirtualDrone& virtual_drone) {
-  const Time step_stamp = stamp(time);
+  const Time step_stamp = stamp_for(time);
   {
     std::lock_guard lock(mutex_);
     ++counts_.handed;
@@ -259,7 +259,7 @@ void Bridge::publish(double time, const Vector& state, const core::AveragePose& 
 }
 
 void Bridge::publish_importance(double time, core::PlanarImportance importance, double z) {
-  std::optional<ImportanceMap> replaced = ImportanceMap{.stamp = stamp(time), .importance = std::move(importance), .z = z};
+  std::optional<ImportanceMap> replaced = ImportanceMap{.stamp = stamp_for(time), .importance = std::move(importance), .z = z};
   {
     std::lock_guard lock(mutex_);
     std::swap(importance_, replaced);  // the replaced map is freed after the lock is released
@@ -270,7 +270,7 @@ void Bridge::publish_importance(double time, core::PlanarImportance importance, 
 void Bridge::publish_images(double time, const std::vector<recon::CapturedView>& views) {
   if (!cameras_enabled_) return;
   // Converted here, so that a view of the wrong size throws to its caller, not in the bridge's thread.
-  Capture capture{.stamp = stamp(time)};
+  Capture capture{.stamp = stamp_for(time)};
   for (const recon::CapturedView& view : views) {
     capture.images.push_back({view.drone, camera_info_message(capture.stamp, view.drone, view.intrinsics),
                               image_message(capture.stamp, view.drone, view.intrinsics, view.rgb)});
@@ -280,7 +280,7 @@ void Bridge::publish_images(double time, const std::vector<recon::CapturedView>&
     std::lock_guard lock(mutex_);
     if (captures_.size() >= kImageQueueCaptures) {
       dropped = std::move(captures_.front());
-      captures_.pop_front();
+      captures_.erase(captures_.begin());
       counts_.images_dropped += static_cast<long>(dropped.images.size());
     }
     captures_.push_back(std::move(capture));
@@ -291,7 +291,7 @@ void Bridge::publish_images(double time, const std::vector<recon::CapturedView>&
 void Bridge::publish_model(double time, const recon::LabelledMesh& mesh) {
   if (!model_enabled_) return;
   // Converted here, so that a bad mesh throws to its caller, not in the bridge's thread.
-  std::optional<Marker> replaced = model_marker(stamp(time), mesh);  // freed after the lock is released
+  std::optional<Marker> replaced = model_marker(stamp_for(time), mesh);  // freed after the lock is released
   {
     std::lock_guard lock(mutex_);
     std::swap(model_, replaced);
@@ -312,7 +312,8 @@ void Bridge::write_loop() {
     has_pending_ = false;
     std::optional<ImportanceMap> importance = std::exchange(importance_, std::nullopt);
     std::optional<Marker> model = std::exchange(model_, std::nullopt);
-    std::deque<Capture> captures = std::exchange(captures_, {});
+    std::vector<Capture> captures;  // an empty vector allocates nothing
+    captures.swap(captures_);
     lock.unlock();
     if (has_step) write(step);
     if (importance) write(*importance);

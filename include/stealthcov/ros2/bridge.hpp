@@ -15,13 +15,12 @@
 //   with a model:
 //   /stealthcov/model         visualization_msgs/Marker reliable, transient local, keep last 1
 // The caller hands each step, φ map and model over through a latest-wins slot, and each capture's
-// images through a bounded queue that drops the oldest capture (counted), which a thread of the
-// bridge's own converts and writes out, so a slow or stalled peer never holds up the mission. Where asked, it
-// subscribes `/cmd_vel` (geometry_msgs/Twist, reliable, volatile, keep last 10) and hands each
-// command on.
+// images through a bounded queue that drops the oldest capture (counted); a thread of the
+// bridge's own writes them out, so a slow or stalled peer never holds up the mission. Where
+// asked, it subscribes `/cmd_vel` (geometry_msgs/Twist, reliable, volatile, keep last 10) and
+// hands each command on.
 #include <chrono>
 #include <condition_variable>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -128,7 +127,7 @@ class Bridge {
     std::vector<CameraImage> images;
   };
 
-  Time stamp(double time) const;
+  Time stamp_for(double mission_time) const;  // as `stamps` says
   bool has_work() const;  // under mutex_
   void write_loop();
   void write(const Step& step);
@@ -144,7 +143,7 @@ class Bridge {
   bool has_pending_ = false;
   std::optional<ImportanceMap> importance_;
   std::optional<Marker> model_;
-  std::deque<Capture> captures_;
+  std::vector<Capture> captures_;  // oldest first, at most kImageQueueCaptures
   float largest_importance_ = 0.0f;  // of every map written, as the live page scales φ
   bool stopping_ = false;
   BridgeCounts counts_;
