@@ -323,6 +323,7 @@ void Bridge::write_loop() {
     if (has_step) ++counts_.published;
     if (importance) ++counts_.maps_published;
     if (model) ++counts_.models_published;
+    for (const Capture& capture : captures) counts_.images_published += static_cast<long>(capture.images.size());
   }
 }
 

@@ -1,6 +1,7 @@
 // A short run with reconstruction through run::run_scenario, and the config's reconstruction keys.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -105,6 +106,36 @@ TEST(ReconstructionSession, NoiseFreeViewsAllAroundTheRoomReconstructIt) {
   EXPECT_GE(result["recall_5cm"].get<double>(), 0.99);
   EXPECT_GE(result["precision_5cm"].get<double>(), 0.99);
   fs::remove_all(dir);
+}
+
+// The image observer (the ROS 2 bridge's camera topics) gets each capture's rendered views, one
+// per drone in drone order, at the capture's time, in both modes; nothing between captures.
+TEST(ReconstructionSession, ImageObserverGetsEachCapturesViews) {
+  for (const char* mode : {"depth", "rgb_stereo"}) {
+    const io::ScenarioConfig config = parse(kScenario, {io::parse_override(std::string("reconstruction.mode=") + mode)});
+    recon::ReconstructionSession session(config.reconstruction, config.simulation.controller.safety,
+                                         config.simulation.grid);
+    std::vector<std::pair<double, std::vector<recon::CapturedView>>> captured;
+    session.set_image_observer(
+        [&](double t, const std::vector<recon::CapturedView>& views) { captured.emplace_back(t, views); });
+    const core::Swarm swarm = core::Swarm::from_poses(config.simulation.initial_poses);
+    EXPECT_FALSE(session.maybe_capture(0.5, swarm));
+    EXPECT_TRUE(session.maybe_capture(1.0, swarm));
+    EXPECT_FALSE(session.maybe_capture(1.5, swarm));
+    ASSERT_EQ(captured.size(), 1u) << mode;
+    EXPECT_EQ(captured[0].first, 1.0) << mode;
+    const std::vector<recon::CapturedView>& views = captured[0].second;
+    ASSERT_EQ(static_cast<Index>(views.size()), swarm.size()) << mode;
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      EXPECT_EQ(views[i].drone, static_cast<int>(i)) << mode;
+      EXPECT_EQ(views[i].intrinsics.width, config.reconstruction.width) << mode;
+      EXPECT_EQ(views[i].intrinsics.height, config.reconstruction.height) << mode;
+      ASSERT_EQ(views[i].rgb.size(), 3u * config.reconstruction.width * config.reconstruction.height) << mode;
+      EXPECT_TRUE(std::ranges::any_of(views[i].rgb, [](std::uint8_t value) { return value != 0; }))
+          << mode << ": drone " << i << "'s view is black";
+    }
+    EXPECT_NE(views[0].rgb, views[1].rgb) << mode << ": two drones' cameras gave one picture";
+  }
 }
 
 void expect_rejected(const std::string& key, const std::string& value) {

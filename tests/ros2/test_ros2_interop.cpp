@@ -512,6 +512,31 @@ TEST(Ros2Interop, CycloneReceivesEachDronesImageAndCameraInfo) {
   }
 }
 
+// Captures handed over faster than the bridge writes them: each image is either written or
+// dropped and counted, never lost or written twice, and the newest capture is always written.
+TEST(Ros2Interop, EveryImageHandedOverIsWrittenOrCountedAsDropped) {
+  constexpr int kDrones = 3, kCaptures = 200;
+  Bridge bridge(BridgeOptions{.domain_id = test_domain(), .cameras = kDrones});
+  const recon::CameraIntrinsics intrinsics = recon::CameraIntrinsics::from_horizontal_fov(320, 240, 1.5);
+  std::vector<recon::CapturedView> views;
+  for (int i = 0; i < kDrones; ++i) {
+    views.push_back({.drone = i, .intrinsics = intrinsics, .rgb = std::vector<std::uint8_t>(3 * 320 * 240, 7)});
+  }
+  for (int capture = 0; capture < kCaptures; ++capture) bridge.publish_images(capture, views);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const BridgeCounts counts = bridge.counts();
+        return counts.images_published + counts.images_dropped == kDrones * kCaptures;
+      },
+      10s))
+      << "images went missing: " << bridge.counts().images_published << " written and "
+      << bridge.counts().images_dropped << " dropped of " << kDrones * kCaptures;
+  const BridgeCounts counts = bridge.counts();
+  RecordProperty("images_dropped", static_cast<int>(counts.images_dropped));
+  EXPECT_GE(counts.images_published, kDrones) << "not even the last capture was written";
+  EXPECT_EQ(counts.images_dropped % kDrones, 0) << "a capture was dropped in part";
+}
+
 // /stealthcov/model is latched (transient local, depth 1): a reader that joins after the last
 // model was written still gets it, and only it.
 TEST(Ros2Interop, ALateJoiningCycloneReaderGetsTheLastModel) {

@@ -69,7 +69,8 @@ struct BridgeCounts {
   long no_average = 0;  // steps whose average had no axis (no average pose, no map → average)
   long maps_published = 0;    // φ maps written to /stealthcov/importance
   long models_published = 0;  // models written to /stealthcov/model
-  long images_dropped = 0;  // camera images dropped, the queue full, before the bridge's thread took them
+  long images_published = 0;  // camera images written (each with its camera info)
+  long images_dropped = 0;    // camera images dropped, the queue full, before the bridge's thread took them
 };
 
 class Bridge {
