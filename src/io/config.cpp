@@ -354,7 +354,9 @@ std::vector<Key> make_scenario_keys() {
       .custom(
           "enabled", "`true`, `false`",
           "publish each step to ROS 2 (`/tf`, `/stealthcov/drones`, `/stealthcov/average_pose`, "
-          "`/stealthcov/virtual_pose`, `/clock`; domain `ROS_DOMAIN_ID`); `serve` also takes "
+          "`/stealthcov/virtual_pose`, `/clock`), φ on x–y (`/stealthcov/importance`) and, with "
+          "`reconstruction.enabled`, each drone's camera (`/drone<i>/camera/image_raw`, `camera_info`) and the "
+          "model (`/stealthcov/model`); domain `ROS_DOMAIN_ID`; `serve` also takes "
           "`/cmd_vel` as a control source (README \"Use with ROS 2\"); needs a build with `STEALTHCOV_WITH_ROS2`",
           [](ConfigSection& s, ScenarioConfig& c, const Context&) { c.ros2_bridge = s.boolean("enabled", c.ros2_bridge); },
           [](const ScenarioConfig& c) { return c.ros2_bridge ? nlohmann::json(true) : nlohmann::json(); })
