@@ -4,6 +4,7 @@
 // the reference view for the TSDF fusion. Only images and poses enter it (CameraImage has no
 // depth); the expected depth comes from the current model or the flight geometry.
 #include <cstddef>
+#include <numbers>
 #include <vector>
 
 #include "stealthcov/recon/stereo_image.hpp"
@@ -29,7 +30,7 @@ struct StereoConfig {
   // (stereo_incidence.hpp) meets its ray at more than max_incidence radians is dropped (π/2: none
   // is), and with drop_unsupported so is a depth around which too few depths fix a plane.
   IncidenceParams surface;
-  double max_incidence = 1.5707963267948966;
+  double max_incidence = std::numbers::pi / 2;
   bool drop_unsupported = false;
 };
 
