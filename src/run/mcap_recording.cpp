@@ -8,10 +8,7 @@
 namespace stealthcov::run {
 namespace {
 
-constexpr double kScenePeriod = 0.1;       // s of mission time: the live stream's 10 Hz
-
-// A period as the nearest whole number of steps, at least one.
-long steps_per(double period, double dt) { return std::max(1L, std::lround(period / dt)); }
+constexpr double kScenePeriod = 0.1;  // s of mission time: the live stream's 10 Hz
 
 std::uint64_t nanoseconds(double time) { return static_cast<std::uint64_t>(std::llround(std::max(time, 0.0) * 1e9)); }
 
@@ -21,8 +18,8 @@ McapRecording::McapRecording(const std::filesystem::path& path, const io::Scenar
                              const sim::Simulation& simulation)
     : simulation_(simulation),
       frustum_(io::frustum_shape(config)),
-      scene_every_(steps_per(kScenePeriod, config.simulation.dt)),
-      importance_every_(steps_per(io::kImportancePeriod, config.simulation.dt)),
+      scene_every_(io::steps_per(kScenePeriod, config.simulation.dt)),
+      importance_every_(io::steps_per(io::kImportancePeriod, config.simulation.dt)),
       writer_(path) {
   // In the order of the live channels, so that the MCAP channel ids are the advertised ones.
   std::uint16_t scene_schema = 0;

@@ -51,7 +51,7 @@ void write_operator_tables(const std::filesystem::path& dir, const sim::Operator
 class Ros2Link {
  public:
   Ros2Link(const io::ScenarioConfig& config, Ros2Hookup hookup)
-      : importance_every_(std::max(1L, std::lround(io::kImportancePeriod / config.simulation.dt))),
+      : importance_every_(io::steps_per(io::kImportancePeriod, config.simulation.dt)),
         floor_z_(config.simulation.grid.lo.z()),
         bridge_(options(config, std::move(hookup))) {}
 

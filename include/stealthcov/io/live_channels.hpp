@@ -2,7 +2,9 @@
 // The live channels' wire format (docs/live_protocol.md): their topics, schema names and JSON
 // schemas. The live server advertises them and every run's recording.mcap carries them, so they
 // sit here, below both.
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +23,9 @@ nlohmann::json schema(LiveChannel channel);    // its JSON Schema (encoding "jso
 // Seconds of mission time between two maps of /importance in a recording (the live stream's 1 Hz),
 // and between two of the ROS 2 bridge's /stealthcov/importance.
 inline constexpr double kImportancePeriod = 1.0;
+
+// A period of mission time as the nearest whole number of control steps, at least one.
+inline long steps_per(double period, double dt) { return std::max(1L, std::lround(period / dt)); }
 
 // The recording's own channel (not advertised live): the model as a foxglove.SceneUpdate
 // (schema that of LiveChannel::Scene) that the 3D panels draw.
