@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -661,6 +662,7 @@ TEST(StereoInThePaperRoom, TheSurfaceRuleDropsTheWorseDepths) {
   sr::StereoConfig with_rule = config;
   with_rule.max_incidence = 60 * kPi / 180;
   long kept = 0, kept_close = 0, dropped = 0, dropped_close = 0;
+  std::array<long, 10> by_incidence{}, close_by_incidence{};  // 10° bins of the estimated angle, then "not judged"
   for (int view = 0; view < 40; ++view) {
     const sr::CameraPose reference =
         sr::CameraPose::from_drone_state({xy(rng), xy(rng), height(rng)}, yaw(rng), pitch(rng));
@@ -678,10 +680,14 @@ TEST(StereoInThePaperRoom, TheSurfaceRuleDropsTheWorseDepths) {
     }
     if (depth[0].empty()) continue;
     const std::vector<float>& truth = renderer.render(reference).frame.depth;
+    const std::vector<float> angles = sr::incidence_angles(depth[0], k);
     for (std::size_t p = 0; p < truth.size(); ++p) {
       if (depth[0][p] <= 0 || truth[p] <= 0) continue;
       ASSERT_TRUE(depth[1][p] == 0 || depth[1][p] == depth[0][p]);  // the rule only drops
       const bool close = std::abs(depth[0][p] - truth[p]) <= 0.05f;
+      const std::size_t bin = angles[p] < 0 ? 9 : std::min<std::size_t>(8, std::size_t(angles[p] / (kPi / 18)));
+      ++by_incidence[bin];
+      close_by_incidence[bin] += close;
       if (depth[1][p] > 0) {
         ++kept;
         kept_close += close;
@@ -694,6 +700,11 @@ TEST(StereoInThePaperRoom, TheSurfaceRuleDropsTheWorseDepths) {
   const double kept_good = double(kept_close) / double(kept), dropped_good = double(dropped_close) / double(dropped);
   std::printf("  kept %ld depths, %.1f%% within 5 cm; dropped %ld, %.1f%%\n", kept, 100 * kept_good, dropped,
               100 * dropped_good);
+  for (std::size_t bin = 0; bin < 10; ++bin) {
+    std::printf("  %-11s %7ld depths, %5.1f%% within 5 cm\n",
+                bin < 9 ? (std::to_string(10 * bin) + "-" + std::to_string(10 * bin + 10) + "°").c_str() : "not judged",
+                by_incidence[bin], 100.0 * double(close_by_incidence[bin]) / double(std::max(1L, by_incidence[bin])));
+  }
   ASSERT_GT(kept, 100000);
   ASSERT_GT(dropped, 10000);
   EXPECT_LT(dropped_good / (1 - dropped_good), 0.5 * kept_good / (1 - kept_good));
