@@ -424,7 +424,10 @@ std::vector<Key> make_scenario_keys() {
       .number("occlusion_min_weight", &FusionConfig::occlusion_min_weight, Range{1.0, kInf, false, true},
               "frames: a surface blocks the view when the voxels on both sides of its crossing have this weight")
       .number("occlusion_search", &FusionConfig::occlusion_search, kPositive,
-              "m along a sample's ray, before its truncation band, searched for a blocking surface");
+              "m along a sample's ray, before its truncation band, searched for a blocking surface")
+      .number("mesh_min_weight", &FusionConfig::mesh_min_weight, Range{1.0, kInf, false, true},
+              "`rgb_stereo` only: frames; the model's mesh leaves out the voxels fewer frames updated (1 keeps "
+              "every observed voxel)");
   reconstruction
       .number("metrics_period", &ReconstructionConfig::metrics_period, kPositive,
               "s between scorings of the live model (and once at the end)")

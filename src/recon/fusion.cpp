@@ -65,8 +65,8 @@ Eigen::Vector3i floor_div(const Eigen::Vector3i& a, int b) {
 // complete cell uses get a vertex too; those are dropped at the end.
 class MarchingCubes {
  public:
-  explicit MarchingCubes(const o3i::ScalableTSDFVolume& volume)
-      : voxel_length_(volume.voxel_length_) {
+  MarchingCubes(const o3i::ScalableTSDFVolume& volume, float min_weight)
+      : voxel_length_(volume.voxel_length_), min_weight_(min_weight) {
     for (const auto& [index, unit] : volume.volume_units_)
       blocks_.push_back({index, unit.volume_.get()});
     std::sort(blocks_.begin(), blocks_.end(), [](const Block& a, const Block& b) {
@@ -143,7 +143,7 @@ class MarchingCubes {
   // Edge masks, vertex prefix sums and cell codes of block b.
   void classify(int b) {
     const int r1 = kRes + 1;
-    // tsdf over the block and its +1 layer, NaN where unobserved.
+    // tsdf over the block and its +1 layer, NaN where unobserved or of less than min_weight_.
     std::vector<float> f(std::size_t(r1) * r1 * r1);
     const auto& own = blocks_[b].volume->voxels_;
     for (int x = 0; x < r1; ++x) {
@@ -152,7 +152,8 @@ class MarchingCubes {
           const bool inside = x < kRes && y < kRes && z < kRes;
           const auto* v = inside ? &own[local(x, y, z)] : voxel(b, x, y, z);
           f[(x * r1 + y) * r1 + z] =
-              v && v->weight_ > 0 ? v->tsdf_ : std::numeric_limits<float>::quiet_NaN();
+              v && v->weight_ > 0 && v->weight_ >= min_weight_ ? v->tsdf_
+                                                               : std::numeric_limits<float>::quiet_NaN();
         }
       }
     }
@@ -267,6 +268,7 @@ class MarchingCubes {
   }
 
   double voxel_length_;
+  float min_weight_;
   std::vector<Block> blocks_;
   // Per block, kBlockVoxels entries each, indexed like UniformTSDFVolume::voxels_.
   std::vector<std::uint8_t> edge_mask_;  // bit a: the +a edge of the voxel has a vertex
@@ -525,7 +527,11 @@ void TsdfFusion::record_view(const RgbdFrame& frame) {
   views_.push_back(std::move(view));
 }
 
-LabelledMesh TsdfFusion::extract_mesh() const { return MarchingCubes(*volume_).run(); }
+LabelledMesh TsdfFusion::extract_mesh() const { return extract_mesh(config_.mesh_min_weight); }
+
+LabelledMesh TsdfFusion::extract_mesh(double min_weight) const {
+  return MarchingCubes(*volume_, float(min_weight)).run();
+}
 
 void TsdfFusion::reset() {
   volume_->Reset();

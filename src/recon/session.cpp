@@ -50,10 +50,14 @@ StereoConfig stereo_config(const ReconstructionConfig& config) {
 
 // The fusion settings of the mode. A depth sensor's samples are not far behind the surfaces, so
 // the occlusion rule applies to stereo depth only: with depth (600 s room, seed 1) it dropped 0.1%
-// of the samples, true ones, and lowered F@2cm with the oracle operator from 0.991 to 0.982.
+// of the samples, true ones, and lowered F@2cm with the oracle operator from 0.991 to 0.982. So
+// does the mesh's least weight: with depth a voxel few frames updated is a surface seen rarely, not
+// one seen wrongly.
 FusionConfig fusion_config(const ReconstructionConfig& config) {
   FusionConfig fusion = config.fusion;
-  fusion.reject_occluded = fusion.reject_occluded && config.mode == ReconstructionMode::rgb_stereo;
+  const bool stereo = config.mode == ReconstructionMode::rgb_stereo;
+  fusion.reject_occluded = fusion.reject_occluded && stereo;
+  if (!stereo) fusion.mesh_min_weight = FusionConfig{}.mesh_min_weight;
   return fusion;
 }
 

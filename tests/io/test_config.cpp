@@ -99,6 +99,8 @@ TEST(Config, BadValuesAreRejectedWithFileKeyAndValue) {
                "reconstruction.fusion.occlusion_min_weight", "0.5");
   expect_error(base + "reconstruction:\n  fusion:\n    occlusion_search: 0\n", "reconstruction.fusion.occlusion_search",
                "0");
+  expect_error(base + "reconstruction:\n  fusion:\n    mesh_min_weight: 0\n", "reconstruction.fusion.mesh_min_weight",
+               "0");
   expect_error(base + "operator:\n  input:\n    type: circle\n    omega: [1]\n", "operator.input.omega", "[1]");
   expect_error(base + "operator:\n  input:\n    type: replay\n", "operator.input.file", "null");
   expect_error(base + "operator:\n  input:\n    type: waypoints\n    waypoints: [[1,0,0,2.2,0,1], [0,0,0,2.2,0,1]]\n",
@@ -211,7 +213,7 @@ std::string rich_scenario() {
          "output: {record_every: 4, plots: false}\n"
          "reconstruction: {enabled: true, mode: rgb_stereo, scene: " + std::string(STEALTHCOV_SOURCE_DIR) +
          "/configs/scenes/paper_room.yaml, camera: {width: 64, height: 48}, noise: {seed: 9},"
-         " fusion: {voxel: 0.03, truncation: 0.09, reject_occluded: true, occlusion_min_weight: 5}, stereo: {noise_sigma: 1.5, keyframe: {rotation_deg: 7.5},"
+         " fusion: {voxel: 0.03, truncation: 0.09, reject_occluded: true, occlusion_min_weight: 5, mesh_min_weight: 3}, stereo: {noise_sigma: 1.5, keyframe: {rotation_deg: 7.5},"
          " pairs: {max_rotation_deg: 30, sources: 1}, sgbm: {block_size: 7}, consistency: 0.05}}\n";
 }
 

@@ -1014,6 +1014,28 @@ TEST(Fusion, DepthBehindASurfaceSeenByTooFewFramesIsKept) {
   EXPECT_GT(triangles_between(rejecting.extract_mesh(), 3.4, 3.6), 500u);
 }
 
+TEST(Fusion, TheMeshLeavesOutTheVoxelsOfLessThanItsLeastWeight) {
+  TsdfFusion fusion;
+  fuse_confirmed_wall(fusion, 7);  // the wall's voxels have weight 7 where every frame saw them
+  fusion.integrate(wall_frame(0.1, 0.05, 3.5f));  // the patch's surface half a metre behind: weight 1
+  const LabelledMesh every = fusion.extract_mesh(), at_2 = fusion.extract_mesh(2),
+                     at_8 = fusion.extract_mesh(8), at_9 = fusion.extract_mesh(9);
+  EXPECT_GT(triangles_between(every, 3.4, 3.6), 500u);
+  EXPECT_EQ(triangles_between(at_2, 3.4, 3.6), 0u);
+  // The wall in front of the patch was seen by all eight frames (the last carved it), the rest of
+  // the wall by seven or eight.
+  EXPECT_GT(triangles_between(at_8, 2.9, 3.1), 500u);
+  EXPECT_LT(triangles_between(at_8, 2.9, 3.1), triangles_between(every, 2.9, 3.1));
+  EXPECT_TRUE(at_9.triangles.empty());
+  // The config's least weight is the one extract_mesh() applies.
+  TsdfFusion configured({.mesh_min_weight = 2});
+  fuse_confirmed_wall(configured, 7);
+  configured.integrate(wall_frame(0.1, 0.05, 3.5f));
+  const LabelledMesh from_config = configured.extract_mesh();
+  EXPECT_EQ(from_config.vertices, at_2.vertices);
+  EXPECT_EQ(from_config.triangles, at_2.triangles);
+}
+
 TEST(Fusion, OcclusionSearchEndsItsLengthBeforeTheSample) {
   // The patch lies 1 m behind the wall: a search of 0.8 m before its truncation band starts behind
   // the wall and finds nothing; one of 1.2 m crosses the wall.

@@ -149,14 +149,17 @@ void expect_rejected(const std::string& key, const std::string& value) {
   }
 }
 
-TEST(ReconstructionSession, OcclusionRuleAppliesToStereoDepthOnly) {
+TEST(ReconstructionSession, OcclusionRuleAndMeshLeastWeightApplyToStereoDepthOnly) {
   for (const char* mode : {"depth", "rgb_stereo"}) {
     const io::ScenarioConfig config =
         parse(kScenario, {io::parse_override(std::string("reconstruction.mode=") + mode),
-                          io::parse_override("reconstruction.fusion.reject_occluded=true")});
+                          io::parse_override("reconstruction.fusion.reject_occluded=true"),
+                          io::parse_override("reconstruction.fusion.mesh_min_weight=3")});
     const recon::ReconstructionSession session(config.reconstruction, config.simulation.controller.safety,
                                         config.simulation.grid);
-    EXPECT_EQ(session.fusion().config().reject_occluded, std::string(mode) == "rgb_stereo") << mode;
+    const bool stereo = std::string(mode) == "rgb_stereo";
+    EXPECT_EQ(session.fusion().config().reject_occluded, stereo) << mode;
+    EXPECT_EQ(session.fusion().config().mesh_min_weight, stereo ? 3.0 : 1.0) << mode;
   }
 }
 

@@ -53,6 +53,9 @@ struct FusionConfig {
   bool reject_occluded = false;
   double occlusion_min_weight = 8;  // frames
   double occlusion_search = 1.0;    // metres along the ray
+  // The mesh leaves out the voxels of weight below this (frames), as if unobserved; 1 keeps every
+  // observed voxel.
+  double mesh_min_weight = 1;
 };
 
 // One voxel as the volume holds it. weight is the number of frames that updated the voxel (a frame
@@ -105,8 +108,10 @@ class TsdfFusion {
   // std::invalid_argument when the image sizes do not match the intrinsics.
   void integrate(const RgbdFrame& frame);
 
-  // Marching-cubes surface as one object "model" with vertex colours.
+  // Marching-cubes surface as one object "model" with vertex colours, over the voxels of weight
+  // at least config().mesh_min_weight, or min_weight.
   LabelledMesh extract_mesh() const;
+  LabelledMesh extract_mesh(double min_weight) const;
 
   void reset();
 
