@@ -40,7 +40,7 @@ reconstruction:
     consistency: 0.03                   # relative depth agreement of the two sources
     max_depth_error: 0.03               # m: drop depths that a quarter pixel of disparity moves more (half the truncation)
     surface: {max_incidence_deg: 60}    # drop depths on surfaces seen more obliquely (the plane fitted around each)
-  fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0, reject_occluded: true, occlusion_min_weight: 4, occlusion_search: 2}  # the occlusion rule: rgb_stereo only
+  fusion: {voxel: 0.02, truncation: 0.06, depth_max: 4.0, reject_occluded: true, occlusion_min_weight: 4, occlusion_search: 2, mesh_min_weight: 2}  # the occlusion rule and the mesh's least weight: rgb_stereo only
   metrics_period: 60   # s
   observable: {spacing: 0.5, max_range: 4.0}
   sample_density: 2500 # samples per m² (2 cm spacing)
