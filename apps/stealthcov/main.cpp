@@ -242,7 +242,7 @@ struct SweepRequest {
 };
 
 // The scaling study: each sweep's cases in turn, then bench_sweep.json and bench_sweep.svg.
-int sweep_command(const SweepRequest& request, int threads, bool json) {
+int sweep_command(const SweepRequest& request, int threads, bool json, bool float_lanes) {
   std::vector<run::BenchmarkResult> rooms, swarms;
   for (const std::string& sweep : request.sweeps) {
     std::vector<run::BenchmarkResult>* results = nullptr;
@@ -256,7 +256,8 @@ int sweep_command(const SweepRequest& request, int threads, bool json) {
     } else {
       throw io::ConfigError("--sweep: unknown sweep '" + sweep + "' (known: rooms, swarms)");
     }
-    for (const run::BenchmarkCase& benchmark : cases) {
+    for (run::BenchmarkCase& benchmark : cases) {
+      benchmark.config.coverage.evaluation.float_lanes = float_lanes;
       if (!json) std::fprintf(stderr, "running %s ...\n", benchmark.name.c_str());
       results->push_back(run::run_benchmark(benchmark, threads));
     }
@@ -275,7 +276,7 @@ int sweep_command(const SweepRequest& request, int threads, bool json) {
   return 0;
 }
 
-int bench_command(const std::vector<std::string>& cases, int threads, bool json, int steps) {
+int bench_command(const std::vector<std::string>& cases, int threads, bool json, int steps, bool float_lanes) {
   std::vector<run::BenchmarkResult> results;
   for (const std::string& name : cases) {
     run::BenchmarkCase benchmark;
@@ -287,6 +288,7 @@ int bench_command(const std::vector<std::string>& cases, int threads, bool json,
       throw io::ConfigError("--cases: unknown case '" + name + "' (known: paper, large)");
     }
     if (steps > 0) benchmark.steps = steps;
+    benchmark.config.coverage.evaluation.float_lanes = float_lanes;
     if (!json) std::fprintf(stderr, "running %s ...\n", name.c_str());
     results.push_back(run::run_benchmark(benchmark, threads));
   }
@@ -367,12 +369,14 @@ int main(int argc, char** argv) {
 
   std::vector<std::string> bench_cases{"paper", "large"};
   int bench_threads = 0, bench_steps = 0;
-  bool bench_json = false;
+  bool bench_json = false, bench_float_lanes = false;
   CLI::App* bench = app.add_subcommand("bench", "time the controller step against the per-cell reference");
   bench->add_option("--cases", bench_cases, "cases to run: paper, large")->delimiter(',')->capture_default_str();
   bench->add_option("--threads", bench_threads, "worker threads (0 = every core)")->check(CLI::Range(0, 1024));
   bench->add_option("--steps", bench_steps, "timed steps per case (0 = the case's default)")->check(CLI::Range(0, 100000));
   bench->add_flag("--json", bench_json, "print machine-readable JSON instead of the table");
+  bench->add_flag("--float-lanes", bench_float_lanes,
+                  "the coverage pass's per-direction terms in float32 (sums in double; EvaluationParams::float_lanes)");
   SweepRequest sweep_request;
   bench->add_option("--sweep", sweep_request.sweeps,
                     "scaling study instead of the cases: rooms (m from 1e5 up), swarms (n from 1 up), or both")
@@ -404,8 +408,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*bench) {
-      if (!sweep_request.sweeps.empty()) return sweep_command(sweep_request, bench_threads, bench_json);
-      return bench_command(bench_cases, bench_threads, bench_json, bench_steps);
+      if (!sweep_request.sweeps.empty()) return sweep_command(sweep_request, bench_threads, bench_json, bench_float_lanes);
+      return bench_command(bench_cases, bench_threads, bench_json, bench_steps, bench_float_lanes);
     }
   } catch (const std::exception& error) {
     std::cerr << "stealthcov: error: " << error.what() << '\n';

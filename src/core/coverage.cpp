@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include <xmmintrin.h>
+
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -17,8 +19,6 @@ namespace stealthcov::core {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// exp(x) is 0 in double below this: the owner's f1 (in k) is then 0, as std::exp would give.
-constexpr double kExpUnderflow = -745.1332191019412;
 constexpr int kTileEdge = 4;  // positions per tile along x and y (all of z)
 constexpr int kLanes = 8;     // direction arrays are padded to a multiple of this
 
@@ -49,6 +49,10 @@ struct StepInputs {
   const double* dx;
   const double* dy;
   const double* dz;
+  bool float_lanes;
+  const float* dx_float;  // the same directions rounded to float, for cell_pass's float lanes
+  const float* dy_float;
+  const float* dz_float;
 };
 
 // A drone seen from one position cell.
@@ -82,6 +86,22 @@ struct Scratch {
     tile_candidates.reserve(static_cast<std::size_t>(n));
     viewers.reserve(static_cast<std::size_t>(n));
   }
+};
+
+// float32 products of small terms (k⁴ at |k| ~ 1e−10, x² in the decay polynomial) are subnormal
+// in many cells, and every subnormal result costs a microcode assist on x86. Within the pass they
+// are flushed to zero (MXCSR FTZ and DAZ), an absolute change below 1.2e−38 per term; the
+// thread's previous mode is restored when the guard leaves scope.
+class FlushSubnormals {
+ public:
+  FlushSubnormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | kFlushToZero | kDenormalsAreZero); }
+  ~FlushSubnormals() { _mm_setcsr(saved_); }
+  FlushSubnormals(const FlushSubnormals&) = delete;
+  FlushSubnormals& operator=(const FlushSubnormals&) = delete;
+
+ private:
+  static constexpr unsigned kFlushToZero = 0x8000, kDenormalsAreZero = 0x0040;
+  unsigned saved_;
 };
 
 struct TileCounts {
@@ -223,50 +243,67 @@ void owner_cells(const int* __restrict owner, const float* __restrict phi, int n
 }
 
 // The per-direction work of an active position: f2, f1 of the owner, k, φ̇, the weights of β,
-// and the φ update. Branch-free so that it vectorises: every exp is evaluated, then selected.
-struct CellTerms {
-  double* old_phi;
-  double* rate;
-  double* k2_rate;
-  double* weighted_f1;
-};
-
-template <bool kBestObserver, bool kSmallDecay>
+// and the φ update, in Real = double (8 lanes under AVX-512) or float (16 lanes,
+// EvaluationParams::float_lanes); every sum over cells is then taken in double (owner_sums), and
+// ownership is decided before, on double exponents. Branch-free so that it vectorises: every exp
+// is evaluated, then selected.
+//
+// The float version's error against the double one, u = 2^−24 ≈ 6e−8 (float's unit roundoff):
+// - f1: its exponent (double, from fold_drone) rounded to float and fast_exp(float) give
+//   f1 (1 + ξ), |ξ| ≤ |e| u + 2u; as |e| e^e ≤ 1/e, |Δf1| ≤ 2.4u.
+// - f2: the gap g = 1 + d·r̂ is formed in float from rounded d and r̂ (≈ 3u absolute), which moves
+//   f2 by f2 |Δg| g/σ̄2² ≤ 3u e^−½/σ̄2 ≈ 15u at σ̄2 = 0.12; with fast_exp, |Δf2| ≤ 18u.
+// - so |Δk| ≤ 20u ≈ 1.2e−6 absolute; culling decides alike except within rounding of ε, where
+//   |k| < ε either way. With |k|, φ, (k+1)/2 ≤ 1 and a few roundings per term (4u):
+//   φ̇ = δk²((k+1)/2 − φ):   |Δφ̇| ≤ δ(2|k| + k²/2)|Δk| + 4u|φ̇|
+//   w f1, w = 1.5k² + k − 2kφ: |Δ(w f1)| ≤ (3|k| + 1 + 2φ)|Δk| f1 + |w| |Δf1| + 4u|w f1|
+//   φ⁺ = φ + ((k+1)/2 − φ)(1 − exp(−δk²dt)), whose correction is at most δdt:
+//                             |Δφ⁺| ≤ u φ⁺ + δdt(|Δk|/2 + 4u)
+//   where the double version's φ⁺ is rounded to float as well (u φ⁺).
+// φ's float storage already carries u φ per cell, of the order of the new rounding of (k+1)/2 − φ.
+// J reads φ as stored and does not change. b, c and β are these terms summed over a drone's cells
+// and divided by m: relative to them the bounds are ≲ 2|Δk|/|k| over the cells that matter, and
+// errors of both signs cancel in the sums; Coverage.FloatLanesAgreeWithTheReference measures
+// 4.7e−7 relative at worst on b, c and β (tolerance 1e−4) and φ within 1e−6 after 10 steps.
+template <class Real, bool kBestObserver, bool kSmallDecay>
 STEALTHCOV_CLONES
-void cell_pass(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
-               int nd, double vx, double vy, double vz, double virtual_exponent, double inv_two_sb2,
-               const double* __restrict best, const double* __restrict worst, double log_epsilon, double delta, double dt, float* __restrict phi,
-               double* __restrict old_phi, double* __restrict rate, double* __restrict k2_rate,
-               double* __restrict weighted_f1) {
-  const bool advance = dt > 0.0;
+void cell_pass(const Real* __restrict dx, const Real* __restrict dy, const Real* __restrict dz,
+               int nd, Real vx, Real vy, Real vz, Real virtual_exponent, Real inv_two_sb2,
+               const double* __restrict best, const double* __restrict worst, Real log_epsilon,
+               Real delta, Real dt, float* __restrict phi, double* __restrict old_phi,
+               double* __restrict rate, double* __restrict k2_rate, double* __restrict weighted_f1) {
+  constexpr Real kZero = 0, kHalf = 0.5, kOne = 1, kTwo = 2, kOneAndHalf = 1.5;
+  const bool advance = dt > kZero;
   for (int b = 0; b < nd; ++b) {
-    const double virtual_gap = 1.0 + dx[b] * vx + dy[b] * vy + dz[b] * vz;
-    const double e2 = -virtual_exponent - virtual_gap * virtual_gap * inv_two_sb2;
-    const double f2 = fast_exp(e2);
-    const double exp_best = fast_exp(best[b]);
-    const double f1_best = best[b] < kExpUnderflow ? 0.0 : exp_best;
-    double e_observer = best[b], f1_observer = f1_best;
+    const Real virtual_gap = kOne + dx[b] * vx + dy[b] * vy + dz[b] * vz;
+    const Real e2 = -virtual_exponent - virtual_gap * virtual_gap * inv_two_sb2;
+    const Real f2 = fast_exp(e2);
+    const Real e_best = static_cast<Real>(best[b]);
+    const Real f1_best = fast_exp(e_best);
+    Real e_observer = e_best, f1_observer = f1_best;
     if constexpr (!kBestObserver) {
-      const double exp_worst = fast_exp(worst[b]);
-      e_observer = worst[b];
-      f1_observer = worst[b] < kExpUnderflow ? 0.0 : exp_worst;
+      e_observer = static_cast<Real>(worst[b]);
+      f1_observer = fast_exp(e_observer);
     }
     const bool culled = std::max(e_observer, e2) < log_epsilon;
-    const double k = culled ? 0.0 : f2 - f1_observer;
-    const double phi_value = phi[b];
+    const Real k = culled ? kZero : f2 - f1_observer;
+    const Real phi_value = phi[b];
     old_phi[b] = phi_value;
-    const double r = importance_rate(delta, k, phi_value);
+    const Real r = importance_rate(delta, k, phi_value);
     rate[b] = r;
     k2_rate[b] = k * k * r;
-    weighted_f1[b] = (1.5 * k * k + k - 2.0 * k * phi_value) * f1_best;
-    const double target = 0.5 * (k + 1.0);
-    const double x = -delta * k * k * dt;
-    // exp(x) for x ∈ [−δ dt, 0]: a degree-6 Taylor polynomial where δ dt ≤ 0.05 (error below
-    // 0.05⁷/5040 ≈ 2e−13, far under float32's 6e−8), the general exp otherwise.
-    const double decay = kSmallDecay
-        ? 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x / 720.0)))))
-        : fast_exp(x);
-    const double next = target + (phi_value - target) * decay;
+    weighted_f1[b] = (kOneAndHalf * k * k + k - kTwo * k * phi_value) * f1_best;
+    const Real target = kHalf * (k + kOne);
+    const Real x = -delta * k * k * dt;
+    // 1 − exp(x) for x ∈ [−δ dt, 0]: a degree-6 Taylor polynomial where δ dt ≤ 0.05 (relative
+    // error below 0.05⁶/5040 ≈ 3e−12), 1 − the general exp otherwise.
+    const Real growth = kSmallDecay
+        ? -x * (kOne + x * (Real(1.0 / 2.0) + x * (Real(1.0 / 6.0) + x * (Real(1.0 / 24.0) +
+                x * (Real(1.0 / 120.0) + x * Real(1.0 / 720.0))))))
+        : kOne - fast_exp(x);
+    // φ + (φ* − φ)(1 − e^x) rather than φ* + (φ − φ*) e^x: the correction is small, so float
+    // rounds φ⁺ about as finely as φ itself.
+    const Real next = phi_value + (target - phi_value) * growth;
     phi[b] = advance ? static_cast<float>(next) : phi[b];
   }
 }
@@ -441,12 +478,21 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         double* k2_rate = s.k2_rate.data();
         double* weighted_f1 = s.weighted_f1.data();
         const bool small_decay = in.delta * in.advance_dt <= 0.05;
-        const auto pass = in.best_observer ? (small_decay ? cell_pass<true, true> : cell_pass<true, false>)
-                                           : (small_decay ? cell_pass<false, true> : cell_pass<false, false>);
-        pass(
-            in.dx, in.dy, in.dz, nd, virtual_r_hat.x(), virtual_r_hat.y(), virtual_r_hat.z(),
-            virtual_exponent, in.inv_two_sb2, s.best_exponent.data(), s.worst_exponent.data(),
-            in.log_epsilon, in.delta, in.advance_dt, phi, old_phi, rate, k2_rate, weighted_f1);
+        const auto run_pass = [&]<class Real>(const Real* dx, const Real* dy, const Real* dz) {
+          const auto pass = in.best_observer
+              ? (small_decay ? cell_pass<Real, true, true> : cell_pass<Real, true, false>)
+              : (small_decay ? cell_pass<Real, false, true> : cell_pass<Real, false, false>);
+          const auto lane = [](double value) { return static_cast<Real>(value); };
+          pass(dx, dy, dz, nd, lane(virtual_r_hat.x()), lane(virtual_r_hat.y()), lane(virtual_r_hat.z()),
+               lane(virtual_exponent), lane(in.inv_two_sb2), s.best_exponent.data(), s.worst_exponent.data(),
+               lane(in.log_epsilon), lane(in.delta), lane(in.advance_dt), phi, old_phi, rate, k2_rate,
+               weighted_f1);
+        };
+        if (in.float_lanes) {
+          run_pass(in.dx_float, in.dy_float, in.dz_float);
+        } else {
+          run_pass(in.dx, in.dy, in.dz);
+        }
         for (int b = nd; b < padded_nd; ++b) old_phi[b] = rate[b] = k2_rate[b] = weighted_f1[b] = 0.0;
         // Sums per owner: the drones competing here, and drone 0 where no drone can view.
         const auto accumulate_owner = [&](Index drone, int owned, const ViewerAtPosition* view) {
@@ -492,6 +538,7 @@ struct CoverageEvaluator::Impl {
   const CellGrid& grid;
   CoverageParams params;
   std::vector<double> dx, dy, dz;
+  std::vector<float> dx_float, dy_float, dz_float;
   std::unique_ptr<tbb::task_arena> arena;
   tbb::enumerable_thread_specific<Scratch> scratch;
   std::vector<DroneSums> tile_sums;  // tiles × drones
@@ -509,6 +556,9 @@ struct CoverageEvaluator::Impl {
       dz.push_back(grid.direction(b).z());
     }
     for (auto* d : {&dx, &dy, &dz}) d->resize(static_cast<std::size_t>(padded(nd)), 0.0);
+    dx_float.assign(dx.begin(), dx.end());
+    dy_float.assign(dy.begin(), dy.end());
+    dz_float.assign(dz.begin(), dz.end());
     const int threads = params.evaluation.threads > 0 ? params.evaluation.threads
                                                        : tbb::this_task_arena::max_concurrency();
     arena = std::make_unique<tbb::task_arena>(threads);
@@ -564,12 +614,17 @@ void CoverageEvaluator::evaluate(const Swarm& swarm, const AveragePose& average,
   in.dx = impl.dx.data();
   in.dy = impl.dy.data();
   in.dz = impl.dz.data();
+  in.float_lanes = params.evaluation.float_lanes;
+  in.dx_float = impl.dx_float.data();
+  in.dy_float = impl.dy_float.data();
+  in.dz_float = impl.dz_float.data();
 
   const std::size_t num_tiles = impl.tile_counts.size();
   impl.tile_sums.resize(num_tiles * static_cast<std::size_t>(n));
   float* phi_values = phi.values.data();
   impl.arena->execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const tbb::blocked_range<std::size_t>& range) {
+      const FlushSubnormals flush;
       Scratch& scratch = impl.scratch.local();
       scratch.resize(n, nd);
       for (std::size_t tile = range.begin(); tile != range.end(); ++tile) {

@@ -6,6 +6,7 @@
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/coverage.hpp"
+#include "stealthcov/core/fast_exp.hpp"
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
 
@@ -358,6 +359,175 @@ TEST(Coverage, DegenerateAverageHasNoVirtualView) {
   evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.0, reference);
   expect_relative(fast.cost_rate, reference.cost_rate, 1e-10, "Jdot");
   EXPECT_LT(fast.cost_rate, 0.0) << "with f2 = 0, k = −max f1 ≤ 0 and φ only falls";
+}
+
+// fast_exp against std::exp over the domains its callers use (exponents ≤ 0), at the relative
+// errors fast_exp.hpp states, and 0 below the underflow thresholds.
+TEST(FastExp, MatchesStdExpOverItsDomain) {
+  double worst_double = 0.0, worst_float = 0.0;
+  for (int i = 0; i <= 2000000; ++i) {
+    const double x = -708.0 * i / 2000000.0;
+    worst_double = std::max(worst_double, std::abs(fast_exp(x) / std::exp(x) - 1.0));
+    const float xf = static_cast<float>(-87.0 * i / 2000000.0);
+    const double exact = std::exp(static_cast<double>(xf));
+    worst_float = std::max(worst_float, std::abs(static_cast<double>(fast_exp(xf)) / exact - 1.0));
+  }
+  std::cout << "fast_exp max relative error: double " << worst_double << ", float " << worst_float << '\n';
+  EXPECT_LT(worst_double, 1e-14);
+  EXPECT_LT(worst_float, 1.2e-7);
+  EXPECT_EQ(fast_exp(0.0), 1.0);
+  EXPECT_EQ(fast_exp(0.0f), 1.0f);
+  EXPECT_EQ(fast_exp(-708.5), 0.0);
+  EXPECT_EQ(fast_exp(-87.5f), 0.0f);
+  EXPECT_EQ(fast_exp(-std::numeric_limits<double>::infinity()), 0.0);
+  EXPECT_EQ(fast_exp(-std::numeric_limits<float>::infinity()), 0.0f);
+}
+
+// The float lanes (EvaluationParams::float_lanes) against the double per-cell reference at the
+// tolerances of the controller's inputs: J 1e−6 (exact in fact: φ is read as stored), the rows b,
+// c, β 1e−4 relative, U 1e−5, φ after 10 steps 1e−6, the partition exactly, with both observer rules.
+TEST(Coverage, FloatLanesAgreeWithTheReference) {
+  std::mt19937_64 rng(31);
+  double worst_row = 0.0;
+  int inputs_compared = 0;
+  for (const GridSpec& spec : {small_grid(), medium_grid()}) {
+    const CellGrid grid(spec);
+    for (ObserverRule observer : {ObserverRule::Best, ObserverRule::PaperLiteral}) {
+      CoverageParams params;
+      params.evaluation.float_lanes = true;
+      params.importance.observer = observer;
+      params.performance.gamma = 5e-3;  // demanding, so that the rows bind and U ≠ 0
+      CoverageEvaluator evaluator(grid, params);
+      const Swarm swarm = spread_swarm(rng, 3, spec.hi.x());
+      const AveragePose average = average_pose(swarm);
+      ImportanceField phi = random_field(rng, grid.num_cells());
+      std::vector<double> phi_reference = as_double(phi);
+      CoverageEvaluation fast, reference;
+      for (int step = 0; step < 10; ++step) {
+        evaluator.evaluate(swarm, average, phi, 0.05, fast);
+        evaluate_coverage_reference(grid, params, swarm, average, phi_reference, 0.05, reference);
+        expect_relative(fast.cost, reference.cost, 1e-6, "J");
+        ASSERT_EQ(fast.drones.size(), reference.drones.size());
+        for (std::size_t i = 0; i < fast.drones.size(); ++i) {
+          const DroneCoverage &a = fast.drones[i], &b = reference.drones[i];
+          EXPECT_EQ(a.cells, b.cells) << "drone " << i;
+          expect_relative(a.b, b.b, 1e-4, "b");
+          expect_relative(a.c, b.c, 1e-4, "c");
+          EXPECT_LE((a.beta - b.beta).norm(), 1e-4 * b.beta.norm()) << "beta of drone " << i;
+          worst_row = std::max({worst_row, std::abs(a.b - b.b) / std::abs(b.b), std::abs(a.c - b.c) / std::abs(b.c),
+                                (a.beta - b.beta).norm() / b.beta.norm()});
+        }
+      }
+      double worst_phi = 0.0;
+      for (std::size_t j = 0; j < phi.values.size(); ++j) {
+        worst_phi = std::max(worst_phi, std::abs(phi.values[j] - phi_reference[j]));
+      }
+      EXPECT_LT(worst_phi, 1e-6) << "φ after 10 steps";
+
+      const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+      for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
+        const StealthController controller{ControllerParams{}};
+        ControllerData on_fast = controller.create_data(swarm.size());
+        ControllerData on_reference = controller.create_data(swarm.size());
+        controller.compute(on_fast, swarm, average, virtual_drone, Vector5::Zero(), fast, mode);
+        controller.compute(on_reference, swarm, average, virtual_drone, Vector5::Zero(), reference, mode);
+        const Vector u_fast = on_fast.decision.total_input();
+        const Vector u_reference = on_reference.decision.total_input();
+        EXPECT_LE((u_fast - u_reference).norm(), 1e-5 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
+        inputs_compared += u_reference.norm() > 0.0;
+      }
+    }
+  }
+  std::cout << "float lanes: worst relative error of b, c, β over the random states " << worst_row << '\n';
+  EXPECT_GE(inputs_compared, 6) << "the rows should move the drones in most cases";
+}
+
+// The float lanes against the double pass where they are most likely to part: owners that tie
+// exactly (two drones at one pose) and nearly (mirror images across x = 0), a drone on a position's
+// centre (closer than the minimum view distance), a room where most cells sit at or under ε and f1
+// underflows, and culling off. The owners are decided on the same double exponents, so the
+// partition is the same cell for cell; the sums agree at the rows' tolerance.
+TEST(Coverage, FloatLanesAgreeWithTheDoublePassOnAdversarialStates) {
+  const auto mirrored = [](const Vector5& pose) {
+    return (Vector5() << -pose[0], pose[1], pose[2], 3.14159265358979 - pose[3], pose[4]).finished();
+  };
+  const Vector5 pose_a = (Vector5() << 1.1, -0.3, 2.2, 0.7, 1.1).finished();
+  const Vector5 pose_b = (Vector5() << -0.4, 1.2, 2.3, -2.0, 0.9).finished();
+  GridSpec large_room = small_grid();
+  large_room.lo = Vector3(-14.0, -14.0, 0.4);
+  large_room.hi = Vector3(14.0, 14.0, 1.2);
+  large_room.cell_size = 0.8;
+  const CellGrid small(small_grid()), medium(medium_grid()), large(large_room);
+  const Vector3 centre = small.position_center(3, 4, 1);
+  struct Case {
+    const char* name;
+    const CellGrid* grid;
+    std::vector<Vector5> poses;
+    bool culling;
+  };
+  const std::vector<Case> cases = {
+      {"exact ties", &small, {pose_a, pose_a, pose_b}, true},
+      {"mirror ties", &medium, {pose_a, mirrored(pose_a), pose_b, mirrored(pose_b)}, true},
+      {"mirror ties, culling off", &small, {pose_a, mirrored(pose_a)}, false},
+      {"drone on a position centre", &small, {(Vector5() << centre.x(), centre.y(), centre.z(), 0.3, 1.2).finished(), pose_b}, true},
+      {"cells at and under ε", &large, {(Vector5() << -12.0, -12.0, 2.2, 0.8, 1.2).finished(),
+                                        (Vector5() << -10.0, -12.5, 2.3, 2.0, 1.0).finished()}, true},
+  };
+  std::mt19937_64 rng(37);
+  for (const Case& c : cases) {
+    for (ObserverRule observer : {ObserverRule::Best, ObserverRule::PaperLiteral}) {
+      CoverageParams double_params;
+      double_params.importance.observer = observer;
+      double_params.evaluation.culling = c.culling;
+      CoverageParams float_params = double_params;
+      float_params.evaluation.float_lanes = true;
+      CoverageEvaluator in_double(*c.grid, double_params), in_float(*c.grid, float_params);
+      const Swarm swarm = Swarm::from_poses(c.poses);
+      const AveragePose average = average_pose(swarm);
+      ImportanceField phi_double = random_field(rng, c.grid->num_cells());
+      ImportanceField phi_float = phi_double;
+      CoverageEvaluation a, b;
+      for (int step = 0; step < 5; ++step) {
+        in_float.evaluate(swarm, average, phi_float, 0.05, a);
+        in_double.evaluate(swarm, average, phi_double, 0.05, b);
+        SCOPED_TRACE(std::string(c.name) + (observer == ObserverRule::Best ? ", best" : ", paper literal"));
+        expect_relative(a.cost, b.cost, 1e-6, "J");
+        for (std::size_t i = 0; i < b.drones.size(); ++i) {
+          EXPECT_EQ(a.drones[i].cells, b.drones[i].cells) << "drone " << i;
+          expect_relative(a.drones[i].b, b.drones[i].b, 1e-4, "b");
+          expect_relative(a.drones[i].c, b.drones[i].c, 1e-4, "c");
+          EXPECT_LE((a.drones[i].beta - b.drones[i].beta).norm(), 1e-4 * b.drones[i].beta.norm()) << "beta of drone " << i;
+        }
+      }
+      double worst_phi = 0.0;
+      for (std::size_t j = 0; j < phi_float.values.size(); ++j) {
+        worst_phi = std::max(worst_phi, static_cast<double>(std::abs(phi_float.values[j] - phi_double.values[j])));
+      }
+      EXPECT_LT(worst_phi, 1e-6) << c.name << ": φ after 5 steps";
+    }
+  }
+}
+
+// As Coverage.ResultsDoNotDependOnTheThreadCount, with the float lanes.
+TEST(Coverage, FloatLanesDoNotDependOnTheThreadCount) {
+  const CellGrid grid(medium_grid());
+  std::mt19937_64 rng(41);
+  const Swarm swarm = spread_swarm(rng, 5, 4.0);
+  const AveragePose average = average_pose(swarm);
+  CoverageParams one, two;
+  one.evaluation.threads = 1;
+  two.evaluation.threads = 2;
+  one.evaluation.float_lanes = two.evaluation.float_lanes = true;
+  CoverageEvaluator single(grid, one), dual(grid, two);
+  ImportanceField phi_single = random_field(rng, grid.num_cells());
+  ImportanceField phi_dual = phi_single;
+  CoverageEvaluation a, b;
+  for (int step = 0; step < 5; ++step) {
+    single.evaluate(swarm, average, phi_single, 0.05, a);
+    dual.evaluate(swarm, average, phi_dual, 0.05, b);
+  }
+  expect_same_evaluation(a, b, 0.0);
+  EXPECT_EQ(phi_single.values, phi_dual.values);
 }
 
 TEST(Importance, ExactStepMatchesIntegratedOdeAndStaysInUnitInterval) {

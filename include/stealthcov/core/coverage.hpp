@@ -53,6 +53,9 @@ struct EvaluationParams {
   bool culling = true;
   double cull_epsilon = 1e-10;  // ε of the culling bound
   int threads = 0;             // worker threads; 0 = every core
+  // The per-direction terms in float32, 16 lanes per AVX-512 register, with every sum over cells
+  // still in double: b, c, β agree with the double pass to ~1e−6 relative (coverage.cpp), J exactly.
+  bool float_lanes = false;
 };
 
 struct CoverageParams {

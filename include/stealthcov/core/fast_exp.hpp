@@ -37,4 +37,31 @@ namespace stealthcov::core {
   return underflow ? 0.0 : result;
 }
 
+// exp(x) for x ≤ 0 in float32, the same scheme with 16 lanes per AVX-512 register: ln2 split
+// in two (Cody–Waite) so that r is exact to float rounding, e^r = 1 + r + r² p(r) with Cephes'
+// degree-5 minimax p, relative error < 1.2e−7 (2 ulp) over [−87, 0] (FastExp.MatchesStdExpOverItsDomain).
+// Arguments below −87 return 0: 2^n would leave float's normal range, and e^−87 ≈ 1.6e−38.
+[[gnu::always_inline]] inline float fast_exp(float x) {
+  constexpr float kLog2e = 1.44269504f;
+  constexpr float kLn2Hi = 0.693359375f;  // 8 significant bits: n · kLn2Hi is exact
+  constexpr float kLn2Lo = -2.12194440e-4f;
+  constexpr float kShifter = 0x1.8p23f;
+  const bool underflow = x < -87.0f;
+  x = underflow ? -87.0f : x;
+  const float shifted = x * kLog2e + kShifter;
+  const float n = shifted - kShifter;
+  const float r = (x - n * kLn2Hi) - n * kLn2Lo;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * (r * r) + r + 1.0f;
+  // The low bits of `shifted` hold n; (n + 127) << 23 is 2^n as a float.
+  const std::uint32_t scale_bits = (std::bit_cast<std::uint32_t>(shifted) + 127u) << 23;
+  const float result = p * std::bit_cast<float>(scale_bits);
+  return underflow ? 0.0f : result;
+}
+
 }  // namespace stealthcov::core

@@ -2,6 +2,7 @@
 // Importance indices φ (SPEC section 4): storage, dynamics and the exact update over a step.
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 namespace stealthcov::core {
@@ -28,9 +29,10 @@ struct ImportanceField {
   double mean() const;  // J
 };
 
-// φ̇ = δ k² ((k + 1)/2 − φ).
-[[gnu::always_inline]] inline double importance_rate(double delta, double k, double phi) {
-  return delta * k * k * (0.5 * (k + 1.0) - phi);
+// φ̇ = δ k² ((k + 1)/2 − φ), in double (the reference) or float (the coverage pass's lanes).
+template <class Real>
+[[gnu::always_inline]] inline Real importance_rate(Real delta, Real k, std::type_identity_t<Real> phi) {
+  return delta * k * k * (Real(0.5) * (k + Real(1)) - phi);
 }
 
 // φ⁺ = φ* + (φ − φ*)·exp(−δ k² dt), φ* = (k + 1)/2: exact for k frozen over the step.
