@@ -103,12 +103,13 @@ constexpr double kHalfPi = std::numbers::pi / 2.0;
 
 // n drones on a circle around (0, 0, 2.2) on a coarse grid, pitch just above the gimbal floor
 // for every other drone so that a downward pitch command cannot be followed in full.
-SimulationConfig swarm_config(int n, core::StealthMode mode) {
+SimulationConfig swarm_config(int n, core::StealthMode mode, bool float_lanes) {
   SimulationConfig config;
   config.grid.cell_size = 0.8;
   config.grid.num_yaw_bins = 5;
   config.grid.num_pitch_bins = 2;
   config.coverage.evaluation.threads = 1;
+  config.coverage.evaluation.float_lanes = float_lanes;
   config.mode = mode;
   const double radius = n > 3 ? 3.0 : 1.0;
   for (int i = 0; i < n; ++i) {
@@ -145,6 +146,7 @@ void expect_none(const Allocations& counted, const char* what) {
 struct AllocationCase {
   int drones;
   core::StealthMode mode;
+  bool float_lanes = false;  // EvaluationParams::float_lanes
 };
 
 class StepAllocations : public ::testing::TestWithParam<AllocationCase> {};
@@ -153,7 +155,7 @@ TEST_P(StepAllocations, WarmStepsAllocateNothing) {
   const AllocationCase c = GetParam();
   // The count is not vacuous: a step's first run sizes every buffer.
   {
-    Simulation simulation(swarm_config(c.drones, c.mode), std::make_unique<ZeroInput>());
+    Simulation simulation(swarm_config(c.drones, c.mode, c.float_lanes), std::make_unique<ZeroInput>());
     const Allocations before = allocations();
     simulation.step();
     const Allocations first = allocations() - before;
@@ -161,14 +163,14 @@ TEST_P(StepAllocations, WarmStepsAllocateNothing) {
   }
   // A circle with yaw and pitch rates: the command followed as given.
   {
-    Simulation simulation(swarm_config(c.drones, c.mode),
+    Simulation simulation(swarm_config(c.drones, c.mode, c.float_lanes),
                           std::make_unique<CircleInput>(0.5, Vector2(0.02, 0.01)));
     expect_none(allocations_over_steps(simulation, 3, 40), "circle");
   }
   // Down and pitching down, beyond the limits: saturated, clipped at the z floor and the gimbal
   // floor, the applied command chosen by the QP.
   {
-    Simulation simulation(swarm_config(c.drones, c.mode),
+    Simulation simulation(swarm_config(c.drones, c.mode, c.float_lanes),
                           std::make_unique<ConstantInput>((Vector5() << 0.9, 0.0, -0.5, 0.3, -0.2).finished()));
     long clipped = 0;
     expect_none(allocations_over_steps(simulation, 3, 40), "beyond the limits");
@@ -183,12 +185,15 @@ INSTANTIATE_TEST_SUITE_P(SwarmSizesAndModes, StepAllocations,
                                            AllocationCase{3, core::StealthMode::Exact},
                                            AllocationCase{32, core::StealthMode::Off},
                                            AllocationCase{32, core::StealthMode::Paper},
-                                           AllocationCase{32, core::StealthMode::Exact}),
+                                           AllocationCase{32, core::StealthMode::Exact},
+                                           AllocationCase{3, core::StealthMode::Exact, true},
+                                           AllocationCase{32, core::StealthMode::Exact, true}),
                          [](const auto& info) {
                            const char* mode = info.param.mode == core::StealthMode::Off     ? "off"
                                               : info.param.mode == core::StealthMode::Paper ? "paper"
                                                                                             : "exact";
-                           return std::to_string(info.param.drones) + "_drones_" + mode;
+                           return std::to_string(info.param.drones) + "_drones_" + mode +
+                                  (info.param.float_lanes ? "_float_lanes" : "");
                          });
 
 }  // namespace
