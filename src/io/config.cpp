@@ -332,7 +332,9 @@ std::vector<Key> make_scenario_keys() {
   SectionKeys(keys, "evaluation", [](auto& c) -> auto& { return c.simulation.coverage.evaluation; })
       .integer("threads", &EvaluationParams::threads, 0, 1024, "worker threads of the coverage pass; 0 = every core")
       .flag("culling", &EvaluationParams::culling, "skip cells with f1, f2 < ε (bounded error, below)")
-      .number("cull_epsilon", &EvaluationParams::cull_epsilon, Range{0.0, 1e-3, true, false}, "ε");
+      .number("cull_epsilon", &EvaluationParams::cull_epsilon, Range{0.0, 1e-3, true, false}, "ε")
+      .flag("float_lanes", &EvaluationParams::float_lanes,
+            "the pass's per-direction terms in float32, its sums in double: faster, b, c, β within ~1e-6 relative");
 
   SectionKeys(keys, "output", [](auto& c) -> auto& { return c; })
       .integer("record_every", &ScenarioConfig::record_every, 1, 1000000, "write every k-th step to the time series")

@@ -209,7 +209,7 @@ std::string rich_scenario() {
          "stealth: {basis: delete_column, deleted_column: 1, restoration_iterations: 5}\n"
          "operator: {max_linear: 0.3, input: {type: circle, omega: 0.1, angular_rate: [0.01, 0]},"
          " guidance: {patch_size: 0.5, view_distance: 1.1, position_gain: 0.7}}\n"
-         "evaluation: {threads: 2, culling: false}\n"
+         "evaluation: {threads: 2, culling: false, float_lanes: true}\n"
          "output: {record_every: 4, plots: false}\n"
          "reconstruction: {enabled: true, mode: rgb_stereo, scene: " + std::string(STEALTHCOV_SOURCE_DIR) +
          "/configs/scenes/paper_room.yaml, camera: {width: 64, height: 48}, noise: {seed: 9},"
