@@ -132,6 +132,29 @@ TEST(Coverage, CullingStaysWithinItsBound) {
   }
 }
 
+// The controller's U in each stealth mode from two evaluations of one state, within 1e−5 relative.
+// A row that cannot be met has its right-hand side bounded (controller.cpp), which leaves the
+// components of u_ai along small |β̂_k| unsaturated, with a gain w_s·s ≲ 3e3 on the rows' rounding
+// (φ is float in the fast pass): 1e−5 relative, where 1e−6 was enough while slacks of 1e8
+// saturated every component. Returns how many of the modes' reference U are not zero.
+int expect_same_inputs(const Swarm& swarm, const AveragePose& average, const CoverageEvaluation& fast,
+                       const CoverageEvaluation& reference) {
+  const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
+  int moving = 0;
+  for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
+    const StealthController controller{ControllerParams{}};
+    ControllerData on_fast = controller.create_data(swarm.size());
+    ControllerData on_reference = controller.create_data(swarm.size());
+    controller.compute(on_fast, swarm, average, virtual_drone, Vector5::Zero(), fast, mode);
+    controller.compute(on_reference, swarm, average, virtual_drone, Vector5::Zero(), reference, mode);
+    const Vector u_fast = on_fast.decision.total_input();
+    const Vector u_reference = on_reference.decision.total_input();
+    EXPECT_LE((u_fast - u_reference).norm(), 1e-5 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
+    moving += u_reference.norm() > 0.0;
+  }
+  return moving;
+}
+
 // The fast path (culling on, threads) against the per-cell double-precision reference: J, b, β, c
 // at random states and φ after 10 steps agree to 1e−6 relative, the controller's U to 1e−5.
 TEST(Coverage, FastPathEqualsReferenceOverSteps) {
@@ -160,46 +183,36 @@ TEST(Coverage, FastPathEqualsReferenceOverSteps) {
       }
       EXPECT_LT(worst, 1e-6) << "φ after 10 steps, " << threads << " thread(s)";
 
-      const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
-      for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
-        const StealthController controller{ControllerParams{}};
-        ControllerData on_fast = controller.create_data(swarm.size());
-        ControllerData on_reference = controller.create_data(swarm.size());
-        controller.compute(on_fast, swarm, average, virtual_drone, Vector5::Zero(), fast, mode);
-        controller.compute(on_reference, swarm, average, virtual_drone, Vector5::Zero(), reference, mode);
-        const Vector u_fast = on_fast.decision.total_input();
-        const Vector u_reference = on_reference.decision.total_input();
-        // A row that cannot be met has its right-hand side bounded (controller.cpp), which leaves
-        // the components of u_ai along small |β̂_k| unsaturated, with a gain w_s·s ≲ 3e3 on the
-        // rows' rounding (φ is float in the fast pass): 1e−5 relative, where 1e−6 was enough while
-        // slacks of 1e8 saturated every component.
-        EXPECT_LE((u_fast - u_reference).norm(), 1e-5 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
-        inputs_compared += u_reference.norm() > 0.0;
-      }
+      inputs_compared += expect_same_inputs(swarm, average, fast, reference);
     }
   }
   EXPECT_GE(inputs_compared, 6) << "the rows should move the drones in most cases";
 }
 
-// Each tile is summed by one thread and tiles are added in order: 1 and 2 threads agree exactly.
+// Each tile is summed by one thread and tiles are added in order: 1 and 2 threads agree exactly,
+// in double and in the float lanes.
 TEST(Coverage, ResultsDoNotDependOnTheThreadCount) {
   const CellGrid grid(medium_grid());
   std::mt19937_64 rng(29);
-  const Swarm swarm = spread_swarm(rng, 5, 4.0);
-  const AveragePose average = average_pose(swarm);
-  CoverageParams one, two;
-  one.evaluation.threads = 1;
-  two.evaluation.threads = 2;
-  CoverageEvaluator single(grid, one), dual(grid, two);
-  ImportanceField phi_single = random_field(rng, grid.num_cells());
-  ImportanceField phi_dual = phi_single;
-  CoverageEvaluation a, b;
-  for (int step = 0; step < 5; ++step) {
-    single.evaluate(swarm, average, phi_single, 0.05, a);
-    dual.evaluate(swarm, average, phi_dual, 0.05, b);
+  for (bool float_lanes : {false, true}) {
+    SCOPED_TRACE(float_lanes ? "float lanes" : "double");
+    const Swarm swarm = spread_swarm(rng, 5, 4.0);
+    const AveragePose average = average_pose(swarm);
+    CoverageParams one, two;
+    one.evaluation.threads = 1;
+    two.evaluation.threads = 2;
+    one.evaluation.float_lanes = two.evaluation.float_lanes = float_lanes;
+    CoverageEvaluator single(grid, one), dual(grid, two);
+    ImportanceField phi_single = random_field(rng, grid.num_cells());
+    ImportanceField phi_dual = phi_single;
+    CoverageEvaluation a, b;
+    for (int step = 0; step < 5; ++step) {
+      single.evaluate(swarm, average, phi_single, 0.05, a);
+      dual.evaluate(swarm, average, phi_dual, 0.05, b);
+    }
+    expect_same_evaluation(a, b, 0.0);
+    EXPECT_EQ(phi_single.values, phi_dual.values);
   }
-  expect_same_evaluation(a, b, 0.0);
-  EXPECT_EQ(phi_single.values, phi_dual.values);
 }
 
 TEST(Coverage, PartitionCoversEveryCellOnceAndCostsAddUp) {
@@ -424,18 +437,7 @@ TEST(Coverage, FloatLanesAgreeWithTheReference) {
       }
       EXPECT_LT(worst_phi, 1e-6) << "φ after 10 steps";
 
-      const VirtualDrone virtual_drone = VirtualDrone::from_average(average);
-      for (StealthMode mode : {StealthMode::Off, StealthMode::Paper, StealthMode::Exact}) {
-        const StealthController controller{ControllerParams{}};
-        ControllerData on_fast = controller.create_data(swarm.size());
-        ControllerData on_reference = controller.create_data(swarm.size());
-        controller.compute(on_fast, swarm, average, virtual_drone, Vector5::Zero(), fast, mode);
-        controller.compute(on_reference, swarm, average, virtual_drone, Vector5::Zero(), reference, mode);
-        const Vector u_fast = on_fast.decision.total_input();
-        const Vector u_reference = on_reference.decision.total_input();
-        EXPECT_LE((u_fast - u_reference).norm(), 1e-5 * u_reference.norm()) << "U, mode " << static_cast<int>(mode);
-        inputs_compared += u_reference.norm() > 0.0;
-      }
+      inputs_compared += expect_same_inputs(swarm, average, fast, reference);
     }
   }
   std::cout << "float lanes: worst relative error of b, c, β over the random states " << worst_row << '\n';
@@ -506,28 +508,6 @@ TEST(Coverage, FloatLanesAgreeWithTheDoublePassOnAdversarialStates) {
       EXPECT_LT(worst_phi, 1e-6) << c.name << ": φ after 5 steps";
     }
   }
-}
-
-// As Coverage.ResultsDoNotDependOnTheThreadCount, with the float lanes.
-TEST(Coverage, FloatLanesDoNotDependOnTheThreadCount) {
-  const CellGrid grid(medium_grid());
-  std::mt19937_64 rng(41);
-  const Swarm swarm = spread_swarm(rng, 5, 4.0);
-  const AveragePose average = average_pose(swarm);
-  CoverageParams one, two;
-  one.evaluation.threads = 1;
-  two.evaluation.threads = 2;
-  one.evaluation.float_lanes = two.evaluation.float_lanes = true;
-  CoverageEvaluator single(grid, one), dual(grid, two);
-  ImportanceField phi_single = random_field(rng, grid.num_cells());
-  ImportanceField phi_dual = phi_single;
-  CoverageEvaluation a, b;
-  for (int step = 0; step < 5; ++step) {
-    single.evaluate(swarm, average, phi_single, 0.05, a);
-    dual.evaluate(swarm, average, phi_dual, 0.05, b);
-  }
-  expect_same_evaluation(a, b, 0.0);
-  EXPECT_EQ(phi_single.values, phi_dual.values);
 }
 
 TEST(Importance, ExactStepMatchesIntegratedOdeAndStaysInUnitInterval) {
