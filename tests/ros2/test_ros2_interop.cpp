@@ -769,9 +769,12 @@ TEST(Ros2Interop, ARunWithReconstructionPublishesTheCamerasAndTheModel) {
       std::filesystem::temp_directory_path() / ("stealthcov_ros2_recon_" + std::to_string(getpid()));
   std::filesystem::remove_all(out_dir);
   ASSERT_EQ(setenv("ROS_DOMAIN_ID", std::to_string(domain).c_str(), 1), 0);
+  // The camera topics are volatile: only captures after discovery matched arrive. 60 captures keep
+  // the run publishing for several wall seconds, past a discovery retry on a loaded machine (with
+  // 20, a run beside two experiment processes once ended before any camera topic matched).
   const std::string arguments = std::string(STEALTHCOV_SOURCE_DIR) + "/configs/live_small.yaml --ros2 --out " +
                                 out_dir.string() +
-                                " --set scenario.duration=20 --set operator.input.type=circle"
+                                " --set scenario.duration=60 --set operator.input.type=circle"
                                 " --set operator.input.omega=0.2 --set output.plots=false --set recording.mcap=false";
   std::string output;
   ASSERT_EQ(test_support::run_program("run " + arguments, output), 0) << output;
