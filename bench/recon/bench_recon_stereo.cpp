@@ -5,10 +5,12 @@
 //   BM_StereoKeyframe: pair selection, rectification and SGBM of both sources, their
 //     combination and the TSDF fusion of the depth frame, with the expected depth from the flight
 //     geometry (model_prior:0, the widest disparity range) or from the model of one lap before
-//     (model_prior:1, as in a run once the model covers the view);
+//     (model_prior:1, as in a run once the model covers the view), without the rules of the
+//     shipped configs (rules:0) or with them (rules:1: the surface rule at 60° on the combined
+//     depth, the occlusion rule at 4 frames / 2 m in the fusion, as configs/paper_room.yaml);
 //   BM_StereoMatchPair: one source alone (rectification + SGBM + triangulation);
 //   BM_SurfaceRule: the surface rule alone (the plane fit around every pixel and the drop) on
-//     one source's depth map. The keyframe cases run without it (StereoConfig's default).
+//     one source's depth map.
 // The argument `threads` caps OpenCV's and TBB's worker threads.
 #include <benchmark/benchmark.h>
 
@@ -58,12 +60,31 @@ const std::vector<sr::CameraImage>& images() {
   return all;
 }
 
+sr::StereoConfig stereo_config(bool rules) {
+  sr::StereoConfig config;
+  if (rules) config.max_incidence = 60.0 * std::numbers::pi / 180.0;
+  return config;
+}
+
+sr::FusionConfig fusion_config(bool rules) {
+  sr::FusionConfig config;
+  if (rules) {
+    config.reject_occluded = true;
+    config.occlusion_min_weight = 4;
+    config.occlusion_search = 2.0;
+  }
+  return config;
+}
+
 struct StereoRun {
-  sr::StereoPipeline pipeline{sr::StereoConfig{}};
+  sr::StereoPipeline pipeline;
   sr::TsdfFusion fusion;
   sr::ModelDepthPrior prior;
 
-  explicit StereoRun(bool model_prior) : prior(sr::DepthRangeParams{}, model_prior ? &fusion : nullptr) {}
+  StereoRun(bool model_prior, bool rules)
+      : pipeline(stereo_config(rules)),
+        fusion(fusion_config(rules)),
+        prior(sr::DepthRangeParams{}, model_prior ? &fusion : nullptr) {}
   int next = 0;
 
   // One image through the pipeline and its depth frame (if any) into the volume.
@@ -76,11 +97,11 @@ struct StereoRun {
   }
 };
 
-StereoRun& run(bool model_prior) {
-  static std::unique_ptr<StereoRun> runs[2];
-  std::unique_ptr<StereoRun>& r = runs[model_prior];
+StereoRun& run(bool model_prior, bool rules) {
+  static std::unique_ptr<StereoRun> runs[2][2];
+  std::unique_ptr<StereoRun>& r = runs[model_prior][rules];
   if (!r) {
-    r = std::make_unique<StereoRun>(model_prior);
+    r = std::make_unique<StereoRun>(model_prior, rules);
     // The first images have no source far enough away yet; with the model prior, a whole lap
     // builds the model the prior casts rays into.
     const int warm_up = model_prior ? kImages : 8;
@@ -92,14 +113,14 @@ StereoRun& run(bool model_prior) {
 void BM_StereoKeyframe(benchmark::State& state) {
   const tbb::global_control tbb_threads(tbb::global_control::max_allowed_parallelism, std::size_t(state.range(1)));
   cv::setNumThreads(int(state.range(1)));
-  StereoRun& r = run(state.range(0) != 0);
+  StereoRun& r = run(state.range(0) != 0, state.range(2) != 0);
   std::size_t frames = 0;
   for (auto _ : state) frames += r.step();
   state.counters["depth_frames"] = double(frames);
 }
 BENCHMARK(BM_StereoKeyframe)
-    ->ArgNames({"model_prior", "threads"})
-    ->ArgsProduct({{0, 1}, {1, 2}})
+    ->ArgNames({"model_prior", "threads", "rules"})
+    ->ArgsProduct({{0, 1}, {1, 2}, {0, 1}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1)
