@@ -5,5 +5,7 @@ target_compile_definitions(bench_recon_render PRIVATE STEALTHCOV_SCENE_DIR="${_r
 add_executable(bench_recon_fusion bench_fusion.cpp)
 target_link_libraries(bench_recon_fusion PRIVATE stealthcov_recon benchmark::benchmark)
 add_executable(bench_recon_stereo bench_recon_stereo.cpp)
-target_link_libraries(bench_recon_stereo PRIVATE stealthcov_recon benchmark::benchmark TBB::tbb opencv_core)
-target_compile_definitions(bench_recon_stereo PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}")
+target_link_libraries(bench_recon_stereo PRIVATE stealthcov_io stealthcov_recon benchmark::benchmark TBB::tbb opencv_core)
+cmake_path(SET _configs_dir NORMALIZE "${CMAKE_CURRENT_SOURCE_DIR}/../../configs")
+target_compile_definitions(bench_recon_stereo PRIVATE STEALTHCOV_SCENE_DIR="${_recon_scene_dir}"
+                                                      STEALTHCOV_CONFIG_DIR="${_configs_dir}")

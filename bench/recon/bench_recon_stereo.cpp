@@ -5,9 +5,9 @@
 //   BM_StereoKeyframe: pair selection, rectification and SGBM of both sources, their
 //     combination and the TSDF fusion of the depth frame, with the expected depth from the flight
 //     geometry (model_prior:0, the widest disparity range) or from the model of one lap before
-//     (model_prior:1, as in a run once the model covers the view), without the rules of the
-//     shipped configs (rules:0) or with them (rules:1: the surface rule at 60° on the combined
-//     depth, the occlusion rule at 4 frames / 2 m in the fusion, as configs/paper_room.yaml);
+//     (model_prior:1, as in a run once the model covers the view), with the stereo and fusion
+//     settings of configs/paper_room.yaml, whose surface rule (on the combined depth) and
+//     occlusion rule (in the fusion) are off (rules:0) or as the file sets them (rules:1);
 //   BM_StereoMatchPair: one source alone (rectification + SGBM + triangulation);
 //   BM_SurfaceRule: the surface rule alone (the plane fit around every pixel and the drop) on
 //     one source's depth map.
@@ -27,9 +27,11 @@
 #pragma GCC diagnostic pop
 #include <tbb/global_control.h>
 
+#include "stealthcov/io/config.hpp"
 #include "stealthcov/recon/fusion.hpp"
 #include "stealthcov/recon/renderer.hpp"
 #include "stealthcov/recon/scene.hpp"
+#include "stealthcov/recon/session.hpp"
 #include "stealthcov/recon/stereo.hpp"
 
 namespace sr = stealthcov::recon;
@@ -60,19 +62,21 @@ const std::vector<sr::CameraImage>& images() {
   return all;
 }
 
-sr::StereoConfig stereo_config(bool rules) {
-  sr::StereoConfig config;
-  if (rules) config.max_incidence = 60.0 * std::numbers::pi / 180.0;
+const sr::ReconstructionConfig& paper_room() {
+  static const sr::ReconstructionConfig config =
+      stealthcov::io::load_scenario(STEALTHCOV_CONFIG_DIR "/paper_room.yaml").reconstruction;
   return config;
 }
 
-sr::FusionConfig fusion_config(bool rules) {
-  sr::FusionConfig config;
-  if (rules) {
-    config.reject_occluded = true;
-    config.occlusion_min_weight = 4;
-    config.occlusion_search = 2.0;
-  }
+sr::StereoConfig paper_stereo(bool rules) {
+  sr::StereoConfig config = sr::stereo_config(paper_room());
+  if (!rules) config.max_incidence = sr::StereoConfig{}.max_incidence;
+  return config;
+}
+
+sr::FusionConfig paper_fusion(bool rules) {
+  sr::FusionConfig config = sr::fusion_config(paper_room());
+  if (!rules) config.reject_occluded = false;
   return config;
 }
 
@@ -82,8 +86,8 @@ struct StereoRun {
   sr::ModelDepthPrior prior;
 
   StereoRun(bool model_prior, bool rules)
-      : pipeline(stereo_config(rules)),
-        fusion(fusion_config(rules)),
+      : pipeline(paper_stereo(rules)),
+        fusion(paper_fusion(rules)),
         prior(sr::DepthRangeParams{}, model_prior ? &fusion : nullptr) {}
   int next = 0;
 

@@ -39,28 +39,6 @@ Scene load_scene(const std::filesystem::path& path, SceneMaterials materials) {
   return Scene::from_mesh_file(path);
 }
 
-// The stereo settings with the values they share with the rest of the configuration.
-StereoConfig stereo_config(const ReconstructionConfig& config) {
-  StereoConfig stereo = config.stereo;
-  stereo.image.seed = config.noise_seed;
-  stereo.depth_range.max_depth = config.fusion.depth_max;
-  stereo.matching.noise_sigma = stereo.image.noise_sigma;
-  return stereo;
-}
-
-// The fusion settings of the mode. A depth sensor's samples are not far behind the surfaces, so
-// the occlusion rule applies to stereo depth only: with depth (600 s room, seed 1) it dropped 0.1%
-// of the samples, true ones, and lowered F@2cm with the oracle operator from 0.991 to 0.982. So
-// does the mesh's least weight: with depth a voxel few frames updated is a surface seen rarely, not
-// one seen wrongly.
-FusionConfig fusion_config(const ReconstructionConfig& config) {
-  FusionConfig fusion = config.fusion;
-  const bool stereo = config.mode == ReconstructionMode::rgb_stereo;
-  fusion.reject_occluded = fusion.reject_occluded && stereo;
-  if (!stereo) fusion.mesh_min_weight = FusionConfig{}.mesh_min_weight;
-  return fusion;
-}
-
 CameraIntrinsics intrinsics_of(const ReconstructionConfig& config) {
   return CameraIntrinsics::from_horizontal_fov(config.width, config.height,
                                                config.hfov_deg * std::numbers::pi / 180.0);
@@ -149,6 +127,28 @@ constexpr double kErrorFullScale = 0.05;
 std::string csv_number(double value) { return std::isfinite(value) ? std::to_string(value) : ""; }
 
 }  // namespace
+
+// The stereo settings with the values they share with the rest of the configuration.
+StereoConfig stereo_config(const ReconstructionConfig& config) {
+  StereoConfig stereo = config.stereo;
+  stereo.image.seed = config.noise_seed;
+  stereo.depth_range.max_depth = config.fusion.depth_max;
+  stereo.matching.noise_sigma = stereo.image.noise_sigma;
+  return stereo;
+}
+
+// The fusion settings of the mode. A depth sensor's samples are not far behind the surfaces, so
+// the occlusion rule applies to stereo depth only: with depth (600 s room, seed 1) it dropped 0.1%
+// of the samples, true ones, and lowered F@2cm with the oracle operator from 0.991 to 0.982. So
+// does the mesh's least weight: with depth a voxel few frames updated is a surface seen rarely, not
+// one seen wrongly.
+FusionConfig fusion_config(const ReconstructionConfig& config) {
+  FusionConfig fusion = config.fusion;
+  const bool stereo = config.mode == ReconstructionMode::rgb_stereo;
+  fusion.reject_occluded = fusion.reject_occluded && stereo;
+  if (!stereo) fusion.mesh_min_weight = FusionConfig{}.mesh_min_weight;
+  return fusion;
+}
 
 nlohmann::json metrics_summary(const ReconMetrics& m) {
   // nlohmann writes NaN and infinity (undefined accuracy or completeness) as null.

@@ -51,6 +51,11 @@ struct ReconstructionConfig {
   double sample_density = 2500.0;
 };
 
+// What a session runs with: config.stereo with the values it shares with the rest of the
+// configuration, and config.fusion with the rules that apply to the mode (session.cpp).
+StereoConfig stereo_config(const ReconstructionConfig& config);
+FusionConfig fusion_config(const ReconstructionConfig& config);
+
 // One evaluation of the fused model.
 struct ReconstructionSample {
   double time = 0;
