@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
 
 #include "stealthcov/core/swarm.hpp"
 #include "stealthcov/recon/fusion.hpp"
@@ -433,7 +434,7 @@ PlaneView plane_view(const sr::CameraIntrinsics& k, const Eigen::Vector3d& norma
 TEST(IncidenceAngles, APlaneIsMeasuredAtEveryPixelItFills) {
   const auto k = sr::CameraIntrinsics::from_horizontal_fov(160, 120, 87 * kPi / 180);
   for (const double tilt_deg : {0.0, 30.0, 60.0, 80.0, -45.0}) {
-    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+    for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
       const Eigen::Vector3d normal = Eigen::AngleAxisd(tilt_deg * kPi / 180, axis) * Eigen::Vector3d(0, 0, -1);
       const PlaneView view = plane_view(k, normal, -2.0);
       const std::vector<float> angles = sr::incidence_angles(view.depth, k);
@@ -480,6 +481,68 @@ TEST(IncidenceAngles, PixelsWithoutAPlaneAroundThemAreNotJudged) {
   const std::vector<float> wrong_size(10, 1.0f);
   EXPECT_THROW(sr::incidence_angles(wrong_size, k), std::invalid_argument);
   EXPECT_THROW(sr::incidence_angles(view.depth, k, {.window = 4}), std::invalid_argument);
+}
+
+// On a curved surface with holes the angles are those of the least-squares plane fitted to each
+// pixel's window directly (sums over its pixels, not running sums over strips of rows), the
+// windows that cross the strips' boundaries and the image's edges included; and they do not
+// depend on the thread count.
+TEST(IncidenceAngles, MatchTheDirectFitAroundEveryPixelOnACurvedSurfaceWithHoles) {
+  const auto k = sr::CameraIntrinsics::from_horizontal_fov(96, 72, 87 * kPi / 180);
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::vector<float> depth;
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u)
+      depth.push_back(uniform(random) < 0.25 ? 0.0f : float(2 + 0.3 * std::sin(0.15 * u) * std::cos(0.11 * v) + 0.01 * v));
+  const sr::IncidenceParams params;
+  const int half = params.window / 2;
+  const double full = double(params.window) * params.window;
+  const double side_moment = (full - 1) / 12.0;
+  const double full_determinant = (full * side_moment / (k.fx * k.fx)) * (full * side_moment / (k.fy * k.fy));
+
+  const std::vector<float> angles = sr::incidence_angles(depth, k, params);
+  long judged = 0, compared = 0;
+  for (int v = 0; v < k.height; ++v) {
+    for (int u = 0; u < k.width; ++u) {
+      const std::size_t p = std::size_t(v) * std::size_t(k.width) + std::size_t(u);
+      Eigen::Matrix3d normal_equations = Eigen::Matrix3d::Zero();  // over (1, x, y)
+      Eigen::Vector3d right_side = Eigen::Vector3d::Zero();
+      for (int dv = -half; dv <= half; ++dv) {
+        for (int du = -half; du <= half; ++du) {
+          const int wu = u + du, wv = v + dv;
+          if (wu < 0 || wv < 0 || wu >= k.width || wv >= k.height) continue;
+          const float z = depth[std::size_t(wv) * std::size_t(k.width) + std::size_t(wu)];
+          if (!(z > 0)) continue;
+          const Eigen::Vector3d row(1, (wu + 0.5 - k.cx) / k.fx, (wv + 0.5 - k.cy) / k.fy);
+          normal_equations += row * row.transpose();
+          right_side += row / z;
+        }
+      }
+      const double n = normal_equations(0, 0);
+      // The centred moments' determinant (the fit's test of "too near a line") is det(A) / n.
+      const double determinant = normal_equations.determinant() / std::max(n, 1.0);
+      const bool fit = depth[p] > 0 && n >= params.min_fill * full && determinant > 0.1 * full_determinant;
+      if (fit && std::abs(determinant / (0.1 * full_determinant) - 1) < 1e-6) continue;  // at the threshold
+      ++compared;
+      if (!fit) {
+        EXPECT_LT(angles[p], 0) << u << "," << v;
+        continue;
+      }
+      ++judged;
+      const Eigen::Vector3d plane = normal_equations.ldlt().solve(right_side);  // 1/z = α + βx + γy
+      const Eigen::Vector3d ray((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1);
+      const double cosine = std::abs(plane.dot(Eigen::Vector3d(1, ray.x(), ray.y()))) / (plane.norm() * ray.norm());
+      EXPECT_NEAR(angles[p], std::acos(std::min(1.0, cosine)), 1e-5) << u << "," << v;
+    }
+  }
+  EXPECT_GT(judged, 4000);  // of 5184 depths
+  EXPECT_GT(compared, judged + 1000);  // the unjudged are compared too
+
+  for (const std::size_t threads : {1, 2, 3}) {
+    const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    EXPECT_EQ(sr::incidence_angles(depth, k, params), angles) << threads << " threads";
+  }
 }
 
 // The rule drops exactly the depths whose surface meets the ray at more than max_incidence,
