@@ -473,6 +473,7 @@ std::size_t TsdfFusion::reject_occluded_samples(const CameraIntrinsics& k, const
   // Steps of half the truncation cannot jump the band behind a surface where its tsdf is negative.
   const double step = 0.5 * trunc;
   const auto min_weight = float(config_.occlusion_min_weight);
+  constexpr double kBoundaryMargin = 1e-9;  // m
   return tbb::parallel_reduce(
       tbb::blocked_range<int>(0, k.height), std::size_t(0),
       [&](const tbb::blocked_range<int>& rows, std::size_t rejected) {
@@ -493,9 +494,19 @@ std::size_t TsdfFusion::reject_occluded_samples(const CameraIntrinsics& k, const
             const int steps = int(std::ceil(std::min(end, config_.occlusion_search) / step));
             bool confirmed_in_front = false;
             for (int s = steps; s >= 0; --s) {
-              const VoxelObservation voxel = volume.at(origin + std::max(0.0, end - s * step) * direction);
+              const double t = std::max(0.0, end - s * step);
+              const auto [voxel, unallocated_run] = volume.probe(origin + t * direction, direction);
+              // No voxel of an unallocated block is confirmed: its steps are skipped, all but
+              // those within kBoundaryMargin of its far side, which rounding may put beyond it.
+              if (unallocated_run > kBoundaryMargin) {
+                confirmed_in_front = false;
+                s = std::min(s, int(std::floor((end - t - unallocated_run + kBoundaryMargin) / step)) + 1);
+                continue;
+              }
               const bool confirmed = voxel.weight >= min_weight;
-              if (confirmed && voxel.tsdf < 0 && confirmed_in_front) {
+              // A confirmed voxel on or behind a surface right after one in front of it: the ray
+              // crossed that surface (a step may land on it, where the tsdf is 0).
+              if (confirmed && voxel.tsdf <= 0 && confirmed_in_front) {
                 depth_[i] = 0;
                 ++rejected;
                 break;
@@ -544,8 +555,7 @@ std::size_t TsdfFusion::allocated_blocks() const { return volume_->volume_units_
 
 VoxelObservation TsdfFusion::voxel_at(const Eigen::Vector3d& p) const { return Reader(*this).at(p); }
 
-VoxelObservation TsdfFusion::Reader::at(const Eigen::Vector3d& p) {
-  const Eigen::Vector3i global = (p / fusion_.config_.voxel_length).array().floor().cast<int>();
+const TsdfFusion::Reader::CachedBlock& TsdfFusion::Reader::block_of(const Eigen::Vector3i& global) {
   const Eigen::Vector3i unit = floor_div(global, kRes);
   // Neighbouring blocks land in different entries.
   const unsigned slot = (unsigned(unit.x()) * 73856093u ^ unsigned(unit.y()) * 19349663u ^
@@ -557,9 +567,33 @@ VoxelObservation TsdfFusion::Reader::at(const Eigen::Vector3d& p) {
               .index = unit,
               .block = it == fusion_.volume_->volume_units_.end() ? nullptr : it->second.volume_.get()};
   }
+  return cached;
+}
+
+VoxelObservation TsdfFusion::Reader::voxel_in(const CachedBlock& cached, const Eigen::Vector3i& global) {
   if (!cached.block) return {};
-  const open3d::geometry::TSDFVoxel& voxel = cached.block->voxels_[cached.block->IndexOf(global - unit * kRes)];
+  const open3d::geometry::TSDFVoxel& voxel = cached.block->voxels_[cached.block->IndexOf(global - cached.index * kRes)];
   return {voxel.weight_, voxel.tsdf_};
+}
+
+VoxelObservation TsdfFusion::Reader::at(const Eigen::Vector3d& p) {
+  const Eigen::Vector3i global = (p / fusion_.config_.voxel_length).array().floor().cast<int>();
+  return voxel_in(block_of(global), global);
+}
+
+TsdfFusion::Reader::RayProbe TsdfFusion::Reader::probe(const Eigen::Vector3d& p, const Eigen::Vector3d& direction) {
+  const double voxel_length = fusion_.config_.voxel_length;
+  const Eigen::Vector3i global = (p / voxel_length).array().floor().cast<int>();
+  const CachedBlock& cached = block_of(global);
+  if (cached.block) return {.voxel = voxel_in(cached, global)};
+  const double block_length = voxel_length * kRes;
+  const Eigen::Vector3d low = cached.index.cast<double>() * block_length;
+  double run = std::numeric_limits<double>::infinity();
+  for (int axis = 0; axis < 3; ++axis) {
+    if (direction[axis] > 0) run = std::min(run, (low[axis] + block_length - p[axis]) / direction[axis]);
+    if (direction[axis] < 0) run = std::min(run, (low[axis] - p[axis]) / direction[axis]);
+  }
+  return {.unallocated_run = std::max(0.0, run)};
 }
 
 RegionConfidence TsdfFusion::confidence(const std::vector<Eigen::Vector3d>& points) const {

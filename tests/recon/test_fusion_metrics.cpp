@@ -896,13 +896,13 @@ TEST(Fusion, AFrameOfOtherIntrinsicsDoesNotChangeHowTheNextIsFused) {
 constexpr int kPatchHalf = 46;
 constexpr std::size_t kPatchPixels = std::size_t(2 * kPatchHalf) * (2 * kPatchHalf);
 
-// A camera at (x, y, 0) looking along +z at a wall z = 3; with a patch depth, the square in the
-// middle of the image has that depth instead, as a stereo mismatch makes (at 1 m: a 40 cm square
-// floating in front of the wall).
-RgbdFrame wall_frame(double x, double y, float patch_depth = 0) {
+// A camera at (x, y, z) looking along +z at a wall 3 m in front of it; with a patch depth, the
+// square in the middle of the image has that depth instead, as a stereo mismatch makes (at 1 m: a
+// 40 cm square floating in front of the wall).
+RgbdFrame wall_frame(double x, double y, float patch_depth = 0, double z = 0) {
   RgbdFrame frame;
   frame.intrinsics = {.width = 320, .height = 240, .fx = 230, .fy = 230, .cx = 160, .cy = 120};
-  frame.pose.world_from_camera.translation() = Vector3d(x, y, 0);
+  frame.pose.world_from_camera.translation() = Vector3d(x, y, z);
   frame.depth.assign(320 * 240, 3.0f);
   frame.rgb.assign(3 * 320 * 240, 120);
   if (patch_depth > 0) {
@@ -959,9 +959,9 @@ void expect_same_volume(const TsdfFusion& a, const TsdfFusion& b) {
   EXPECT_GT(observed, 1000u);
 }
 
-// The wall z = 3 seen by ten frames from nearby cameras: every voxel at the wall has weight 10.
-void fuse_confirmed_wall(TsdfFusion& fusion, int frames = 10) {
-  for (int i = 0; i < frames; ++i) fusion.integrate(wall_frame(0.05 * (i % 5), 0.05 * (i / 5)));
+// The wall z = 3 + z seen by ten frames from nearby cameras: every voxel at the wall has weight 10.
+void fuse_confirmed_wall(TsdfFusion& fusion, int frames = 10, double z = 0) {
+  for (int i = 0; i < frames; ++i) fusion.integrate(wall_frame(0.05 * (i % 5), 0.05 * (i / 5), 0, z));
 }
 
 TEST(Fusion, DepthBehindAConfirmedSurfaceIsRejected) {
@@ -989,6 +989,97 @@ TEST(Fusion, DepthBehindAConfirmedSurfaceIsRejected) {
   EXPECT_EQ(samples_at(rejecting, 3.5f), 0);
   EXPECT_EQ(samples_at(rejecting, 0.0f), samples_at(open, 3.5f));
   EXPECT_EQ(samples_at(open, 0.0f), 0);
+}
+
+// The search skips the steps that fall in unallocated blocks; wherever the wall and the camera lie
+// against the blocks' boundaries (shifted along the rays by 0 to 15 half voxels, a block less
+// one), it still finds the wall and drops the patch. At odd shifts the wall passes through voxel
+// centres, where its voxels' tsdf is 0 and a step may land on the surface itself.
+TEST(Fusion, DepthBehindAConfirmedSurfaceIsRejectedWhereverTheBlocksBegin) {
+  const FusionConfig config{.reject_occluded = true, .occlusion_min_weight = 3};
+  for (int half_voxels = 0; half_voxels < 16; ++half_voxels) {
+    const double shift = 0.5 * half_voxels * config.voxel_length;
+    TsdfFusion fusion(config);
+    fuse_confirmed_wall(fusion, 3, shift);
+    fusion.integrate(wall_frame(0.1, 0.05, 3.5f, shift));
+    EXPECT_EQ(fusion.occluded_samples(), kPatchPixels) << "shift " << shift;
+    EXPECT_EQ(triangles_between(fusion.extract_mesh(), 3.4 + shift, 3.6 + shift), 0u) << "shift " << shift;
+  }
+}
+
+// The rule's verdicts are those of a march that visits every step of every search (no skipping
+// of unallocated blocks, no cache of blocks), over oblique cameras and patches of wrong depth in
+// front of and behind a confirmed wall: each frame drops as many samples as that march finds
+// occluded in the volume before it.
+TEST(Fusion, OcclusionRuleAgreesWithAMarchOverEveryStep) {
+  const FusionConfig config{.reject_occluded = true, .occlusion_min_weight = 3, .occlusion_search = 2.0};
+  const CameraIntrinsics k{.width = 160, .height = 120, .fx = 115, .fy = 115, .cx = 80, .cy = 60};
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  auto oblique_frame = [&](bool patches) {
+    RgbdFrame frame;
+    frame.intrinsics = k;
+    const Vector3d axis = Vector3d(uniform(random) - 0.5, uniform(random) - 0.5, 0).normalized();
+    frame.pose.world_from_camera.linear() = Eigen::AngleAxisd(0.4 * uniform(random), axis).toRotationMatrix();
+    frame.pose.world_from_camera.translation() = Vector3d(uniform(random) - 0.5, uniform(random) - 0.5, 0.3 * uniform(random));
+    frame.rgb.assign(3 * std::size_t(k.width * k.height), 120);
+    const Eigen::Matrix3d rotation = frame.pose.world_from_camera.linear();
+    const double camera_z = frame.pose.world_from_camera.translation().z();
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const Vector3d ray = rotation * Vector3d((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1);
+        frame.depth.push_back(float((3.0 - camera_z) / ray.z()));  // z-depth of the wall z = 3
+      }
+    }
+    for (int patch = 0; patches && patch < 12; ++patch) {
+      const int u0 = int(uniform(random) * (k.width - 12)), v0 = int(uniform(random) * (k.height - 12));
+      const auto wrong = float(0.5 + 4 * uniform(random));
+      for (int v = v0; v < v0 + 12; ++v)
+        for (int u = u0; u < u0 + 12; ++u) frame.depth[std::size_t(v) * k.width + u] = wrong;
+    }
+    return frame;
+  };
+  auto occluded_by_march = [&](const TsdfFusion& volume, const RgbdFrame& frame) {
+    const Eigen::Matrix3d rotation = frame.pose.world_from_camera.linear();
+    const Vector3d origin = frame.pose.world_from_camera.translation();
+    const double trunc = config.sdf_trunc, step = 0.5 * trunc;
+    std::size_t occluded = 0;
+    for (int v = 0; v < k.height; ++v) {
+      for (int u = 0; u < k.width; ++u) {
+        const float depth = frame.depth[std::size_t(v) * k.width + u];
+        if (!(depth > 0) || depth > config.depth_max) continue;
+        const double x = (u + 0.5 - k.cx) / k.fx, y = (v + 0.5 - k.cy) / k.fy;
+        const double sample = depth * float(std::sqrt(1 + x * x + y * y)), end = sample - trunc;
+        if (end <= 0) continue;
+        const Vector3d direction = rotation * Vector3d(x, y, 1).normalized();
+        const VoxelObservation at_sample = volume.voxel_at(origin + sample * direction);
+        if (at_sample.weight >= config.occlusion_min_weight && std::abs(at_sample.tsdf) < 1) continue;
+        const int steps = int(std::ceil(std::min(end, config.occlusion_search) / step));
+        bool in_front = false;
+        for (int s = steps; s >= 0; --s) {
+          const VoxelObservation voxel = volume.voxel_at(origin + std::max(0.0, end - s * step) * direction);
+          const bool confirmed = voxel.weight >= config.occlusion_min_weight;
+          if (confirmed && voxel.tsdf <= 0 && in_front) {
+            ++occluded;
+            break;
+          }
+          in_front = confirmed && voxel.tsdf > 0;
+        }
+      }
+    }
+    return occluded;
+  };
+  TsdfFusion fusion(config);
+  for (int i = 0; i < 6; ++i) fusion.integrate(oblique_frame(false));
+  std::size_t total = 0;
+  for (int i = 0; i < 6; ++i) {
+    const RgbdFrame frame = oblique_frame(true);
+    const std::size_t expected = occluded_by_march(fusion, frame), before = fusion.occluded_samples();
+    fusion.integrate(frame);
+    EXPECT_EQ(fusion.occluded_samples() - before, expected) << "frame " << i;
+    total += expected;
+  }
+  EXPECT_GT(total, 1000u) << total;  // patches behind the wall
 }
 
 TEST(Fusion, DepthInFrontOfOrAwayFromConfirmedSurfacesIsKept) {

@@ -48,7 +48,7 @@ struct FusionConfig {
   double depth_max = 4.0;      // depth beyond this (metres) is ignored
   bool carve_free_space = true;  // also update the allocated blocks in front of the depth (above)
   // Drop the depth samples behind a confirmed surface (above): one that the sample's ray crosses
-  // (voxels from in front, tsdf > 0, to behind it, tsdf < 0, both of weight at least
+  // (voxels from in front, tsdf > 0, to on or behind it, tsdf ≤ 0, both of weight at least
   // occlusion_min_weight) within occlusion_search metres before the sample's own truncation band.
   bool reject_occluded = false;
   double occlusion_min_weight = 8;  // frames
@@ -138,6 +138,14 @@ class TsdfFusion {
    public:
     explicit Reader(const TsdfFusion& fusion) : fusion_(fusion) {}
     VoxelObservation at(const Eigen::Vector3d& p);
+    // The voxel at p on a ray with the given unit direction, and, where p's block is unallocated,
+    // the distance along the ray to where it leaves that block: every voxel up to there is
+    // unobserved (0 where the block is allocated).
+    struct RayProbe {
+      VoxelObservation voxel;
+      double unallocated_run = 0;
+    };
+    RayProbe probe(const Eigen::Vector3d& p, const Eigen::Vector3d& direction);
 
    private:
     struct CachedBlock {
@@ -146,6 +154,9 @@ class TsdfFusion {
       const open3d::pipelines::integration::UniformTSDFVolume* block = nullptr;  // null: unallocated
     };
     static constexpr unsigned kCachedBlocks = 64;  // a power of two
+
+    const CachedBlock& block_of(const Eigen::Vector3i& global);
+    static VoxelObservation voxel_in(const CachedBlock& cached, const Eigen::Vector3i& global);
 
     const TsdfFusion& fusion_;
     std::array<CachedBlock, kCachedBlocks> cache_{};
