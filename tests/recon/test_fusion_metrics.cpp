@@ -959,7 +959,7 @@ void expect_same_volume(const TsdfFusion& a, const TsdfFusion& b) {
   EXPECT_GT(observed, 1000u);
 }
 
-// The wall z = 3 + z seen by ten frames from nearby cameras: every voxel at the wall has weight 10.
+// The wall z = 3 + z seen by `frames` frames from nearby cameras: every voxel at the wall has that weight.
 void fuse_confirmed_wall(TsdfFusion& fusion, int frames = 10, double z = 0) {
   for (int i = 0; i < frames; ++i) fusion.integrate(wall_frame(0.05 * (i % 5), 0.05 * (i / 5), 0, z));
 }
