@@ -63,16 +63,21 @@ struct ViewerAtPosition {
   int owned = 0;                   // bins it owns at this position
 };
 
+// The viewers of a position, as fold_viewers reads them.
+struct ViewerLanes {
+  std::vector<double> rx, ry, rz, exponent;  // r̂ from the drone to the position; P
+  std::vector<double> drone;                 // its index, as a double (see fold_viewers)
+};
+
 // Per-thread buffers, allocated once.
 struct Scratch {
   std::vector<Index> tile_candidates;
   std::vector<ViewerAtPosition> viewers;
+  ViewerLanes viewer_lanes;
   std::vector<double> drone_lower_bound;
   std::vector<double> best_exponent, best_gap, worst_exponent, old_phi, rate, k2_rate, weighted_f1;
   std::vector<int> owner;
   int unseen_owned = 0;  // bins of a position no drone can view (‖r‖ < 1e−9 for all): drone 0's
-  std::vector<double> direction_factor;
-  std::vector<Vector3> direction_moment;
 
   void resize(Index n, int nd) {
     const auto directions = static_cast<std::size_t>(padded(nd));
@@ -80,9 +85,10 @@ struct Scratch {
       buffer->resize(directions);
     }
     owner.resize(directions);
-    direction_factor.resize(static_cast<std::size_t>(n));
-    direction_moment.resize(static_cast<std::size_t>(n));
     drone_lower_bound.resize(static_cast<std::size_t>(n));
+    for (auto* lane : {&viewer_lanes.rx, &viewer_lanes.ry, &viewer_lanes.rz, &viewer_lanes.exponent, &viewer_lanes.drone}) {
+      lane->resize(static_cast<std::size_t>(n));
+    }
     tile_candidates.reserve(static_cast<std::size_t>(n));
     viewers.reserve(static_cast<std::size_t>(n));
   }
@@ -131,23 +137,60 @@ void tile_exponent_bounds(const StepInputs& in, const Vector3& box_lo, const Vec
 #define STEALTHCOV_CLONES [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
 #endif
 
-// One drone's exponents −P − Q(b) folded into the running argmax (ties to the lowest index, as
-// drones come in index order) and, for the paper's literal rule, the running minimum. The first
-// drone of a position initialises the arrays instead.
-template <bool kFirst, bool kTrackWorst>
+// kLanes doubles (or 64-bit masks, or 32-bit ints and floats) as one value: the accumulators of a
+// sum over bins stay in registers (a zmm each under AVX-512) where arrays of lanes were spilled to
+// the stack, and each lane adds its bins in the same order as a scalar loop over that lane would.
+using Lanes = double __attribute__((vector_size(kLanes * sizeof(double))));
+using LaneMask = std::int64_t __attribute__((vector_size(kLanes * sizeof(std::int64_t))));
+using IntLanes = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
+using FloatLanes = float __attribute__((vector_size(kLanes * sizeof(float))));
+
+// Vectors pass by reference here: by value they would change the ABI between the clones.
+template <class Vector, class Element>
+[[gnu::always_inline]] inline void load_lanes(Vector& v, const Element* p) {
+  std::memcpy(&v, p, sizeof v);
+}
+
+// Every viewer's exponents −P − Q(b) folded into the argmax over the viewers (ties to the lowest
+// index, as viewers come in drone order), with the owner's gap 1 − c2 and, for the paper's literal
+// rule, the minimum: one sweep over the bins, 8 at a time, the running values in registers. The
+// owner is carried as a double so that every select is one of doubles on a comparison of doubles
+// written inside it (GCC 12 splits selects of integer lanes, or on a comparison kept as a value,
+// into scalar code). At least one viewer; bins up to the next multiple of 8 are written.
+template <bool kTrackWorst>
 STEALTHCOV_CLONES
-void fold_drone(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
-                int nd, double rx, double ry, double rz, double position_exponent, double inv_two_s2,
-                int drone, double* __restrict best, int* __restrict owner,
-                double* __restrict gap_of_best, double* __restrict worst) {
-  for (int b = 0; b < nd; ++b) {
-    const double gap = 1.0 + dx[b] * rx + dy[b] * ry + dz[b] * rz;  // 1 − c2
-    const double e = -position_exponent - gap * gap * inv_two_s2;
-    const bool better = kFirst || e > best[b];
-    best[b] = better ? e : best[b];
-    owner[b] = better ? drone : owner[b];
-    gap_of_best[b] = better ? gap : gap_of_best[b];
-    if constexpr (kTrackWorst) worst[b] = (kFirst || e < worst[b]) ? e : worst[b];
+void fold_viewers(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
+                  int nd, const ViewerLanes& viewers, int count, double inv_two_s2,
+                  double* __restrict best, int* __restrict owner, double* __restrict gap_of_best,
+                  double* __restrict worst) {
+  const double* rx = viewers.rx.data();
+  const double* ry = viewers.ry.data();
+  const double* rz = viewers.rz.data();
+  const double* exponent = viewers.exponent.data();
+  const double* drone = viewers.drone.data();
+  const Lanes zero{};
+  for (int b0 = 0; b0 < nd; b0 += kLanes) {
+    Lanes x, y, z;
+    load_lanes(x, dx + b0);
+    load_lanes(y, dy + b0);
+    load_lanes(z, dz + b0);
+    Lanes gap = 1.0 + x * rx[0] + y * ry[0] + z * rz[0];  // 1 − c2
+    Lanes top = -exponent[0] - gap * gap * inv_two_s2;
+    Lanes least = top;
+    Lanes top_drone = zero + drone[0];
+    for (int v = 1; v < count; ++v) {
+      const Lanes g = 1.0 + x * rx[v] + y * ry[v] + z * rz[v];
+      const Lanes e = -exponent[v] - g * g * inv_two_s2;
+      top_drone = e > top ? zero + drone[v] : top_drone;
+      gap = e > top ? g : gap;
+      top = e > top ? e : top;
+      if constexpr (kTrackWorst) least = e < least ? e : least;
+    }
+    std::memcpy(best + b0, &top, sizeof top);
+    std::memcpy(gap_of_best + b0, &gap, sizeof gap);
+    if constexpr (kTrackWorst) std::memcpy(worst + b0, &least, sizeof least);
+    const IntLanes owners = __builtin_convertvector(top_drone, IntLanes);
+    std::memcpy(owner + b0, &owners, sizeof owners);
   }
 }
 
@@ -168,39 +211,32 @@ void find_owners(const StepInputs& in, Scratch& s, int nd) {
   double* worst = s.worst_exponent.data();
   int* owner = s.owner.data();
   const int padded_nd = padded(nd);
-  if (s.viewers.empty()) {
+  const auto count = static_cast<int>(s.viewers.size());
+  if (count == 0) {
     for (int b = 0; b < padded_nd; ++b) {
       best[b] = -kInf;
       worst[b] = kInf;
       owner[b] = 0;
       gap_of_best[b] = 0.0;
     }
-  }
-  for (std::size_t k = 0; k < s.viewers.size(); ++k) {
-    const ViewerAtPosition& v = s.viewers[k];
-    const auto fold = k == 0 ? (in.best_observer ? fold_drone<true, false> : fold_drone<true, true>)
-                             : (in.best_observer ? fold_drone<false, false> : fold_drone<false, true>);
-    fold(in.dx, in.dy, in.dz, nd, v.r_hat.x(), v.r_hat.y(), v.r_hat.z(), v.exponent, in.inv_two_s2,
-         static_cast<int>(v.drone), best, owner, gap_of_best, worst);
+  } else {
+    ViewerLanes& lanes = s.viewer_lanes;
+    for (int k = 0; k < count; ++k) {
+      const ViewerAtPosition& v = s.viewers[static_cast<std::size_t>(k)];
+      const auto slot = static_cast<std::size_t>(k);
+      lanes.rx[slot] = v.r_hat.x();
+      lanes.ry[slot] = v.r_hat.y();
+      lanes.rz[slot] = v.r_hat.z();
+      lanes.exponent[slot] = v.exponent;
+      lanes.drone[slot] = static_cast<double>(v.drone);
+    }
+    const auto fold = in.best_observer ? fold_viewers<false> : fold_viewers<true>;
+    fold(in.dx, in.dy, in.dz, nd, lanes, count, in.inv_two_s2, best, owner, gap_of_best, worst);
   }
   for (int b = nd; b < padded_nd; ++b) gap_of_best[b] = 0.0;
   for (int b = nd; b < padded_nd; ++b) owner[b] = -1;
-  s.unseen_owned = s.viewers.empty() ? nd : 0;
+  s.unseen_owned = count == 0 ? nd : 0;
   for (ViewerAtPosition& v : s.viewers) v.owned = owned_bins(owner, padded_nd, static_cast<int>(v.drone));
-}
-
-// kLanes doubles (or 64-bit masks, or 32-bit ints and floats) as one value: the accumulators of a
-// sum over bins stay in registers (a zmm each under AVX-512) where arrays of lanes were spilled to
-// the stack, and each lane adds its bins in the same order as a scalar loop over that lane would.
-using Lanes = double __attribute__((vector_size(kLanes * sizeof(double))));
-using LaneMask = std::int64_t __attribute__((vector_size(kLanes * sizeof(std::int64_t))));
-using IntLanes = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
-using FloatLanes = float __attribute__((vector_size(kLanes * sizeof(float))));
-
-// Vectors pass by reference here: by value they would change the ABI between the clones.
-template <class Vector, class Element>
-[[gnu::always_inline]] inline void load_lanes(Vector& v, const Element* p) {
-  std::memcpy(&v, p, sizeof v);
 }
 
 // Lane l is the owner test of bin b0 + l.
@@ -274,6 +310,7 @@ void cell_pass(const Real* __restrict dx, const Real* __restrict dy, const Real*
                double* __restrict rate, double* __restrict k2_rate, double* __restrict weighted_f1) {
   constexpr Real kZero = 0, kHalf = 0.5, kOne = 1, kTwo = 2, kOneAndHalf = 1.5;
   const bool advance = dt > kZero;
+#pragma GCC unroll 2
   for (int b = 0; b < nd; ++b) {
     const Real virtual_gap = kOne + dx[b] * vx + dy[b] * vy + dz[b] * vz;
     const Real e2 = -virtual_exponent - virtual_gap * virtual_gap * inv_two_sb2;
