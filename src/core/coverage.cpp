@@ -63,17 +63,10 @@ struct ViewerAtPosition {
   int owned = 0;                   // bins it owns at this position
 };
 
-// The viewers of a position, as fold_viewers reads them.
-struct ViewerLanes {
-  std::vector<double> rx, ry, rz, exponent;  // r̂ from the drone to the position; P
-  std::vector<double> drone;                 // its index, as a double (see fold_viewers)
-};
-
 // Per-thread buffers, allocated once.
 struct Scratch {
   std::vector<Index> tile_candidates;
   std::vector<ViewerAtPosition> viewers;
-  ViewerLanes viewer_lanes;
   std::vector<double> drone_lower_bound;
   std::vector<double> best_exponent, best_gap, worst_exponent, old_phi, rate, k2_rate, weighted_f1;
   std::vector<int> owner;
@@ -86,9 +79,6 @@ struct Scratch {
     }
     owner.resize(directions);
     drone_lower_bound.resize(static_cast<std::size_t>(n));
-    for (auto* lane : {&viewer_lanes.rx, &viewer_lanes.ry, &viewer_lanes.rz, &viewer_lanes.exponent, &viewer_lanes.drone}) {
-      lane->resize(static_cast<std::size_t>(n));
-    }
     tile_candidates.reserve(static_cast<std::size_t>(n));
     viewers.reserve(static_cast<std::size_t>(n));
   }
@@ -160,28 +150,28 @@ template <class Vector, class Element>
 template <bool kTrackWorst>
 STEALTHCOV_CLONES
 void fold_viewers(const double* __restrict dx, const double* __restrict dy, const double* __restrict dz,
-                  int nd, const ViewerLanes& viewers, int count, double inv_two_s2,
+                  int nd, const ViewerAtPosition* viewers, int count, double inv_two_s2,
                   double* __restrict best, int* __restrict owner, double* __restrict gap_of_best,
                   double* __restrict worst) {
-  const double* rx = viewers.rx.data();
-  const double* ry = viewers.ry.data();
-  const double* rz = viewers.rz.data();
-  const double* exponent = viewers.exponent.data();
-  const double* drone = viewers.drone.data();
   const Lanes zero{};
+  // 1 − c2 of one viewer in 8 directions (through a reference: see load_lanes).
+  const auto gap_of = [](const ViewerAtPosition& v, const Lanes& x, const Lanes& y, const Lanes& z, Lanes& gap) {
+    gap = 1.0 + x * v.r_hat.x() + y * v.r_hat.y() + z * v.r_hat.z();
+  };
   for (int b0 = 0; b0 < nd; b0 += kLanes) {
     Lanes x, y, z;
     load_lanes(x, dx + b0);
     load_lanes(y, dy + b0);
     load_lanes(z, dz + b0);
-    Lanes gap = 1.0 + x * rx[0] + y * ry[0] + z * rz[0];  // 1 − c2
-    Lanes top = -exponent[0] - gap * gap * inv_two_s2;
+    Lanes gap, g;
+    gap_of(viewers[0], x, y, z, gap);
+    Lanes top = -viewers[0].exponent - gap * gap * inv_two_s2;
     Lanes least = top;
-    Lanes top_drone = zero + drone[0];
+    Lanes top_drone = zero + static_cast<double>(viewers[0].drone);
     for (int v = 1; v < count; ++v) {
-      const Lanes g = 1.0 + x * rx[v] + y * ry[v] + z * rz[v];
-      const Lanes e = -exponent[v] - g * g * inv_two_s2;
-      top_drone = e > top ? zero + drone[v] : top_drone;
+      gap_of(viewers[v], x, y, z, g);
+      const Lanes e = -viewers[v].exponent - g * g * inv_two_s2;
+      top_drone = e > top ? zero + static_cast<double>(viewers[v].drone) : top_drone;
       gap = e > top ? g : gap;
       top = e > top ? e : top;
       if constexpr (kTrackWorst) least = e < least ? e : least;
@@ -220,18 +210,8 @@ void find_owners(const StepInputs& in, Scratch& s, int nd) {
       gap_of_best[b] = 0.0;
     }
   } else {
-    ViewerLanes& lanes = s.viewer_lanes;
-    for (int k = 0; k < count; ++k) {
-      const ViewerAtPosition& v = s.viewers[static_cast<std::size_t>(k)];
-      const auto slot = static_cast<std::size_t>(k);
-      lanes.rx[slot] = v.r_hat.x();
-      lanes.ry[slot] = v.r_hat.y();
-      lanes.rz[slot] = v.r_hat.z();
-      lanes.exponent[slot] = v.exponent;
-      lanes.drone[slot] = static_cast<double>(v.drone);
-    }
     const auto fold = in.best_observer ? fold_viewers<false> : fold_viewers<true>;
-    fold(in.dx, in.dy, in.dz, nd, lanes, count, in.inv_two_s2, best, owner, gap_of_best, worst);
+    fold(in.dx, in.dy, in.dz, nd, s.viewers.data(), count, in.inv_two_s2, best, owner, gap_of_best, worst);
   }
   for (int b = nd; b < padded_nd; ++b) gap_of_best[b] = 0.0;
   for (int b = nd; b < padded_nd; ++b) owner[b] = -1;
