@@ -677,9 +677,9 @@ TEST_F(LiveServerTest, RecordingReplaysTheLiveRun) {
 }
 
 // `stealthcov serve` as its own process, killed (SIGKILL) at seeded random moments while an
-// operator steers it: every file it leaves is whole up to its last line, `summarize` rebuilds the
-// summary, and the commands it recorded replay through `stealthcov run` to the virtual drone it
-// recorded last.
+// operator steers it: every file it leaves holds whole lines (but for a last one that the kill cut
+// at a page boundary), `summarize` rebuilds the summary, and the commands it recorded replay
+// through `stealthcov run` to the virtual drone it recorded last.
 class KilledServeTest : public ::testing::Test {
  protected:
   void TearDown() override {
@@ -738,15 +738,25 @@ class KilledServeTest : public ::testing::Test {
   std::filesystem::path out_dir_;
 };
 
-// The file's lines; fails the test when it does not end with a whole line.
-std::vector<std::string> whole_lines(const std::filesystem::path& path) {
+enum class Writer { Killed, Finished };
+
+// The file's complete lines. The writer hands the kernel whole lines only, but a SIGKILL during a
+// write(2) stops it before a page (folio) boundary, so a killed writer's file may end in part of a
+// line at a multiple of the page size, and nowhere else; that part is dropped. A finished writer's
+// file ends with a whole line.
+std::vector<std::string> complete_lines(const std::filesystem::path& path, Writer writer) {
   std::ifstream in(path, std::ios::binary);
   const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  EXPECT_TRUE(!text.empty() && text.back() == '\n') << path << " does not end with a whole line";
+  EXPECT_FALSE(text.empty()) << path << " is empty";
+  const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+  const bool cut_by_a_kill = writer == Writer::Killed && text.size() % page == 0;
+  EXPECT_TRUE(text.empty() || text.back() == '\n' || cut_by_a_kill)
+      << path << " ends in part of a line at byte " << text.size();
   std::vector<std::string> lines;
-  for (std::stringstream stream(text); std::getline(stream, lines.emplace_back());) {
+  std::size_t start = 0;
+  for (std::size_t end; (end = text.find('\n', start)) != std::string::npos; start = end + 1) {
+    lines.push_back(text.substr(start, end - start));
   }
-  lines.pop_back();
   return lines;
 }
 
@@ -799,15 +809,15 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
     EXPECT_FALSE(started["finished"].get<bool>());
     EXPECT_EQ(started["parameters"]["scenario"]["name"], "live_small");
 
-    const std::vector<std::string> rows = whole_lines(out_dir_ / "timeseries.csv");
+    const std::vector<std::string> rows = complete_lines(out_dir_ / "timeseries.csv", Writer::Killed);
     ASSERT_GE(rows.size(), 1u);
     const std::vector<std::string> columns = fields_of(rows.front());
     EXPECT_EQ(columns.front(), "variant");
     for (std::size_t k = 1; k < rows.size(); ++k) ASSERT_EQ(fields_of(rows[k]).size(), columns.size()) << "row " << k;
-    for (const std::string& line : whole_lines(out_dir_ / "state.jsonl")) {
+    for (const std::string& line : complete_lines(out_dir_ / "state.jsonl", Writer::Killed)) {
       ASSERT_TRUE(json::accept(line)) << line;
     }
-    const std::vector<std::string> commands = whole_lines(out_dir_ / "commands.csv");
+    const std::vector<std::string> commands = complete_lines(out_dir_ / "commands.csv", Writer::Killed);
     ASSERT_GE(commands.size(), 2u) << "no command recorded";
     EXPECT_EQ(commands.front(), "t,vx,vy,vz,wh,wv");
     for (std::size_t k = 1; k < commands.size(); ++k) ASSERT_EQ(fields_of(commands[k]).size(), 6u) << commands[k];
@@ -839,7 +849,7 @@ TEST_F(KilledServeTest, EveryFileIsWholeAndTheCommandsReplay) {
                       output),
               0)
         << output;
-    const std::vector<std::string> replayed = whole_lines(replay_dir / "timeseries.csv");
+    const std::vector<std::string> replayed = complete_lines(replay_dir / "timeseries.csv", Writer::Finished);
     ASSERT_EQ(replayed.size(), rows.size());
     const std::vector<std::string> replay_last = fields_of(replayed.back());
     EXPECT_EQ(column(replay_last, "t"), column(last, "t"));

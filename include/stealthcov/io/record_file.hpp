@@ -1,8 +1,11 @@
 #pragma once
 // The files a run writes, written so that a crash of the program (SIGKILL included) at any moment
 // leaves each readable up to its last complete record:
-// - RecordFile: a header line, then records (CSV rows, JSON lines) that reach the file only as
-//   whole lines, in one write(2) per batch, at most a flush period after the previous write;
+// - RecordFile: a header line, then records (CSV rows, JSON lines) handed to the kernel only as
+//   whole lines, in one write(2) per batch, at most a flush period after the previous write. A
+//   SIGKILL during that write can still cut it: Linux checks for a fatal signal before each page
+//   (folio) it copies, so the file then ends in part of a line, at a multiple of the page size.
+//   Readers take the complete lines and ignore such a cut last one (summarize, read_command_csv);
 // - write_json and publish_directory: a temporary name first, then one rename(2), so a reader
 //   finds the old file, the new one or none, never half of one.
 // What reached the kernel survives the process; surviving a power loss (fsync) is not attempted.
