@@ -37,20 +37,27 @@ add_dependencies(test_ros2_interop stealthcov)
 # allocated, 56 freed, in ~RTPSWriter when a DataWriter is deleted): its own defect, which ASan
 # reports in every test that closes a participant. Under the sanitizers these tests run with the
 # options of scripts/sanitize.sh and that one check off.
+# The sanitizers also slow the runs these tests start about sevenfold (the run with a
+# reconstruction: 5 s, 35 s under ASan alone, past 60 s beside another test), so their timeouts,
+# a bound on a hang and no measure, are five times as long there.
 set(ros2_participant_environment)
+set(ros2_timeout_scale 1)
 if(STEALTHCOV_SANITIZE)
   set(ros2_participant_environment ENVIRONMENT
       "ASAN_OPTIONS=abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1:new_delete_type_mismatch=0")
+  set(ros2_timeout_scale 5)
 endif()
+math(EXPR ros2_interop_timeout "60 * ${ros2_timeout_scale}")
+math(EXPR ros2_serve_timeout "120 * ${ros2_timeout_scale}")
 gtest_discover_tests(test_ros2_interop DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 60 LABELS ros2 ${ros2_participant_environment})
+                     PROPERTIES TIMEOUT ${ros2_interop_timeout} LABELS ros2 ${ros2_participant_environment})
 
 # serve --ros2 with a Cyclone node driving it by /cmd_vel (about 10 s of wall time).
 add_executable(test_ros2_serve test_ros2_serve.cpp)
 target_link_libraries(test_ros2_serve PRIVATE stealthcov_serve ros2_cyclone_peer GTest::gtest_main)
 target_compile_definitions(test_ros2_serve PRIVATE STEALTHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_ros2_serve DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 LABELS ros2 ${ros2_participant_environment})
+                     PROPERTIES TIMEOUT ${ros2_serve_timeout} LABELS ros2 ${ros2_participant_environment})
 
 # The bridge's two measurements (README "Use with ROS 2"), run by hand, not by ctest: serve
 # --speed 1 --ros2 with Cyclone subscribed to every topic, its achieved speed and the /cmd_vel →
