@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
+#include <vector>
 
 #include "stealthcov/core/controller.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
@@ -57,16 +58,16 @@ void BM_Qp32Drones(benchmark::State& state) {
   }
 }
 
-// The roof of the coverage pass's roofline: this machine's double-precision peak, as independent
-// multiply-adds on 8-lane vectors (a zmm each under AVX-512, the pass's widest clone), ten chains
-// so that the FMA latency is hidden on one or two FMA units. 160 flops per iteration.
-using PeakLanes = double __attribute__((vector_size(64)));
-
+// The roof of the coverage pass's roofline: this machine's peak, as independent multiply-adds on
+// 64-byte vectors (a zmm each under AVX-512, the pass's widest clone: 8 doubles or 16 floats), ten
+// chains so that the FMA latency is hidden on one or two FMA units: 20 flops per lane and iteration.
+template <class Real>
 [[gnu::target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")]]
-double multiply_add_chains(std::int64_t iterations, double seed) {
-  const PeakLanes scale = PeakLanes{} + 0.999999, shift = PeakLanes{} + 1e-7;
-  PeakLanes c0 = PeakLanes{} + seed, c1 = c0 + 1.0, c2 = c0 + 2.0, c3 = c0 + 3.0, c4 = c0 + 4.0;
-  PeakLanes c5 = c0 + 5.0, c6 = c0 + 6.0, c7 = c0 + 7.0, c8 = c0 + 8.0, c9 = c0 + 9.0;
+Real multiply_add_chains(std::int64_t iterations, Real seed) {
+  typedef Real Lanes __attribute__((vector_size(64)));  // GCC takes a dependent vector type only in this form
+  const Lanes scale = Lanes{} + Real(0.999999), shift = Lanes{} + Real(1e-7);
+  Lanes c0 = Lanes{} + seed, c1 = c0 + 1, c2 = c0 + 2, c3 = c0 + 3, c4 = c0 + 4;
+  Lanes c5 = c0 + 5, c6 = c0 + 6, c7 = c0 + 7, c8 = c0 + 8, c9 = c0 + 9;
   for (std::int64_t i = 0; i < iterations; ++i) {
     c0 = c0 * scale + shift;
     c1 = c1 * scale + shift;
@@ -79,22 +80,39 @@ double multiply_add_chains(std::int64_t iterations, double seed) {
     c8 = c8 * scale + shift;
     c9 = c9 * scale + shift;
   }
-  const PeakLanes total = c0 + c1 + c2 + c3 + c4 + c5 + c6 + c7 + c8 + c9;
-  double sum = 0.0;
-  for (int lane = 0; lane < 8; ++lane) sum += total[lane];
+  const Lanes total = c0 + c1 + c2 + c3 + c4 + c5 + c6 + c7 + c8 + c9;
+  Real sum = 0;
+  for (std::size_t lane = 0; lane < 64 / sizeof(Real); ++lane) sum += total[lane];
   return sum;
 }
 
+template <class Real>
 void BM_PeakMultiplyAdd(benchmark::State& state) {
   constexpr std::int64_t kIterations = 1 << 20;
-  for (auto _ : state) benchmark::DoNotOptimize(multiply_add_chains(kIterations, 1.0));
-  state.counters["GFLOP/s"] = benchmark::Counter(160.0 * kIterations * static_cast<double>(state.iterations()) * 1e-9,
-                                                 benchmark::Counter::kIsRate);
+  constexpr double kFlopsPerIteration = 20.0 * 64 / sizeof(Real);
+  for (auto _ : state) benchmark::DoNotOptimize(multiply_add_chains<Real>(kIterations, Real(1)));
+  state.counters["GFLOP/s"] = benchmark::Counter(
+      kFlopsPerIteration * kIterations * static_cast<double>(state.iterations()) * 1e-9, benchmark::Counter::kIsRate);
+}
+
+// The other roof: memory bandwidth, as the pass uses memory, φ read and written once per cell
+// (4 + 4 bytes), here over 64 MiB of floats per thread, far beyond the caches.
+void BM_MemoryReadWrite(benchmark::State& state) {
+  std::vector<float> values(std::size_t{16} << 20, 0.5f);
+  for (auto _ : state) {
+    for (float& value : values) value = value * 0.999f + 1e-4f;
+    benchmark::ClobberMemory();
+  }
+  state.counters["GB/s"] = benchmark::Counter(8e-9 * static_cast<double>(values.size()) *
+                                                  static_cast<double>(state.iterations()),
+                                              benchmark::Counter::kIsRate);
 }
 
 }  // namespace
 
-BENCHMARK(BM_PeakMultiplyAdd)->Threads(1)->Threads(2)->UseRealTime();
+BENCHMARK_TEMPLATE(BM_PeakMultiplyAdd, double)->Threads(1)->Threads(2)->UseRealTime();
+BENCHMARK_TEMPLATE(BM_PeakMultiplyAdd, float)->Threads(1)->Threads(2)->UseRealTime();
+BENCHMARK(BM_MemoryReadWrite)->Threads(1)->Threads(2)->UseRealTime();
 BENCHMARK(BM_PaperStep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LargeStep)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK(BM_PaperReferencePass)->Unit(benchmark::kMillisecond)->Iterations(3);

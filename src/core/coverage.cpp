@@ -102,6 +102,7 @@ class FlushSubnormals {
 
 struct TileCounts {
   std::int64_t positions = 0, active = 0, partition_only = 0;
+  std::int64_t bins_folded = 0, bins_summed = 0, bins_counted = 0;  // as in EvaluationStatistics
 };
 
 // Lower and upper bounds of the position part P of −log f1 for every position of a tile.
@@ -194,8 +195,8 @@ int owned_bins(const int* __restrict owner, int padded_nd, int drone) {
 
 // The owner of every direction bin of a position: the argmax of the exponent of f1 over the
 // competing drones, ties to the lowest index (errata E5), or drone 0 where none can view the
-// position at all; padding owns nothing. Counts the bins each drone owns.
-void find_owners(const StepInputs& in, Scratch& s, int nd) {
+// position at all; padding owns nothing. Counts the bins each drone owns, and the bins folded.
+void find_owners(const StepInputs& in, Scratch& s, int nd, TileCounts& counts) {
   double* best = s.best_exponent.data();
   double* gap_of_best = s.best_gap.data();
   double* worst = s.worst_exponent.data();
@@ -212,6 +213,7 @@ void find_owners(const StepInputs& in, Scratch& s, int nd) {
   } else {
     const auto fold = in.best_observer ? fold_viewers<false> : fold_viewers<true>;
     fold(in.dx, in.dy, in.dz, nd, s.viewers.data(), count, in.inv_two_s2, best, owner, gap_of_best, worst);
+    counts.bins_folded += static_cast<std::int64_t>(count) * padded_nd;
   }
   for (int b = nd; b < padded_nd; ++b) gap_of_best[b] = 0.0;
   for (int b = nd; b < padded_nd; ++b) owner[b] = -1;
@@ -474,10 +476,11 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
             continue;
           }
           ++counts.partition_only;
-          find_owners(in, s, nd);
+          find_owners(in, s, nd, counts);
           const auto add_owner = [&](Index drone) {
             double cells = 0.0, phi_sum = 0.0;
             owner_cells(s.owner.data(), phi, nd, static_cast<int>(drone), cells, phi_sum);
+            counts.bins_counted += nd;
             tile_sums[drone].cells += cells;
             tile_sums[drone].phi += phi_sum;
           };
@@ -489,7 +492,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
         }
 
         ++counts.active;
-        find_owners(in, s, nd);
+        find_owners(in, s, nd, counts);
         double* old_phi = s.old_phi.data();
         double* rate = s.rate.data();
         double* k2_rate = s.k2_rate.data();
@@ -516,6 +519,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
           double total[kTerms];
           owner_sums(in.dx, in.dy, in.dz, padded_nd, static_cast<int>(drone), s.owner.data(),
                      s.best_gap.data(), old_phi, rate, k2_rate, weighted_f1, in.inv_s2, total);
+          counts.bins_summed += padded_nd;
           const double phi_sum = total[kPhi], rate_sum = total[kRate];
           const double k2_rate_sum = total[kK2Rate], s0 = total[kS0];
           const double s1x = total[kS1x], s1y = total[kS1y], s1z = total[kS1z];
@@ -670,6 +674,9 @@ void CoverageEvaluator::evaluate(const Swarm& swarm, const AveragePose& average,
     impl.statistics.positions += impl.tile_counts[tile].positions;
     impl.statistics.positions_active += impl.tile_counts[tile].active;
     impl.statistics.positions_partition_only += impl.tile_counts[tile].partition_only;
+    impl.statistics.bins_folded += impl.tile_counts[tile].bins_folded;
+    impl.statistics.bins_summed += impl.tile_counts[tile].bins_summed;
+    impl.statistics.bins_counted += impl.tile_counts[tile].bins_counted;
   }
 
   const double m = static_cast<double>(impl.grid.num_cells());

@@ -171,9 +171,7 @@ BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads) {
     with_update.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
   }
   result.phi_update_ms = std::max(0.0, quantile(with_update, 0.5) - quantile(without_update, 0.5));
-  result.active_position_fraction =
-      static_cast<double>(evaluator.statistics().positions_active) /
-      static_cast<double>(std::max<std::int64_t>(1, evaluator.statistics().positions));
+  result.pass_work = evaluator.statistics();
   result.peak_rss_mb = peak_rss_mb();
 
   if (benchmark.reference_repetitions == 0) return result;
@@ -194,6 +192,8 @@ BenchmarkResult run_benchmark(const BenchmarkCase& benchmark, int threads) {
 nlohmann::json benchmark_json(const std::vector<BenchmarkResult>& results) {
   nlohmann::json cases = nlohmann::json::array();
   for (const BenchmarkResult& r : results) {
+    const core::EvaluationStatistics& work = r.pass_work;
+    const std::int64_t positions = std::max<std::int64_t>(1, work.positions);
     cases.push_back({{"name", r.name},
                      {"m", r.m},
                      {"n", r.n},
@@ -206,7 +206,13 @@ nlohmann::json benchmark_json(const std::vector<BenchmarkResult>& results) {
                                     {"phi_update", r.phi_update_ms},
                                     {"qp", r.qp_ms},
                                     {"integrate", r.integrate_ms}}},
-                     {"active_position_fraction", r.active_position_fraction},
+                     {"active_position_fraction",
+                      static_cast<double>(work.positions_active) / static_cast<double>(positions)},
+                     // cell_pass sweeps the nd = m / positions bins of every active position.
+                     {"bins_per_step", {{"passed", work.positions_active * (r.m / positions)},
+                                        {"folded", work.bins_folded},
+                                        {"summed", work.bins_summed},
+                                        {"counted", work.bins_counted}}},
                      {"peak_rss_mb", r.peak_rss_mb}});
   }
   return {{"machine", {{"cpu", cpu_model()},

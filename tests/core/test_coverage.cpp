@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <iostream>
 #include <limits>
 #include <random>
@@ -9,6 +10,7 @@
 #include "stealthcov/core/fast_exp.hpp"
 #include "stealthcov/core/geometry.hpp"
 #include "stealthcov/core/reference_coverage.hpp"
+#include "stealthcov/core/sensing.hpp"
 
 #include "test_grids.hpp"
 
@@ -130,6 +132,63 @@ TEST(Coverage, CullingStaysWithinItsBound) {
       }
     }
   }
+}
+
+// The work counters count each kernel's sweeps: without culling every position is active, each
+// drone a viewer under the paper's literal rule (all compete), each position summed once per owner
+// over nd padded to 8; with culling, positions where only the partition matters count their
+// owners' bins instead.
+TEST(Coverage, WorkCountersCountEachKernelsSweeps) {
+  const CellGrid grid(medium_grid());
+  const std::int64_t positions = grid.num_positions();
+  const std::int64_t nd = grid.num_directions(), padded_nd = (nd + 7) / 8 * 8;
+  std::mt19937_64 rng(29);
+  const Swarm swarm = spread_swarm(rng, 3, medium_grid().hi.x());
+  const AveragePose average = average_pose(swarm);
+  ImportanceField phi = random_field(rng, grid.num_cells());
+  CoverageEvaluation evaluation;
+
+  CoverageParams literal;
+  literal.importance.observer = ObserverRule::PaperLiteral;
+  literal.evaluation.culling = false;
+  CoverageEvaluator every_drone(grid, literal);
+  every_drone.evaluate(swarm, average, phi, 0.0, evaluation);
+  const EvaluationStatistics& all = every_drone.statistics();
+  // The owners of each position from the per-cell exponents (errata E5: argmax, ties to the
+  // lowest index), independently of the pass.
+  std::int64_t owners = 0;
+  for (int ix = 0; ix < grid.nx(); ++ix) {
+    for (int iy = 0; iy < grid.ny(); ++iy) {
+      for (int iz = 0; iz < grid.nz(); ++iz) {
+        std::vector<bool> owns(3, false);
+        for (int b = 0; b < grid.num_directions(); ++b) {
+          int best = 0;
+          double best_exponent = -std::numeric_limits<double>::infinity();
+          for (int i = 0; i < 3; ++i) {
+            const double e = sensing_f1_exponent(literal.sensing, swarm.position(i), swarm.axis(i),
+                                                 grid.position_center(ix, iy, iz), grid.direction(b));
+            if (e > best_exponent) best = i, best_exponent = e;
+          }
+          owns[static_cast<std::size_t>(best)] = true;
+        }
+        owners += std::count(owns.begin(), owns.end(), true);
+      }
+    }
+  }
+  EXPECT_EQ(all.positions_active, positions);
+  EXPECT_EQ(all.bins_folded, positions * 3 * padded_nd);
+  EXPECT_GT(owners, positions) << "no position has two owners: the test would not test it";
+  EXPECT_EQ(all.bins_summed, owners * padded_nd);
+  EXPECT_EQ(all.bins_counted, 0);
+
+  CoverageEvaluator culled(grid, CoverageParams{});
+  culled.evaluate(swarm, average, phi, 0.0, evaluation);
+  const EvaluationStatistics& some = culled.statistics();
+  ASSERT_GT(some.positions_partition_only, 0) << "no partition-only position: the test would not test it";
+  EXPECT_EQ(some.bins_counted % nd, 0);
+  EXPECT_GE(some.bins_counted, some.positions_partition_only * nd);
+  EXPECT_LT(some.bins_folded, all.bins_folded);
+  EXPECT_GE(some.bins_summed, some.positions_active * padded_nd);
 }
 
 // The controller's U in each stealth mode from two evaluations of one state, within 1e−5 relative.

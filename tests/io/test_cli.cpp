@@ -200,6 +200,19 @@ TEST(Cli, BenchSweepWritesTheScalingStudy) {
     EXPECT_TRUE(c["reference_ms_median"].is_null()) << c.dump();
     EXPECT_TRUE(c["speedup"].is_null()) << c.dump();
     EXPECT_GT(c["step_ms_median"].get<double>(), 0.0);
+    // The pass's work: cell_pass sweeps every cell of the active positions, each active position
+    // is summed over its padded bins at least once, every owner was a viewer folded in, and a lone
+    // drone is the one viewer and owner of every position it sees (no partition to count).
+    const nlohmann::json& bins = c["bins_per_step"];
+    const double m = c["m"].get<double>();
+    EXPECT_NEAR(bins["passed"].get<double>(), c["active_position_fraction"].get<double>() * m, 0.5) << c.dump();
+    EXPECT_GT(bins["passed"].get<double>(), 0.0) << c.dump();
+    EXPECT_GE(bins["summed"].get<double>(), bins["passed"].get<double>()) << c.dump();
+    EXPECT_GE(bins["folded"].get<double>(), bins["summed"].get<double>()) << c.dump();
+    if (c["n"] == 1) {
+      EXPECT_EQ(bins["folded"], bins["summed"]) << c.dump();
+      EXPECT_EQ(bins["counted"], 0) << c.dump();
+    }
   }
   const std::string svg = read(dir / "sweep/bench_sweep.svg");
   std::size_t panels = 0;

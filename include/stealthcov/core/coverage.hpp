@@ -70,6 +70,11 @@ struct EvaluationStatistics {
   std::int64_t positions = 0;
   std::int64_t positions_active = 0;          // some viewer above ε: full per-direction pass
   std::int64_t positions_partition_only = 0;  // several owners possible: argmax pass only
+  // The work of the pass in direction bins, padding to a multiple of 8 included where a kernel
+  // sweeps it (for a flop count per step: scripts/roofline.py):
+  std::int64_t bins_folded = 0;   // Σ over positions with owners to find: viewers × bins
+  std::int64_t bins_summed = 0;   // Σ over active positions: owners × bins of their sums
+  std::int64_t bins_counted = 0;  // Σ over partition-only positions: owners × bins counted
 };
 
 class CoverageEvaluator {

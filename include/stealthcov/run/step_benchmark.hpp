@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "stealthcov/core/coverage.hpp"
 #include "stealthcov/sim/simulation.hpp"
 
 namespace stealthcov::run {
@@ -44,7 +45,8 @@ struct BenchmarkResult {
   // the pass with the update minus the pass without), qp, integrate.
   double coverage_ms = 0.0, phi_update_ms = 0.0, qp_ms = 0.0, integrate_ms = 0.0;
   double peak_rss_mb = 0.0;  // before the reference runs
-  double active_position_fraction = 0.0;
+  // The pass's positions and its work in direction bins per kernel, at the run's final state.
+  core::EvaluationStatistics pass_work;
 };
 
 // Runs one case: fast steps of the simulation, then the reference coverage pass at the same
