@@ -100,11 +100,6 @@ class FlushSubnormals {
   unsigned saved_;
 };
 
-struct TileCounts {
-  std::int64_t positions = 0, active = 0, partition_only = 0;
-  std::int64_t bins_folded = 0, bins_summed = 0, bins_counted = 0;  // as in EvaluationStatistics
-};
-
 // Lower and upper bounds of the position part P of −log f1 for every position of a tile.
 void tile_exponent_bounds(const StepInputs& in, const Vector3& box_lo, const Vector3& box_hi,
                           Index i, double& lower, double& upper) {
@@ -196,7 +191,7 @@ int owned_bins(const int* __restrict owner, int padded_nd, int drone) {
 // The owner of every direction bin of a position: the argmax of the exponent of f1 over the
 // competing drones, ties to the lowest index (errata E5), or drone 0 where none can view the
 // position at all; padding owns nothing. Counts the bins each drone owns, and the bins folded.
-void find_owners(const StepInputs& in, Scratch& s, int nd, TileCounts& counts) {
+void find_owners(const StepInputs& in, Scratch& s, int nd, EvaluationStatistics& counts) {
   double* best = s.best_exponent.data();
   double* gap_of_best = s.best_gap.data();
   double* worst = s.worst_exponent.data();
@@ -371,7 +366,7 @@ void owner_sums(const double* __restrict dx, const double* __restrict dy, const 
 
 // One tile of positions: all of its per-direction work and its per-drone sums.
 void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_values, Scratch& s,
-                  DroneSums* tile_sums, TileCounts& counts) {
+                  DroneSums* tile_sums, EvaluationStatistics& counts) {
   const CellGrid& grid = *in.grid;
   const int nd = grid.num_directions();
   const int padded_nd = padded(nd);
@@ -475,7 +470,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
             owner_sums.phi += phi_sum;
             continue;
           }
-          ++counts.partition_only;
+          ++counts.positions_partition_only;
           find_owners(in, s, nd, counts);
           const auto add_owner = [&](Index drone) {
             double cells = 0.0, phi_sum = 0.0;
@@ -491,7 +486,7 @@ void process_tile(const StepInputs& in, int tile_x, int tile_y, float* phi_value
           continue;
         }
 
-        ++counts.active;
+        ++counts.positions_active;
         find_owners(in, s, nd, counts);
         double* old_phi = s.old_phi.data();
         double* rate = s.rate.data();
@@ -564,7 +559,7 @@ struct CoverageEvaluator::Impl {
   tbb::enumerable_thread_specific<Scratch> scratch;
   std::vector<DroneSums> tile_sums;  // tiles × drones
   std::vector<DroneSums> sums;       // per drone
-  std::vector<TileCounts> tile_counts;
+  std::vector<EvaluationStatistics> tile_counts;
   StepInputs inputs{};
   EvaluationStatistics statistics;
   int tiles_x, tiles_y;
@@ -649,8 +644,8 @@ void CoverageEvaluator::evaluate(const Swarm& swarm, const AveragePose& average,
       Scratch& scratch = impl.scratch.local();
       scratch.resize(n, nd);
       for (std::size_t tile = range.begin(); tile != range.end(); ++tile) {
-        TileCounts& counts = impl.tile_counts[tile];
-        counts = TileCounts{};
+        EvaluationStatistics& counts = impl.tile_counts[tile];
+        counts = EvaluationStatistics{};
         process_tile(in, static_cast<int>(tile) / impl.tiles_y, static_cast<int>(tile) % impl.tiles_y,
                      phi_values, scratch, impl.tile_sums.data() + tile * static_cast<std::size_t>(n), counts);
       }
@@ -671,12 +666,7 @@ void CoverageEvaluator::evaluate(const Swarm& swarm, const AveragePose& average,
       total.k2_phi_rate += t.k2_phi_rate;
       total.weighted_gradient += t.weighted_gradient;
     }
-    impl.statistics.positions += impl.tile_counts[tile].positions;
-    impl.statistics.positions_active += impl.tile_counts[tile].active;
-    impl.statistics.positions_partition_only += impl.tile_counts[tile].partition_only;
-    impl.statistics.bins_folded += impl.tile_counts[tile].bins_folded;
-    impl.statistics.bins_summed += impl.tile_counts[tile].bins_summed;
-    impl.statistics.bins_counted += impl.tile_counts[tile].bins_counted;
+    impl.statistics += impl.tile_counts[tile];
   }
 
   const double m = static_cast<double>(impl.grid.num_cells());

@@ -65,7 +65,7 @@ struct CoverageParams {
   EvaluationParams evaluation;
 };
 
-// How much of the grid the last evaluation visited per direction bin.
+// How much of the grid the last evaluation visited per direction bin (the sum of its tiles' counts).
 struct EvaluationStatistics {
   std::int64_t positions = 0;
   std::int64_t positions_active = 0;          // some viewer above ε: full per-direction pass
@@ -75,6 +75,16 @@ struct EvaluationStatistics {
   std::int64_t bins_folded = 0;   // Σ over positions with owners to find: viewers × bins
   std::int64_t bins_summed = 0;   // Σ over active positions: owners × bins of their sums
   std::int64_t bins_counted = 0;  // Σ over partition-only positions: owners × bins counted
+
+  EvaluationStatistics& operator+=(const EvaluationStatistics& part) {
+    positions += part.positions;
+    positions_active += part.positions_active;
+    positions_partition_only += part.positions_partition_only;
+    bins_folded += part.bins_folded;
+    bins_summed += part.bins_summed;
+    bins_counted += part.bins_counted;
+    return *this;
+  }
 };
 
 class CoverageEvaluator {
