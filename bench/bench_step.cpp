@@ -96,7 +96,8 @@ void BM_PeakMultiplyAdd(benchmark::State& state) {
 }
 
 // The other roof: memory bandwidth, as the pass uses memory, φ read and written once per cell
-// (4 + 4 bytes), here over 64 MiB of floats per thread, far beyond the caches.
+// (4 + 4 bytes), here over 64 MiB of floats per thread: more than the large case's whole φ (43 MB),
+// so the bandwidth of whichever level of memory holds the pass's φ on this machine, or a slower one.
 void BM_MemoryReadWrite(benchmark::State& state) {
   std::vector<float> values(std::size_t{16} << 20, 0.5f);
   for (auto _ : state) {

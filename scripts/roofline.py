@@ -14,12 +14,18 @@ Counted as flops: add, sub, mul, div, sqrt, min, max (one per lane) and fused mu
 conversions and the integer steps of the exponential's 2^n are not. An exponential is recognised
 by its 2^n shift into the exponent field (52 bits for a double, 23 for a float).
 
-  python3 scripts/roofline.py --bench bench.json --peaks peaks.json [--float-bench bench_float.json]
+Given several rounds (the k-th file of each option from the same round), each round's cases are
+set against that round's peaks, and the tables show the medians over the rounds with their ranges;
+the figure shows the medians.
+
+  python3 scripts/roofline.py --bench bench.json... --peaks peaks.json...
+                              [--float-bench bench_float.json...]
                               [--object coverage.cpp.o] [--svg docs/roofline.svg]
 """
 import argparse
 import json
 import math
+import statistics
 import re
 import subprocess
 import sys
@@ -268,14 +274,32 @@ def write_svg(path, rows, peak, peak_float, bandwidth):
         file.write("\n".join(out) + "\n")
 
 
+def spread(values):
+    """The median and the range of one figure over the rounds."""
+    return statistics.median(values), min(values), max(values)
+
+
+def over_rounds(rounds):
+    """Per case, in the first round's order: each figure's median and range over the rounds."""
+    names = [row["name"] for row in rounds[0]]
+    if any([row["name"] for row in rows] != names for rows in rounds):
+        fail("the rounds hold different cases")
+    return [{key: spread([rows[k][key] for rows in rounds]) if isinstance(rounds[0][k][key], float)
+             else rounds[0][k][key] for key in rounds[0][k]} for k in range(len(names))]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--bench", required=True, help="stealthcov bench --json output")
-    parser.add_argument("--float-bench", help="the same with --float-lanes")
-    parser.add_argument("--peaks", required=True, help="bench_step --benchmark_format=json output with Peak and Memory")
+    parser.add_argument("--bench", required=True, nargs="+", help="stealthcov bench --json output, a file per round")
+    parser.add_argument("--float-bench", nargs="+", default=[], help="the same with --float-lanes")
+    parser.add_argument("--peaks", required=True, nargs="+",
+                        help="bench_step --benchmark_format=json output with Peak and Memory, a file per round")
     parser.add_argument("--object", default=DEFAULT_OBJECT)
     parser.add_argument("--svg", help="write the roofline figure here")
     args = parser.parse_args()
+    if len(args.peaks) != len(args.bench) or args.float_bench and len(args.float_bench) != len(args.bench):
+        fail(f"{len(args.bench)} --bench rounds, {len(args.float_bench)} --float-bench and {len(args.peaks)} "
+             "--peaks: give one file of each per round")
 
     def load(path):
         try:
@@ -289,25 +313,41 @@ def main():
     for kernel, c in counts.items():
         print(f"{kernel:17s} {c['loop']:15s} {c['bins_per_iteration']:9d} {c['instructions']:13d} "
               f"{c['flops_per_bin']:10.2f} {c['exps_per_bin']:9.2f}")
-    bench = load(args.bench)
-    peaks = load(args.peaks)
-    if not bench.get("cases"):
-        fail(f"{args.bench} has no cases")
-    threads = bench["cases"][0]["threads"]
-    peak = benchmark_rate(peaks, "BM_PeakMultiplyAdd<double>", threads, "GFLOP/s")
-    peak_float = benchmark_rate(peaks, "BM_PeakMultiplyAdd<float>", threads, "GFLOP/s")
-    bandwidth = benchmark_rate(peaks, "BM_MemoryReadWrite", threads, "GB/s")
-    rows = cases(bench, counts, "cell_pass_double", peak, peak_float)
-    if args.float_bench:
-        rows += cases(load(args.float_bench), counts, "cell_pass_float", peak, peak_float)
-    print(f"\npeak {peak:.1f} GFLOP/s double, {peak_float:.1f} float; bandwidth {bandwidth:.1f} GB/s; {threads} threads")
-    print("case          m          pass ms  floor ms  flops/cell  exps/cell  flops/byte  GFLOP/s  of peak")
+
+    roofs, rounds = [], []
+    for k, bench_path in enumerate(args.bench):
+        bench = load(bench_path)
+        peaks = load(args.peaks[k])
+        if not bench.get("cases"):
+            fail(f"{bench_path} has no cases")
+        threads = bench["cases"][0]["threads"]
+        peak = benchmark_rate(peaks, "BM_PeakMultiplyAdd<double>", threads, "GFLOP/s")
+        peak_float = benchmark_rate(peaks, "BM_PeakMultiplyAdd<float>", threads, "GFLOP/s")
+        bandwidth = benchmark_rate(peaks, "BM_MemoryReadWrite", threads, "GB/s")
+        roofs.append({"peak": peak, "peak_float": peak_float, "bandwidth": bandwidth, "ridge": peak / bandwidth})
+        rows = cases(bench, counts, "cell_pass_double", peak, peak_float)
+        if args.float_bench:
+            rows += cases(load(args.float_bench[k]), counts, "cell_pass_float", peak, peak_float)
+        rounds.append(rows)
+    roof = {key: spread([r[key] for r in roofs]) for key in roofs[0]}
+    rows = over_rounds(rounds)
+
+    def figure(value, digits):
+        median, low, high = value
+        return f"{median:.{digits}f}" if len(rounds) == 1 else f"{median:.{digits}f} ({low:.{digits}f}-{high:.{digits}f})"
+
+    print(f"\n{len(rounds)} round(s), {threads} threads: peak {figure(roof['peak'], 1)} GFLOP/s double, "
+          f"{figure(roof['peak_float'], 1)} float; bandwidth {figure(roof['bandwidth'], 1)} GB/s; "
+          f"ridge {figure(roof['ridge'], 2)} flops per byte")
+    print("case | m | pass ms | floor ms | flops/cell | exps/cell | flops/byte | GFLOP/s | of peak %")
     for row in rows:
-        print(f"{row['name']:13s} {row['m']:<10d} {row['pass_ms']:8.3f} {row['floor_ms']:9.3f} "
-              f"{row['flops_per_cell']:11.1f} {row['exps_per_cell']:10.2f} {row['flops_per_byte']:11.1f} "
-              f"{row['gflops']:8.1f} {100 * row['of_peak']:7.1f} %")
+        share = tuple(100 * v for v in row["of_peak"])
+        print(f"{row['name']} | {row['m']} | {figure(row['pass_ms'], 2)} | {figure(row['floor_ms'], 2)} | "
+              f"{figure(row['flops_per_cell'], 1)} | {figure(row['exps_per_cell'], 2)} | "
+              f"{figure(row['flops_per_byte'], 1)} | {figure(row['gflops'], 1)} | {figure(share, 1)}")
     if args.svg:
-        write_svg(args.svg, rows, peak, peak_float, bandwidth)
+        medians = [{key: value[0] if isinstance(value, tuple) else value for key, value in row.items()} for row in rows]
+        write_svg(args.svg, medians, roof["peak"][0], roof["peak_float"][0], roof["bandwidth"][0])
 
 
 if __name__ == "__main__":
